@@ -1,0 +1,312 @@
+"""The MuJoCo adapter: the only code that touches ``mjcb_control``.
+
+MuJoCo integrates the rigid body; at every callback call (every RK4 stage)
+:meth:`Simulator._callback` lets the control hook set ``ctrl`` and then applies
+the water's generalized force *exactly* (DESIGN.md §6).  With ν₆ = E q̇ the
+body velocity and f = qfrc_passive − qfrc_bias + qfrc_actuator MuJoCo's rigid
+generalized force, it solves
+
+    (M_mj + Eᵀ M_A E) q̈* = f + Eᵀ f_b,
+    f_b = −M_A Ė q̇ − C_A(ν)ν − D(ν)ν + buoyancy(η) + τd(t, η)      (body frame)
+
+and sets ``qfrc_applied = M_mj q̈* − f``, so MuJoCo's own q̈ equals q̈* and it
+integrates (M_RB + M_A)ν̇ + (C_RB + C_A)ν + D(ν)ν + G(η) = τ with no
+previous-step acceleration anywhere.  (MuJoCo applies the weight; C_RB is in
+``qfrc_bias``.)  Exact for Euler and RK4 with no MuJoCo-side damping.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from marine_pbc.adapter.model import CompiledVehicle
+from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
+from marine_pbc.joints import E_dot_qdot
+from marine_pbc.record import RunRecord
+
+DIVERGENCE_SPEED = 1e3
+"""|q̇| above this [m/s or rad/s] counts as divergence (the vehicle moves at ~1 m/s)."""
+
+
+class ControlHook(Protocol):
+    """What the simulator calls at every callback call.
+
+    ``n_states`` integrator states z (the controller's ζ) are integrated by
+    MuJoCo as activations of force-free integrator actuators: the hook returns
+    their derivative.
+    """
+
+    n_states: int
+
+    def __call__(
+        self, t: float, eta: np.ndarray, nu: np.ndarray, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return (thruster commands (m,), ż (n_states,)) at time t and state (η, ν, z)."""
+        ...
+
+    def write_row(self, record: RunRecord, row: int) -> None:
+        """Store the controller-side values of the last call in ``record`` row ``row``."""
+        ...
+
+
+class Disturbance(Protocol):
+    def wrench(self, t: float, eta: np.ndarray) -> np.ndarray:
+        """Body-frame generalized force (n,) at time t and pose η."""
+        ...
+
+
+class OpenLoop:
+    """Open-loop thrust: ``thrust(t) -> (m,)`` commands, no controller states."""
+
+    n_states = 0
+
+    def __init__(self, thrust: Callable[[float], np.ndarray]) -> None:
+        self.thrust = thrust
+        self._empty = np.zeros(0)
+
+    def __call__(self, t, eta, nu, z):
+        return np.asarray(self.thrust(t), dtype=float), self._empty
+
+    def write_row(self, record: RunRecord, row: int) -> None:
+        return None
+
+
+# Process-global dispatch: one installed callable serves every running simulator,
+# keyed by the id of its MjData (the callback receives the same Python objects).
+_ACTIVE: dict[int, Simulator] = {}
+
+
+def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    sim = _ACTIVE.get(id(d))
+    if sim is not None:  # data we do not own (e.g. a model being compiled): leave it alone
+        sim._callback(m, d)
+
+
+@contextlib.contextmanager
+def control_callback(sim: Simulator) -> Iterator[None]:
+    """Install the dispatching ``mjcb_control`` for ``sim`` for the duration of the block.
+
+    Several simulators may be active at once (each call is dispatched to the one
+    owning the MjData).  On exit, also on error, ``sim``'s ``qfrc_applied`` is
+    zeroed and the callback is removed when no simulator is left.  Refuses to
+    replace a foreign callback.
+    """
+    current = mujoco.get_mjcb_control()
+    if current is not None and current is not _dispatch:
+        raise SimulationError("another mjcb_control callback is installed in this process; "
+                              "marine_pbc will not replace it")
+    if id(sim.data) in _ACTIVE:
+        raise SimulationError("this simulator is already running")
+    _ACTIVE[id(sim.data)] = sim
+    try:
+        mujoco.set_mjcb_control(_dispatch)
+        yield
+    finally:
+        _ACTIVE.pop(id(sim.data), None)
+        sim.data.qfrc_applied[:] = 0.0
+        if not _ACTIVE:
+            mujoco.set_mjcb_control(None)
+
+
+class Simulator:
+    """Closed- or open-loop simulation of a compiled vehicle with exact hydrodynamics.
+
+    Parameters
+    ----------
+    vehicle : from :func:`marine_pbc.adapter.model.load_vehicle`.
+    hook : sets the thruster commands (and ζ̇) at every callback call; ``None`` = zero thrust.
+    disturbance : body-frame disturbance τd(t, η) (n,), applied in the hydrodynamics step.
+    """
+
+    def __init__(
+        self,
+        vehicle: CompiledVehicle,
+        hook: ControlHook | None = None,
+        disturbance: Disturbance | None = None,
+    ) -> None:
+        self.vehicle = vehicle
+        self.model = vehicle.model
+        self.data = mujoco.MjData(self.model)
+        self.hook = hook if hook is not None else OpenLoop(lambda t: np.zeros(vehicle.m))
+        if self.hook.n_states != len(vehicle.integrator_ids):
+            raise SimulationError(
+                f"the control hook has {self.hook.n_states} integrator states but the model was "
+                f"compiled with {len(vehicle.integrator_ids)} (load_vehicle(n_integrators=...))"
+            )
+        self.disturbance = disturbance
+        self.joints = vehicle.joints
+        self.n = vehicle.n
+        self.dt = float(self.model.opt.timestep)
+        p = vehicle.params
+        self._M_A = np.array(p.M_A)
+        self._dofs = list(self.joints.dofs)
+        self._M_mj = np.zeros((self.model.nv, self.model.nv))
+        self._thr = vehicle.thruster_ids
+        self._int_act = self.model.actuator_actadr[vehicle.integrator_ids].astype(int)
+        self._int = vehicle.integrator_ids
+        limited = self.model.actuator_ctrllimited[self._thr].astype(bool)
+        self._lo = np.where(limited, self.model.actuator_ctrlrange[self._thr, 0], -np.inf)
+        self._hi = np.where(limited, self.model.actuator_ctrlrange[self._thr, 1], np.inf)
+        self._eta_prev: np.ndarray | None = None
+        self._row: int | None = None
+        self.record: RunRecord | None = None
+        self.last_tau_d = np.zeros(self.n)
+
+    # -- state -----------------------------------------------------------------------------
+    def reset(self, eta: np.ndarray, nu: np.ndarray, z: np.ndarray | None = None) -> None:
+        """Set the pose η, body velocity ν (n-vectors) and integrator states z; time 0."""
+        mujoco.mj_resetData(self.model, self.data)
+        qpos, qvel = self.joints.qpos_qvel(np.asarray(eta, float), np.asarray(nu, float))
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = qvel
+        if z is not None:
+            self.data.act[self._int_act] = z
+        self._eta_prev = np.array(eta, dtype=float)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current (η, ν), heading continuous."""
+        d = self.data
+        eta = self.joints.pose(d.qpos, self._eta_prev)
+        nu = (self.joints.E(d.qpos) @ d.qvel)[self._dofs]
+        return eta, nu
+
+    @property
+    def z(self) -> np.ndarray:
+        """Integrator states (the controller's ζ in continuous mode)."""
+        return np.array(self.data.act[self._int_act])
+
+    # -- the callback ----------------------------------------------------------------------
+    def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        qpos, qvel = d.qpos, d.qvel
+        eta = self.joints.pose(qpos, self._eta_prev)
+        E = self.joints.E(qpos)  # (6, nv)
+        nu6 = E @ qvel  # (6,) body velocity
+        nu = nu6[self._dofs]
+        t = d.time
+
+        u, zdot = self.hook(t, eta, nu, d.act[self._int_act])
+        d.ctrl[self._thr] = u
+        if len(self._int):
+            d.ctrl[self._int] = zdot
+        mujoco.mj_fwdActuation(m, d)  # this call's qfrc_actuator
+        mujoco.mj_fullM(m, d, self._M_mj)
+        f = d.qfrc_passive - d.qfrc_bias + d.qfrc_actuator  # (nv,) rigid generalized force
+
+        p = self.vehicle.params
+        eta6 = self.joints.pose6(eta)
+        f_b = (
+            -self._M_A @ E_dot_qdot(nu6)
+            - (p.C_A(nu6) + p.D(nu6)) @ nu6
+            + p.buoyancy_wrench(eta6)
+        )  # (6,) body-frame water force
+        tau_d = np.zeros(self.n)
+        if self.disturbance is not None:
+            tau_d = np.asarray(self.disturbance.wrench(t, eta), dtype=float)
+            f_b[self._dofs] += tau_d
+        A = self._M_mj + E.T @ self._M_A @ E
+        qacc = np.linalg.solve(A, f + E.T @ f_b)
+        d.qfrc_applied[:] = self._M_mj @ qacc - f
+
+        if self._row is not None:
+            self._write_row(self._row, t, eta, nu, tau_d)
+            self._row = None
+
+    def _write_row(self, k: int, t: float, eta, nu, tau_d) -> None:
+        rec = self.record
+        assert rec is not None
+        rec.t[k] = t
+        rec.eta[k] = eta
+        rec.nu[k] = nu
+        thrust = self.data.ctrl[self._thr]
+        rec.thrust[k] = thrust
+        rec.saturated[k] = (thrust <= self._lo) | (thrust >= self._hi)
+        rec.tau_d[k] = tau_d
+        self.hook.write_row(rec, k)
+        rec.length = max(rec.length, k + 1)
+
+    # -- running ---------------------------------------------------------------------------
+    @contextlib.contextmanager
+    def session(self, rows: int, meta: dict | None = None) -> Iterator[RunRecord]:
+        """Install the callback and a fresh record of ``rows`` rows; use :meth:`step` inside.
+
+        Several simulators' sessions may be open at once (callback calls are
+        dispatched per MjData); the callback is removed when the last one closes.
+        """
+        self.record = RunRecord.allocate(rows, self.n, self.vehicle.m, meta)
+        self._steps_done = 0
+        with control_callback(self):
+            yield self.record
+
+    def step(self) -> None:
+        """Advance one time step, recording the state at its start (inside :meth:`session`)."""
+        rec = self.record
+        k = self._steps_done
+        if rec is None or _ACTIVE.get(id(self.data)) is not self:
+            raise SimulationError("Simulator.step() must be called inside Simulator.session()")
+        if k + 1 >= len(rec.t):
+            raise SimulationError(f"record full: the session was opened for {len(rec.t)} rows")
+        self._guarded(k, mujoco.mj_step)
+        self._eta_prev = rec.eta[k]
+        self._steps_done = k + 1
+        d = self.data
+        if not np.all(np.abs(d.qvel) < DIVERGENCE_SPEED):
+            eta, nu = self.state()
+            raise SimulationDiverged(
+                f"simulation diverged at t = {d.time:.4f} s: "
+                f"eta = {np.array2string(eta, precision=4)}, nu = {np.array2string(nu, precision=4)}"
+            )
+
+    def finish(self) -> RunRecord:
+        """Record the final state (one more callback call via ``mj_forward``) and return the record."""
+        self._guarded(self._steps_done, mujoco.mj_forward)
+        assert self.record is not None
+        return self.record
+
+    def _guarded(self, row: int, fn: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> None:
+        d = self.data
+        self._row = row
+        try:
+            fn(self.model, d)
+        except SimulationError:
+            raise
+        except MarinePbcError as exc:
+            raise SimulationError(f"at t = {d.time:.4f} s: {exc}") from exc
+        except Exception as exc:  # an error raised inside the callback comes out of mj_step
+            raise SimulationError(
+                f"control callback failed at t = {d.time:.4f} s: {type(exc).__name__}: {exc}"
+            ) from exc
+        finally:
+            self._row = None
+
+    def run(
+        self,
+        duration: float,
+        *,
+        progress: Callable[[float], None] | None = None,
+        progress_every: int = 1000,
+        meta: dict | None = None,
+    ) -> RunRecord:
+        """Step for ``duration`` seconds from the current state and return the record.
+
+        Row k of the record holds the state at t = k·dt and the controller values
+        computed there (the first callback call of step k); the last row holds the
+        final state.  Raises :class:`SimulationError` (with the simulation time) if
+        the callback fails and :class:`SimulationDiverged` if the state blows up.
+        """
+        steps = int(round(duration / self.dt))
+        if steps < 1:
+            raise SimulationError(f"duration {duration} s is shorter than one step ({self.dt} s)")
+        with self.session(steps + 1, meta):
+            for k in range(steps):
+                self.step()
+                if progress is not None and (k + 1) % progress_every == 0:
+                    progress(self.data.time)
+            record = self.finish()
+        if progress is not None:
+            progress(self.data.time)
+        return record

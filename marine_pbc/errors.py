@@ -1,0 +1,66 @@
+"""One exception hierarchy for the whole package.
+
+Every error a user can cause derives from :class:`MarinePbcError`; the CLI turns
+it into one line on stderr and a non-zero exit code, never a traceback.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class MarinePbcError(Exception):
+    """Base class of every error raised on purpose by marine_pbc."""
+
+
+class ScenarioError(MarinePbcError):
+    """A scenario file or value is invalid.
+
+    The message names the YAML key path, the offending value and what was
+    expected, e.g. ``simulation.dt: got -0.01, expected a positive number``.
+    """
+
+    def __init__(self, key_path: str, value: Any, expected: str) -> None:
+        self.key_path = key_path
+        self.value = value
+        self.expected = expected
+        shown = repr(value)
+        if len(shown) > 80:
+            shown = shown[:77] + "..."
+        super().__init__(f"{key_path}: got {shown}, expected {expected}")
+
+
+class ModelError(MarinePbcError):
+    """The MJCF model is missing, malformed or lacks hydrodynamic data."""
+
+
+class GainError(MarinePbcError):
+    """Controller gains violate the conditions of the IDA-PBC design.
+
+    ``matrix`` names the offending gain (``"S11"``, ``"S22"``, ``"S33"``,
+    ``"K_I"`` or ``"K_d"``) so that callers can map it to a YAML key.
+    """
+
+    def __init__(self, matrix: str, message: str) -> None:
+        self.matrix = matrix
+        super().__init__(f"{matrix}: {message}")
+
+
+class SingularityError(MarinePbcError):
+    """The state is too close to the Euler-angle singularity theta = +-pi/2."""
+
+
+class AllocationError(MarinePbcError):
+    """Thrust allocation cannot be set up (shapes, limits)."""
+
+
+class SimulationError(MarinePbcError):
+    """The simulation failed while running (message carries the sim time)."""
+
+
+class SimulationDiverged(SimulationError):
+    """The state became non-finite or exceeded the divergence bound."""
+
+
+class RecordingError(MarinePbcError):
+    """A recording could not be written or read back."""

@@ -1,0 +1,270 @@
+"""The MuJoCo adapter in open loop against independent solutions and analytic results.
+
+The oracles are written here from the equations, independently of the adapter:
+the planar case uses the paper's printed M, C, D; the 6-DOF case the Kirchhoff
+form of C(ν)ν and quaternion kinematics, both integrated with scipy's DOP853.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from conftest import MODEL_6DOF, PAPER_MODEL
+from marine_pbc import hydrodynamics as hd
+from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
+from marine_pbc.errors import SimulationError
+from marine_pbc.joints import quat_to_euler
+from marine_pbc.vehicle import Plant, VehicleParams
+
+ODE_RTOL = 1e-11
+ODE_ATOL = 1e-12
+"""The oracle is integrated far tighter (rtol 1e-11) than the tolerances asserted."""
+POSITION_TOL = 1e-5
+"""Issue requirement: MuJoCo RK4 at dt = 0.01 within 1e-5 m of the ODE over 60 s
+(measured: ~1.5e-9 m planar; RK4's global error is O(dt⁴))."""
+HEADING_TOL = 1e-6
+"""Issue requirement for the planar heading (measured ~3e-10 rad)."""
+ATTITUDE_TOL = 1e-5
+"""Issue requirement for the 6-DOF attitude (rotation angle between the two solutions)."""
+ENERGY_TOL = 1e-8
+"""Relative drift of ½νᵀMν without damping over 60 s; RK4's per-step energy error is
+O(dt⁵) on this smooth, slow motion."""
+MONOTONE_TOL = 1e-12
+"""With damping the energy may only change by rounding upward between steps."""
+TERMINAL_TOL = 1e-6
+"""Issue requirement: terminal speed within 1e-6 m/s of the root of the damping law."""
+
+PAPER_M = np.array([[290.0, 0, 0], [0, 404, 50], [0, 50, 132]])
+DURATION = 60.0
+
+
+def planar_thrust(t: float) -> np.ndarray:
+    """Four different smooth time-varying thruster forces [N]."""
+    return np.array([20 * np.sin(0.3 * t) + 10, 15 * np.cos(0.2 * t), -10 + 5 * np.sin(0.5 * t + 1),
+                     8 * np.sin(0.1 * t) ** 2])
+
+
+def test_planar_open_loop_matches_the_papers_ode():
+    veh = load_vehicle(PAPER_MODEL, "planar", thruster_limits=None)
+    sim = Simulator(veh, OpenLoop(planar_thrust))
+    eta0, nu0 = np.array([0.0, 0.0, 0.3]), np.array([0.1, 0.0, 0.0])
+    sim.reset(eta0, nu0)
+    rec = sim.run(DURATION)
+    B = veh.B
+
+    def rhs(t, s):
+        x, y, psi, u, v, r = s
+        C = np.array([[0, 0, -404 * v - 50 * r], [0, 0, 290 * u], [404 * v + 50 * r, -290 * u, 0]])
+        D = np.diag([95 + 268 * abs(v), 613 + 164 * abs(u), 105])
+        nu = np.array([u, v, r])
+        nu_dot = np.linalg.solve(PAPER_M, B @ planar_thrust(t) - C @ nu - D @ nu)
+        return [np.cos(psi) * u - np.sin(psi) * v, np.sin(psi) * u + np.cos(psi) * v, r, *nu_dot]
+
+    sol = solve_ivp(rhs, (0, DURATION), [*eta0, *nu0], t_eval=rec.t, method="DOP853",
+                    rtol=ODE_RTOL, atol=ODE_ATOL)
+    assert sol.success
+    pos_err = np.max(np.linalg.norm(sol.y[:2].T - rec.eta[:, :2], axis=1))
+    heading_err = np.max(np.abs(sol.y[2] - rec.eta[:, 2]))
+    assert np.ptp(rec.eta[:, 0]) > 1.0  # the vehicle really moved
+    assert pos_err <= POSITION_TOL
+    assert heading_err <= HEADING_TOL
+
+
+def full_added_mass() -> np.ndarray:
+    """A full symmetric positive-definite 6×6 M_A, heave added mass 3.6× the rigid mass."""
+    M_A = np.diag([150.0, 264, 500, 12, 25, 114.6])
+    couplings = {(1, 5): 50.0, (0, 4): 15.0, (1, 3): -10.0, (2, 4): 8.0, (0, 2): 20.0, (3, 5): 2.0}
+    for (i, j), value in couplings.items():
+        M_A[i, j] = M_A[j, i] = value
+    assert np.min(np.linalg.eigvalsh(M_A)) > 0
+    return M_A
+
+
+def sixdof_thrust(t: float) -> np.ndarray:
+    k = np.arange(1, 9)
+    return 12 * np.sin(0.05 * k * t + k) + 3 * np.cos(0.21 * t * (k % 3 + 1))
+
+
+def test_free_6dof_open_loop_with_full_added_mass_matches_ode():
+    base = load_vehicle(MODEL_6DOF, "free", thruster_limits=None)
+    p = base.params
+    params = dataclasses.replace(p, M_A=full_added_mass(), B=p.W * 1.002,
+                                 r_b=np.array([0.02, -0.01, -0.08]))
+    assert params.M_A[2, 2] / 140.0 >= 3.0
+    veh = dataclasses.replace(base, params=params, plant=Plant(params, base.plant.dofs))
+    sim = Simulator(veh, OpenLoop(sixdof_thrust))
+    eta0 = np.array([0.0, 0.0, 1.0, 0.1, -0.05, 0.4])
+    nu0 = np.array([0.2, -0.1, 0.05, 0.02, 0.0, -0.03])
+    sim.reset(eta0, nu0)
+    rec = sim.run(DURATION)
+
+    M = params.M
+    B6 = veh.B6
+    W, Bf, r_g, r_b = params.W, params.B, params.r_g, params.r_b
+
+    def quat_R(q):
+        w, x, y, z = q / np.linalg.norm(q)
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+    def rhs(t, s):
+        q, nu = s[3:7], s[7:]
+        R = quat_R(q)
+        h = M @ nu
+        v, w = nu[:3], nu[3:]
+        C_nu = np.concatenate([np.cross(w, h[:3]), np.cross(v, h[:3]) + np.cross(w, h[3:])])
+        D_nu = params.D(nu) @ nu
+        down = R.T @ np.array([0, 0, 1.0])
+        weight, buoy = W * down, -Bf * down
+        G = -np.concatenate([weight + buoy, np.cross(r_g, weight) + np.cross(r_b, buoy)])
+        nu_dot = np.linalg.solve(M, B6 @ sixdof_thrust(t) - C_nu - D_nu - G)
+        qw, qx, qy, qz = q
+        q_dot = 0.5 * np.array([-qx * w[0] - qy * w[1] - qz * w[2], qw * w[0] + qy * w[2] - qz * w[1],
+                                qw * w[1] - qx * w[2] + qz * w[0], qw * w[2] + qx * w[1] - qy * w[0]])
+        return np.concatenate([R @ v, q_dot, nu_dot])
+
+    qpos0, _ = veh.joints.qpos_qvel(eta0, nu0)
+    sol = solve_ivp(rhs, (0, DURATION), np.concatenate([qpos0, nu0]), t_eval=rec.t, method="DOP853",
+                    rtol=ODE_RTOL, atol=ODE_ATOL)
+    assert sol.success
+    pos_err = np.max(np.linalg.norm(sol.y[:3].T - rec.eta[:, :3], axis=1))
+    att_err = 0.0
+    for k in range(0, len(rec.t), 50):
+        R_ode = quat_R(sol.y[3:7, k])
+        R_sim = hd.rotation(*rec.eta[k, 3:])
+        cos_angle = np.clip((np.trace(R_sim.T @ R_ode) - 1) / 2, -1, 1)
+        att_err = max(att_err, np.arccos(cos_angle))
+    euler_end = quat_to_euler(sol.y[3:7, -1] / np.linalg.norm(sol.y[3:7, -1]))
+    assert np.ptp(rec.eta[:, 3]) > 0.05 and np.ptp(rec.eta[:, 4]) > 0.05  # it did roll and pitch
+    assert pos_err <= POSITION_TOL
+    assert att_err <= ATTITUDE_TOL
+    np.testing.assert_allclose(np.cos(rec.eta[-1, 3:] - euler_end), 1.0, atol=ATTITUDE_TOL)
+
+
+def kinetic_energy(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    return 0.5 * np.einsum("ki,ij,kj->k", nu, M, nu)
+
+
+@pytest.mark.parametrize("joints,model", [("planar", PAPER_MODEL), ("free", MODEL_6DOF)])
+def test_kinetic_energy_conserved_without_damping_and_decays_with_it(joints, model):
+    base = load_vehicle(model, joints, thruster_limits=None)
+    p = base.params
+    n = base.n
+    nu0 = np.array([0.5, -0.3, 0.2]) if n == 3 else np.array([0.5, -0.3, 0.2, 0.1, -0.1, 0.2])
+    eta0 = np.zeros(n)
+    # No restoring moment (CB at CG) so that ½νᵀMν alone is the energy.
+    undamped = dataclasses.replace(p, D_lin=np.zeros((6, 6)), D_quad=np.zeros((0, 4)), r_b=p.r_g)
+    for params, conserved in ((undamped, True), (dataclasses.replace(p, r_b=p.r_g), False)):
+        veh = dataclasses.replace(base, params=params, plant=Plant(params, base.plant.dofs))
+        sim = Simulator(veh)
+        sim.reset(eta0, nu0)
+        rec = sim.run(DURATION)
+        T = kinetic_energy(veh.plant.M, rec.nu)
+        if conserved:
+            assert np.max(np.abs(T - T[0])) <= ENERGY_TOL * T[0]
+        else:
+            assert np.max(np.diff(T)) <= MONOTONE_TOL * T[0]
+            assert T[-1] < 1e-3 * T[0]
+
+
+def test_constant_surge_thrust_reaches_terminal_speed():
+    veh = load_vehicle(PAPER_MODEL, "planar", thruster_limits=None)
+    f = 30.0  # N per thruster, all four equal: pure surge force
+    surge_force = (veh.B @ np.full(4, f))[0]
+    sim = Simulator(veh, OpenLoop(lambda t: np.full(4, f)))
+    sim.reset(np.zeros(3), np.zeros(3))
+    rec = sim.run(DURATION)
+    # (95 + 268|v|) u = X with v = 0: u = X / 95
+    assert rec.nu[-1, 0] == pytest.approx(surge_force / 95.0, abs=TERMINAL_TOL)
+    assert np.max(np.abs(rec.nu[:, 1:])) < TERMINAL_TOL
+
+
+def test_constant_heave_thrust_reaches_quadratic_terminal_speed():
+    veh = load_vehicle(MODEL_6DOF, "free", thruster_limits=None)
+    f = 25.0  # the four vertical thrusters: pure heave force
+    u = np.array([0, 0, 0, 0, f, f, f, f])
+    Z = (veh.B6 @ u)[2]
+    d_lin = veh.params.D_lin[2, 2]
+    d_quad = sum(v for i, j, k, v in veh.params.D_quad if (i, j, k) == (2, 2, 2))
+    w_terminal = (-d_lin + np.sqrt(d_lin**2 + 4 * d_quad * Z)) / (2 * d_quad)  # root of (d_l + d_q w) w = Z
+    sim = Simulator(veh, OpenLoop(lambda t: u))
+    sim.reset(np.zeros(6), np.zeros(6))
+    rec = sim.run(20.0)
+    assert rec.nu[-1, 2] == pytest.approx(w_terminal, abs=TERMINAL_TOL)
+
+
+class Boom:
+    n_states = 0
+
+    def __call__(self, t, eta, nu, z):
+        if t > 1.0:
+            raise RuntimeError("boom")
+        return np.zeros(4), np.zeros(0)
+
+    def write_row(self, record, row):
+        pass
+
+
+def test_callback_error_surfaces_with_time_and_leaves_no_callback():
+    veh = load_vehicle(PAPER_MODEL, "planar")
+    sim = Simulator(veh, Boom())
+    sim.reset(np.zeros(3), np.array([0.2, 0, 0]))
+    with pytest.raises(SimulationError, match=r"t = 1\.00\d* s.*boom"):
+        sim.run(5.0)
+    assert mujoco.get_mjcb_control() is None
+    assert np.all(sim.data.qfrc_applied == 0)
+    again = Simulator(veh, OpenLoop(lambda t: np.full(4, 10.0)))
+    again.reset(np.zeros(3), np.zeros(3))
+    rec = again.run(1.0)
+    assert rec.nu[-1, 0] > 0
+    assert mujoco.get_mjcb_control() is None
+
+
+def test_two_simultaneous_simulations_are_dispatched_per_model():
+    solo = []
+    for joints, model, thrust in (("planar", PAPER_MODEL, planar_thrust), ("free", MODEL_6DOF, sixdof_thrust)):
+        veh = load_vehicle(model, joints, thruster_limits=None)
+        sim = Simulator(veh, OpenLoop(thrust))
+        sim.reset(np.zeros(veh.n), np.zeros(veh.n))
+        solo.append((veh, thrust, sim.run(2.0).eta.copy()))
+    sims = []
+    for veh, thrust, _ in solo:
+        sim = Simulator(veh, OpenLoop(thrust))
+        sim.reset(np.zeros(veh.n), np.zeros(veh.n))
+        sims.append(sim)
+    a, b = sims
+    with a.session(201), b.session(201):
+        for _ in range(200):
+            a.step()
+            b.step()
+        a.finish()
+        b.finish()
+    assert mujoco.get_mjcb_control() is None
+    np.testing.assert_array_equal(a.record.eta, solo[0][2])
+    np.testing.assert_array_equal(b.record.eta, solo[1][2])
+
+
+def test_foreign_callback_is_not_replaced():
+    veh = load_vehicle(PAPER_MODEL, "planar")
+    sim = Simulator(veh)
+    sim.reset(np.zeros(3), np.zeros(3))
+    mujoco.set_mjcb_control(lambda m, d: None)
+    try:
+        with pytest.raises(SimulationError, match="another mjcb_control"):
+            sim.run(0.1)
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def test_vehicle_params_validate():
+    p = load_vehicle(PAPER_MODEL, "planar").params
+    bad = np.array(p.M_A)
+    bad[0, 1] = 5.0
+    with pytest.raises(ValueError, match="symmetric"):
+        VehicleParams(p.M_RB, bad, p.D_lin, p.D_quad, p.W, p.B, p.r_g, p.r_b)
