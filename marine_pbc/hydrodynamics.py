@@ -86,7 +86,9 @@ def parse_quadratic_damping(flat: np.ndarray) -> np.ndarray:
     """
     flat = np.asarray(flat, dtype=float).ravel()
     if flat.size % 4:
-        raise ValueError(f"quadratic damping needs (i, j, k, value) quadruples, got {flat.size} numbers")
+        raise ValueError(
+            f"quadratic damping needs (i, j, k, value) quadruples, got {flat.size} numbers"
+        )
     terms = flat.reshape(-1, 4)
     idx = terms[:, :3]
     if np.any(idx != np.round(idx)) or np.any(idx < 0) or np.any(idx > 5):

@@ -89,8 +89,19 @@ class RunRecord:
     def velocity_names(self) -> tuple[str, ...]:
         return VELOCITY_NAMES[self.n]
 
-    SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "Hd", "tau_d",
-              "saturated")
+    SERIES = (
+        "t",
+        "eta",
+        "nu",
+        "eta_ref",
+        "error",
+        "tau_c",
+        "thrust",
+        "zeta",
+        "Hd",
+        "tau_d",
+        "saturated",
+    )
     """Names of the array attributes, in a fixed order."""
 
     def trimmed(self) -> RunRecord:

@@ -54,8 +54,9 @@ def test_coriolis_is_skew_for_rigid_body_and_full_added_mass():
             assert np.max(np.abs(C + C.T)) <= SKEW_TOL * np.max(np.abs(C))
             # Kirchhoff form: C(ν)ν = [ω × a; v × a + ω × b], (a, b) = Mν
             h = M @ nu
-            kirchhoff = np.concatenate([np.cross(nu[3:], h[:3]),
-                                        np.cross(nu[:3], h[:3]) + np.cross(nu[3:], h[3:])])
+            kirchhoff = np.concatenate(
+                [np.cross(nu[3:], h[:3]), np.cross(nu[:3], h[:3]) + np.cross(nu[3:], h[3:])]
+            )
             np.testing.assert_allclose(C @ nu, kirchhoff, rtol=1e-12, atol=1e-9)
 
 
@@ -65,7 +66,9 @@ def test_planar_restriction_is_the_papers_M_and_C():
     rng = np.random.default_rng(2)
     for _ in range(N_SAMPLES):
         u, v, r = rng.normal(size=3)
-        C_paper = np.array([[0, 0, -404 * v - 50 * r], [0, 0, 290 * u], [404 * v + 50 * r, -290 * u, 0]])
+        C_paper = np.array(
+            [[0, 0, -404 * v - 50 * r], [0, 0, 290 * u], [404 * v + 50 * r, -290 * u, 0]]
+        )
         np.testing.assert_allclose(plant.C(np.array([u, v, r])), C_paper, atol=PAPER_TOL * 1e3)
 
 
@@ -106,8 +109,10 @@ def test_restoring_potential_gradient_matches_finite_differences_and_G():
         for i in range(6):
             e = np.zeros(6)
             e[i] = FD_STEP
-            fd[i] = (hd.restoring_potential(eta + e, W, B, r_g, r_b)
-                     - hd.restoring_potential(eta - e, W, B, r_g, r_b)) / (2 * FD_STEP)
+            fd[i] = (
+                hd.restoring_potential(eta + e, W, B, r_g, r_b)
+                - hd.restoring_potential(eta - e, W, B, r_g, r_b)
+            ) / (2 * FD_STEP)
         scale = max(1.0, np.max(np.abs(grad)))
         np.testing.assert_allclose(grad, fd, atol=FD_TOL * scale)
         # Assumption A1: J(η)ᵀ ∇V = G(η), J = blockdiag(R, T)
@@ -126,6 +131,11 @@ def test_neutral_buoyancy_potential_is_eq16():
     for _ in range(20):
         eta = rng.uniform(-1, 1, size=6)
         phi, theta = eta[3], eta[4]
-        eq16 = (-W * np.sin(theta) * XB + W * np.cos(theta) * np.sin(phi) * YB
-                + W * np.cos(theta) * np.cos(phi) * ZB)
-        assert hd.restoring_potential(eta, W, W, r_g, r_b) == pytest.approx(eq16, rel=1e-12, abs=1e-9)
+        eq16 = (
+            -W * np.sin(theta) * XB
+            + W * np.cos(theta) * np.sin(phi) * YB
+            + W * np.cos(theta) * np.cos(phi) * ZB
+        )
+        assert hd.restoring_potential(eta, W, W, r_g, r_b) == pytest.approx(
+            eq16, rel=1e-12, abs=1e-9
+        )

@@ -5,8 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-
 from conftest import MODEL_6DOF, PAPER_MODEL
+
 from marine_pbc.adapter import load_vehicle
 from marine_pbc.errors import ModelError
 
@@ -18,7 +18,10 @@ PAPER_M = np.array([[290.0, 0, 0], [0, 404, 50], [0, 50, 132]])
 
 def x_layout(positions_xy, angles) -> np.ndarray:
     """Closed-form 3×4 X allocation: column i = [cos a_i, sin a_i, x_i sin a_i − y_i cos a_i]."""
-    cols = [[np.cos(a), np.sin(a), x * np.sin(a) - y * np.cos(a)] for (x, y), a in zip(positions_xy, angles, strict=True)]
+    cols = [
+        [np.cos(a), np.sin(a), x * np.sin(a) - y * np.cos(a)]
+        for (x, y), a in zip(positions_xy, angles, strict=True)
+    ]
     return np.array(cols).T
 
 
@@ -27,8 +30,11 @@ def test_planar_model_has_the_papers_mass_and_damping():
     assert veh.n == 3 and veh.m == 4 and veh.model.nv == 3
     np.testing.assert_allclose(veh.plant.M, PAPER_M, atol=MATRIX_TOL)
     u, v = 0.3, -0.2
-    np.testing.assert_allclose(veh.plant.D(np.array([u, v, 0.1])),
-                               np.diag([95 + 268 * abs(v), 613 + 164 * abs(u), 105]), atol=MATRIX_TOL)
+    np.testing.assert_allclose(
+        veh.plant.D(np.array([u, v, 0.1])),
+        np.diag([95 + 268 * abs(v), 613 + 164 * abs(u), 105]),
+        atol=MATRIX_TOL,
+    )
     assert veh.params.W == pytest.approx(140 * 9.81)
 
 
@@ -50,14 +56,21 @@ def test_allocation_matrix_agrees_with_mujoco_actuator_moments():
     d.qpos[3:7] = np.array([0.9, 0.1, -0.2, 0.3]) / np.linalg.norm([0.9, 0.1, -0.2, 0.3])
     mujoco.mj_forward(m, d)
     moment = np.zeros((m.nu, m.nv))
-    mujoco.mju_sparse2dense(moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind)
+    mujoco.mju_sparse2dense(
+        moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr, d.moment_colind
+    )
     E = veh.joints.E(d.qpos)
     np.testing.assert_allclose(moment[veh.thruster_ids].T, E.T @ veh.B6, atol=MATRIX_TOL)
 
 
 def test_variants_limits_dynamics_and_integrators():
-    veh = load_vehicle(PAPER_MODEL, "free", thruster_limits=(-40.0, 60.0), thruster_time_constant=0.2,
-                       n_integrators=6)
+    veh = load_vehicle(
+        PAPER_MODEL,
+        "free",
+        thruster_limits=(-40.0, 60.0),
+        thruster_time_constant=0.2,
+        n_integrators=6,
+    )
     m = veh.model
     assert m.nv == 6 and veh.n == 6
     np.testing.assert_array_equal(m.actuator_ctrlrange[veh.thruster_ids], [[-40, 60]] * 4)
@@ -75,8 +88,10 @@ def test_bad_models_raise_model_error(tmp_path):
     with pytest.raises(ModelError, match="unknown joint variant"):
         load_vehicle(PAPER_MODEL, "hovercraft")
     bad = tmp_path / "bad.xml"
-    bad.write_text("<mujoco><worldbody><body name='vehicle'><freejoint/>"
-                   "<geom size='0.1'/></body></worldbody></mujoco>")
+    bad.write_text(
+        "<mujoco><worldbody><body name='vehicle'><freejoint/>"
+        "<geom size='0.1'/></body></worldbody></mujoco>"
+    )
     with pytest.raises(ModelError, match="thruster"):
         load_vehicle(bad)
     broken = tmp_path / "broken.xml"

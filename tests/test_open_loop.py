@@ -12,9 +12,9 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
+from conftest import MODEL_6DOF, PAPER_MODEL
 from scipy.integrate import solve_ivp
 
-from conftest import MODEL_6DOF, PAPER_MODEL
 from marine_pbc import hydrodynamics as hd
 from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
 from marine_pbc.errors import SimulationError
@@ -45,8 +45,14 @@ DURATION = 60.0
 
 def planar_thrust(t: float) -> np.ndarray:
     """Four different smooth time-varying thruster forces [N]."""
-    return np.array([20 * np.sin(0.3 * t) + 10, 15 * np.cos(0.2 * t), -10 + 5 * np.sin(0.5 * t + 1),
-                     8 * np.sin(0.1 * t) ** 2])
+    return np.array(
+        [
+            20 * np.sin(0.3 * t) + 10,
+            15 * np.cos(0.2 * t),
+            -10 + 5 * np.sin(0.5 * t + 1),
+            8 * np.sin(0.1 * t) ** 2,
+        ]
+    )
 
 
 def test_planar_open_loop_matches_the_papers_ode():
@@ -65,8 +71,15 @@ def test_planar_open_loop_matches_the_papers_ode():
         nu_dot = np.linalg.solve(PAPER_M, B @ planar_thrust(t) - C @ nu - D @ nu)
         return [np.cos(psi) * u - np.sin(psi) * v, np.sin(psi) * u + np.cos(psi) * v, r, *nu_dot]
 
-    sol = solve_ivp(rhs, (0, DURATION), [*eta0, *nu0], t_eval=rec.t, method="DOP853",
-                    rtol=ODE_RTOL, atol=ODE_ATOL)
+    sol = solve_ivp(
+        rhs,
+        (0, DURATION),
+        [*eta0, *nu0],
+        t_eval=rec.t,
+        method="DOP853",
+        rtol=ODE_RTOL,
+        atol=ODE_ATOL,
+    )
     assert sol.success
     pos_err = np.max(np.linalg.norm(sol.y[:2].T - rec.eta[:, :2], axis=1))
     heading_err = np.max(np.abs(sol.y[2] - rec.eta[:, 2]))
@@ -93,8 +106,9 @@ def sixdof_thrust(t: float) -> np.ndarray:
 def test_free_6dof_open_loop_with_full_added_mass_matches_ode():
     base = load_vehicle(MODEL_6DOF, "free", thruster_limits=None)
     p = base.params
-    params = dataclasses.replace(p, M_A=full_added_mass(), B=p.W * 1.002,
-                                 r_b=np.array([0.02, -0.01, -0.08]))
+    params = dataclasses.replace(
+        p, M_A=full_added_mass(), B=p.W * 1.002, r_b=np.array([0.02, -0.01, -0.08])
+    )
     assert params.M_A[2, 2] / 140.0 >= 3.0
     veh = dataclasses.replace(base, params=params, plant=Plant(params, base.plant.dofs))
     sim = Simulator(veh, OpenLoop(sixdof_thrust))
@@ -109,9 +123,13 @@ def test_free_6dof_open_loop_with_full_added_mass_matches_ode():
 
     def quat_R(q):
         w, x, y, z = q / np.linalg.norm(q)
-        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        return np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
 
     def rhs(t, s):
         q, nu = s[3:7], s[7:]
@@ -125,13 +143,26 @@ def test_free_6dof_open_loop_with_full_added_mass_matches_ode():
         G = -np.concatenate([weight + buoy, np.cross(r_g, weight) + np.cross(r_b, buoy)])
         nu_dot = np.linalg.solve(M, B6 @ sixdof_thrust(t) - C_nu - D_nu - G)
         qw, qx, qy, qz = q
-        q_dot = 0.5 * np.array([-qx * w[0] - qy * w[1] - qz * w[2], qw * w[0] + qy * w[2] - qz * w[1],
-                                qw * w[1] - qx * w[2] + qz * w[0], qw * w[2] + qx * w[1] - qy * w[0]])
+        q_dot = 0.5 * np.array(
+            [
+                -qx * w[0] - qy * w[1] - qz * w[2],
+                qw * w[0] + qy * w[2] - qz * w[1],
+                qw * w[1] - qx * w[2] + qz * w[0],
+                qw * w[2] + qx * w[1] - qy * w[0],
+            ]
+        )
         return np.concatenate([R @ v, q_dot, nu_dot])
 
     qpos0, _ = veh.joints.qpos_qvel(eta0, nu0)
-    sol = solve_ivp(rhs, (0, DURATION), np.concatenate([qpos0, nu0]), t_eval=rec.t, method="DOP853",
-                    rtol=ODE_RTOL, atol=ODE_ATOL)
+    sol = solve_ivp(
+        rhs,
+        (0, DURATION),
+        np.concatenate([qpos0, nu0]),
+        t_eval=rec.t,
+        method="DOP853",
+        rtol=ODE_RTOL,
+        atol=ODE_ATOL,
+    )
     assert sol.success
     pos_err = np.max(np.linalg.norm(sol.y[:3].T - rec.eta[:, :3], axis=1))
     att_err = 0.0
@@ -192,7 +223,9 @@ def test_constant_heave_thrust_reaches_quadratic_terminal_speed():
     Z = (veh.B6 @ u)[2]
     d_lin = veh.params.D_lin[2, 2]
     d_quad = sum(v for i, j, k, v in veh.params.D_quad if (i, j, k) == (2, 2, 2))
-    w_terminal = (-d_lin + np.sqrt(d_lin**2 + 4 * d_quad * Z)) / (2 * d_quad)  # root of (d_l + d_q w) w = Z
+    w_terminal = (-d_lin + np.sqrt(d_lin**2 + 4 * d_quad * Z)) / (
+        2 * d_quad
+    )  # root of (d_l + d_q w) w = Z
     sim = Simulator(veh, OpenLoop(lambda t: u))
     sim.reset(np.zeros(6), np.zeros(6))
     rec = sim.run(20.0)
@@ -201,6 +234,9 @@ def test_constant_heave_thrust_reaches_quadratic_terminal_speed():
 
 class Boom:
     n_states = 0
+
+    def begin_step(self, k, t):
+        pass
 
     def __call__(self, t, eta, nu, z):
         if t > 1.0:
@@ -228,7 +264,10 @@ def test_callback_error_surfaces_with_time_and_leaves_no_callback():
 
 def test_two_simultaneous_simulations_are_dispatched_per_model():
     solo = []
-    for joints, model, thrust in (("planar", PAPER_MODEL, planar_thrust), ("free", MODEL_6DOF, sixdof_thrust)):
+    for joints, model, thrust in (
+        ("planar", PAPER_MODEL, planar_thrust),
+        ("free", MODEL_6DOF, sixdof_thrust),
+    ):
         veh = load_vehicle(model, joints, thruster_limits=None)
         sim = Simulator(veh, OpenLoop(thrust))
         sim.reset(np.zeros(veh.n), np.zeros(veh.n))

@@ -123,7 +123,9 @@ def load_vehicle(
     """
     path = Path(path)
     if joints not in JOINT_SETS:
-        raise ModelError(f"unknown joint variant {joints!r}, expected one of: {', '.join(JOINT_SETS)}")
+        raise ModelError(
+            f"unknown joint variant {joints!r}, expected one of: {', '.join(JOINT_SETS)}"
+        )
     if not path.is_file():
         raise ModelError(f"model file not found: {path}")
     try:
@@ -210,8 +212,10 @@ def _describe(model: mujoco.MjModel, joints: type, path: Path) -> CompiledVehicl
     if model.opt.density != 0 or model.opt.viscosity != 0:
         raise ModelError(f"{path}: MuJoCo fluid forces must be off (density = viscosity = 0)")
     if np.any(model.dof_damping != 0) or np.any(model.dof_armature != 0):
-        raise ModelError(f"{path}: joint damping/armature must be zero (the exact added-mass "
-                         "method applies all hydrodynamics itself)")
+        raise ModelError(
+            f"{path}: joint damping/armature must be zero (the exact added-mass "
+            "method applies all hydrodynamics itself)"
+        )
     if model.nv != joints.nv:
         raise ModelError(f"{path}: expected only the vehicle's joints, found nv = {model.nv}")
 

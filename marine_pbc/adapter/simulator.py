@@ -43,6 +43,14 @@ class ControlHook(Protocol):
 
     n_states: int
 
+    def begin_step(self, k: int, t: float) -> None:
+        """Called before step k (and before the final evaluation, k = steps) at time t.
+
+        The next call is the first of that step, at the state of time t exactly;
+        sampled controllers and measurement noise use it to know a sample is due.
+        """
+        ...
+
     def __call__(
         self, t: float, eta: np.ndarray, nu: np.ndarray, z: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -68,6 +76,9 @@ class OpenLoop:
     def __init__(self, thrust: Callable[[float], np.ndarray]) -> None:
         self.thrust = thrust
         self._empty = np.zeros(0)
+
+    def begin_step(self, k: int, t: float) -> None:
+        return None
 
     def __call__(self, t, eta, nu, z):
         return np.asarray(self.thrust(t), dtype=float), self._empty
@@ -98,8 +109,10 @@ def control_callback(sim: Simulator) -> Iterator[None]:
     """
     current = mujoco.get_mjcb_control()
     if current is not None and current is not _dispatch:
-        raise SimulationError("another mjcb_control callback is installed in this process; "
-                              "marine_pbc will not replace it")
+        raise SimulationError(
+            "another mjcb_control callback is installed in this process; "
+            "marine_pbc will not replace it"
+        )
     if id(sim.data) in _ACTIVE:
         raise SimulationError("this simulator is already running")
     _ACTIVE[id(sim.data)] = sim
@@ -200,9 +213,7 @@ class Simulator:
         p = self.vehicle.params
         eta6 = self.joints.pose6(eta)
         f_b = (
-            -self._M_A @ E_dot_qdot(nu6)
-            - (p.C_A(nu6) + p.D(nu6)) @ nu6
-            + p.buoyancy_wrench(eta6)
+            -self._M_A @ E_dot_qdot(nu6) - (p.C_A(nu6) + p.D(nu6)) @ nu6 + p.buoyancy_wrench(eta6)
         )  # (6,) body-frame water force
         tau_d = np.zeros(self.n)
         if self.disturbance is not None:
@@ -258,11 +269,12 @@ class Simulator:
             eta, nu = self.state()
             raise SimulationDiverged(
                 f"simulation diverged at t = {d.time:.4f} s: "
-                f"eta = {np.array2string(eta, precision=4)}, nu = {np.array2string(nu, precision=4)}"
+                f"eta = {np.array2string(eta, precision=4)}, "
+                f"nu = {np.array2string(nu, precision=4)}"
             )
 
     def finish(self) -> RunRecord:
-        """Record the final state (one more callback call via ``mj_forward``) and return the record."""
+        """Record the final state (one more callback via ``mj_forward``); return the record."""
         self._guarded(self._steps_done, mujoco.mj_forward)
         assert self.record is not None
         return self.record
@@ -271,6 +283,7 @@ class Simulator:
         d = self.data
         self._row = row
         try:
+            self.hook.begin_step(row, d.time)
             fn(self.model, d)
         except SimulationError:
             raise
