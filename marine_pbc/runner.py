@@ -1,0 +1,190 @@
+"""Build a closed-loop simulation from a :class:`~marine_pbc.scenario.Scenario` and run it.
+
+The one place where scenario configuration is turned into objects: the
+compiled vehicle, the IDA-PBC controller, the reference, the allocator, the
+disturbances and the measurement noise.  The CLI writes the outputs.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from marine_pbc import __version__
+from marine_pbc.adapter import CompiledVehicle, Simulator, load_vehicle
+from marine_pbc.allocation import Allocator
+from marine_pbc.closed_loop import ClosedLoop
+from marine_pbc.controller import IdaPbcController
+from marine_pbc.disturbances import BodyStep, DisturbanceSum
+from marine_pbc.record import RunRecord
+from marine_pbc.recording import VehicleGeometry
+from marine_pbc.scenario import Scenario
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_scenario` returns.
+
+    Attributes
+    ----------
+    record : the filled run record.
+    wall_time_s : wall-clock time of set-up plus stepping [s].
+    geometry : vehicle drawing data for the recording.
+    timings : wall-clock split {"setup": s, "stepping": s}.
+    path : which simulator ran ("clean" or "fast") and why.
+    """
+
+    record: RunRecord
+    wall_time_s: float
+    geometry: VehicleGeometry
+    timings: dict[str, float] = field(default_factory=dict)
+    path: str = "clean"
+
+
+@dataclass
+class Setup:
+    """Everything built from a scenario, ready to run."""
+
+    vehicle: CompiledVehicle
+    controller: IdaPbcController
+    hook: ClosedLoop
+    disturbance: DisturbanceSum
+    simulator: Simulator
+    path: str
+
+
+def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
+    """The ``load_vehicle`` thruster-limit argument of a scenario."""
+    thr = scenario.thrusters
+    if thr.from_model:
+        return "model"
+    return None if thr.limits is None else tuple(thr.limits)
+
+
+def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
+    """d̄(t): the body-frame steps active at t, the disturbance's constant part (eq. 49)."""
+    steps = [term for term in disturbance.terms if isinstance(term, BodyStep)]
+    n = disturbance.n
+
+    def d_bar(t: float) -> np.ndarray:
+        total = np.zeros(n)
+        for term in steps:
+            total += term.wrench(t)
+        return total
+
+    return d_bar
+
+
+def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
+    """Compile the model and build the closed loop of ``scenario`` (no stepping).
+
+    ``fast`` selects the simulator: ``None`` uses the native fast path when it
+    supports the configuration, ``False`` forces the clean numpy path, ``True``
+    requires the fast path.
+    """
+    n = scenario.n
+    ctrl_cfg = scenario.controller
+    continuous = ctrl_cfg.mode == "continuous"
+    vehicle = load_vehicle(
+        scenario.model.path,
+        scenario.model.joints,
+        thruster_limits=thruster_limits(scenario),
+        thruster_time_constant=scenario.thrusters.time_constant,
+        n_integrators=n if continuous else 0,
+        integrator=scenario.simulation.integrator,
+        timestep=scenario.simulation.dt,
+    )
+    controller = IdaPbcController(
+        vehicle.plant, ctrl_cfg.gains(), singularity_margin=ctrl_cfg.singularity_margin
+    )
+    limits = None
+    model = vehicle.model
+    if np.any(model.actuator_ctrllimited[vehicle.thruster_ids]):
+        limits = np.array(model.actuator_ctrlrange[vehicle.thruster_ids])
+    allocator = Allocator(vehicle.B, limits=limits, mode=scenario.allocation.mode)
+    disturbance = DisturbanceSum.of([d.build() for d in scenario.disturbances], n=n)
+    rng = np.random.default_rng(scenario.seed)
+    noise = None
+    if scenario.noise is not None and not scenario.noise.is_zero:
+        noise = scenario.noise.build(rng, n)
+    hook = ClosedLoop(
+        controller,
+        scenario.reference.build(),
+        allocator,
+        mode=ctrl_cfg.mode,
+        dt=scenario.simulation.dt,
+        steps_per_sample=ctrl_cfg.sample_steps,
+        noise=noise,
+        d_bar=constant_part(disturbance),
+        zeta0=None if continuous else scenario.initial.zeta,
+    )
+    simulator, path = _simulator(vehicle, hook, disturbance, fast)
+    init = scenario.initial
+    simulator.reset(init.eta, init.nu, init.zeta if continuous else None)
+    return Setup(vehicle, controller, hook, disturbance, simulator, path)
+
+
+def _simulator(vehicle, hook, disturbance, fast):
+    try:
+        from marine_pbc.adapter.fast import make_simulator
+    except ImportError:
+        return Simulator(vehicle, hook, disturbance), "clean"
+    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
+    return sim, reason
+
+
+def run_meta(scenario: Scenario) -> dict:
+    """Deterministic metadata stored with the record (no wall-clock values)."""
+    sim = scenario.simulation
+    return {
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "seed": scenario.seed,
+        "duration": sim.duration,
+        "dt": sim.dt,
+        "integrator": sim.integrator,
+        "model": scenario.model.file,
+        "joints": scenario.model.joints,
+        "controller_mode": scenario.controller.mode,
+        "marine_pbc_version": __version__,
+    }
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    progress: Callable[[float], None] | None = None,
+    fast: bool | None = None,
+) -> RunResult:
+    """Run ``scenario`` headless and return its record and timings.
+
+    Raises
+    ------
+    ModelError
+        The model cannot be loaded.
+    SimulationError
+        The run failed (callback error, divergence), with the simulation time.
+    """
+    t0 = time.perf_counter()
+    setup = build(scenario, fast=fast)
+    t1 = time.perf_counter()
+    record = setup.simulator.run(
+        scenario.simulation.duration, progress=progress, meta=run_meta(scenario)
+    )
+    t2 = time.perf_counter()
+    veh = setup.vehicle
+    geometry = VehicleGeometry(
+        thruster_positions=veh.thruster_positions,
+        thruster_directions=veh.thruster_directions,
+        half_extents=veh.half_extents,
+    )
+    return RunResult(
+        record=record.trimmed(),
+        wall_time_s=t2 - t0,
+        geometry=geometry,
+        timings={"setup": t1 - t0, "stepping": t2 - t1},
+        path=setup.path,
+    )

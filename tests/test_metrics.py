@@ -1,0 +1,159 @@
+"""Metrics on synthetic run records with known answers."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from marine_pbc.metrics import disturbance_windows, format_summary, summarize
+from marine_pbc.record import RunRecord
+
+TOL = 1e-12
+"""Answers here are exact up to floating-point rounding of a few operations."""
+
+
+def make_record(t: np.ndarray, error: np.ndarray, *, m: int = 4,
+                tau_c: np.ndarray | None = None,
+                saturated: np.ndarray | None = None, fill: bool = True) -> RunRecord:
+    N, n = error.shape
+    rec = RunRecord.allocate(N, n, m)
+    rec.t[:] = t
+    rec.error[:] = error
+    if tau_c is not None:
+        rec.tau_c[:] = tau_c
+    if saturated is not None:
+        rec.saturated[:] = saturated
+    if fill:
+        rec.length = N
+    return rec
+
+
+def planar_constant_error():
+    """e = (3, 4, 0.1) for t = 0..10 (11 samples): |e_pos| = 5 everywhere."""
+    t = np.arange(11.0)
+    err = np.tile([3.0, 4.0, 0.1], (11, 1))
+    return t, err
+
+
+def test_constant_error():
+    t, err = planar_constant_error()
+    s = summarize(make_record(t, err), [("all", 0, 10)])
+    for w in (s.overall, s.window("all")):
+        assert w.samples == 11
+        assert w.rms_position == pytest.approx(5.0, abs=TOL)
+        assert w.max_position == pytest.approx(5.0, abs=TOL)
+        assert w.rms_heading == pytest.approx(0.1, abs=TOL)
+        assert w.max_heading == pytest.approx(0.1, abs=TOL)
+    assert s.final_position_error == pytest.approx(5.0, abs=TOL)
+    assert s.final_heading_error == pytest.approx(0.1, abs=TOL)
+    assert s.duration == 10.0
+
+
+def test_windows_and_rms():
+    # position error norm = t (along x), heading error = -1 for t < 5, +2 after
+    t = np.arange(11.0)
+    err = np.zeros((11, 3))
+    err[:, 0] = t
+    err[:, 2] = np.where(t < 5, -1.0, 2.0)
+    s = summarize(make_record(t, err), [("early", 0, 4), ("late", 5, 10), ("none", 20, 30)])
+    early, late, none = s.windows
+    assert early.samples == 5 and late.samples == 6
+    assert early.rms_position == pytest.approx(math.sqrt(np.mean(np.arange(5.0) ** 2)), abs=TOL)
+    assert early.max_position == 4.0
+    assert late.max_position == 10.0
+    assert early.rms_heading == pytest.approx(1.0, abs=TOL)  # |e_psi| counts
+    assert late.rms_heading == pytest.approx(2.0, abs=TOL)
+    assert none.samples == 0 and math.isnan(none.rms_position)
+    assert s.overall.rms_heading == pytest.approx(math.sqrt((5 * 1 + 6 * 4) / 11), abs=TOL)
+
+
+def test_window_includes_both_ends():
+    t = np.arange(0, 10, 1.0)
+    s = summarize(make_record(t, np.zeros((10, 3))), [("w", 2, 5)])
+    assert s.windows[0].samples == 4
+
+
+def test_heading_error_is_continuous_not_wrapped():
+    t = np.arange(3.0)
+    err = np.zeros((3, 3))
+    err[:, 2] = [0.0, 2 * math.pi, -3 * math.pi]
+    s = summarize(make_record(t, err), [])
+    assert s.overall.max_heading == pytest.approx(3 * math.pi, abs=TOL)
+
+
+def test_6dof_uses_xyz_and_psi():
+    t = np.arange(4.0)
+    err = np.zeros((4, 6))
+    err[:, :3] = [1.0, 2.0, 2.0]  # norm 3
+    err[:, 3:5] = 5.0  # roll/pitch errors are not the heading
+    err[:, 5] = -0.5
+    s = summarize(make_record(t, err, m=8), [])
+    assert s.overall.rms_position == pytest.approx(3.0, abs=TOL)
+    assert s.overall.max_heading == pytest.approx(0.5, abs=TOL)
+    assert len(s.max_abs_tau_c) == 6 and len(s.saturated_time) == 8
+
+
+def test_max_tau_and_saturated_time():
+    t = np.arange(0.0, 1.0 + 1e-12, 0.1)  # 11 samples, dt = 0.1
+    N = len(t)
+    tau = np.zeros((N, 3))
+    tau[3] = [-50.0, 20.0, 1.0]
+    tau[7] = [10.0, -80.0, -3.0]
+    sat = np.zeros((N, 4), dtype=bool)
+    sat[2:5, 0] = True  # 3 steps of 0.1 s
+    sat[-1, 1] = True  # the last sample stands for no step
+    sat[:, 3] = True  # 10 steps
+    s = summarize(make_record(t, np.zeros((N, 3)), tau_c=tau, saturated=sat), [])
+    assert s.max_abs_tau_c == (50.0, 80.0, 3.0)
+    np.testing.assert_allclose(s.saturated_time, [0.3, 0.0, 0.0, 1.0], atol=TOL)
+
+
+def test_partially_filled_record_uses_filled_rows_only():
+    t, err = planar_constant_error()
+    rec = make_record(t, err, fill=False)
+    rec.error[6:] = 100.0  # rows beyond length must be ignored
+    rec.length = 6
+    s = summarize(rec, [])
+    assert s.overall.samples == 6
+    assert s.overall.max_position == pytest.approx(5.0, abs=TOL)
+    rec.length = 0  # 0 means "all rows" (a hand-built or read-back record)
+    assert summarize(rec, []).overall.samples == 11
+
+
+def _scenario(duration, windows):
+    ds = [SimpleNamespace(start=a, end=b) for a, b in windows]
+    return SimpleNamespace(simulation=SimpleNamespace(duration=duration), disturbances=ds)
+
+
+def test_disturbance_windows_paper_circle():
+    w = disturbance_windows(_scenario(150.0, [(20, math.inf), (70, 120)]))
+    assert w == [("0–20 s", 0.0, 20.0), ("20–70 s", 20.0, 70.0), ("70–120 s", 70.0, 120.0),
+                 ("120–150 s", 120.0, 150.0), ("all", 0.0, 150.0)]
+
+
+def test_disturbance_windows_edge_cases():
+    assert disturbance_windows(_scenario(10.0, [])) == [("all", 0.0, 10.0)]
+    # boundaries at 0 or beyond the duration add no window; duplicates collapse
+    assert disturbance_windows(_scenario(10.0, [(0, 50), (0, math.inf)])) == [("all", 0.0, 10.0)]
+    w = disturbance_windows(_scenario(10.0, [(2.5, 4), (4, 12)]))
+    assert [x[0] for x in w] == ["0–2.5 s", "2.5–4 s", "4–10 s", "all"]
+
+
+def test_format_summary():
+    t, err = planar_constant_error()
+    sat = np.zeros((11, 4), dtype=bool)
+    sat[:5, 2] = True
+    s = summarize(make_record(t, err, saturated=sat), [("0–5 s", 0, 5), ("all", 0, 10)])
+    text = format_summary(s, wall_time_s=2.0, sim_duration=10.0)
+    lines = text.splitlines()
+    assert lines[0].split()[:3] == ["window", "RMS", "pos"]
+    assert any(line.startswith("0–5 s") and "5.0000" in line for line in lines)
+    assert "5.730" in text  # 0.1 rad in degrees
+    assert "T3 5.00 s" in text
+    assert "5.0x real time" in text
+    assert "wall time 2.00 s" in text
+    text0 = format_summary(summarize(make_record(t, err), []), 0.0, 10.0)
+    assert "saturated: never" in text0 and "n/a" in text0
