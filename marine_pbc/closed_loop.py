@@ -87,7 +87,17 @@ class ClosedLoop:
         self.noise = noise
         self.d_bar = d_bar
         self._zero = np.zeros(self.n)
+        self._last: tuple | None = None
+        self.reset(zeta0)
+
+    # -- hook protocol -------------------------------------------------------------------
+    def reset(self, zeta0: np.ndarray | None = None) -> None:
+        """Start again: ζ (sampled mode) from ``zeta0`` (zeros if None), nothing held.
+
+        In continuous mode ζ lives in the simulator, which sets it on reset.
+        """
         self._zeta = np.zeros(self.n) if zeta0 is None else np.array(zeta0, dtype=float)
+        self._held_zeta = self._zeta.copy()
         self._noise_eta = np.zeros(self.n)
         self._noise_nu = np.zeros(self.n)
         self._sample_due = False
@@ -95,9 +105,8 @@ class ClosedLoop:
         self._u = None
         self._tau = np.zeros(self.n)
         self._zeta_dot = np.zeros(self.n)
-        self._last: tuple | None = None
+        self._last = None
 
-    # -- hook protocol -------------------------------------------------------------------
     def begin_step(self, k: int, t: float) -> None:
         self._first = True
         if self.mode == "sampled":

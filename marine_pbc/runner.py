@@ -119,11 +119,10 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
         steps_per_sample=ctrl_cfg.sample_steps,
         noise=noise,
         d_bar=constant_part(disturbance),
-        zeta0=None if continuous else scenario.initial.zeta,
     )
     simulator, path = _simulator(vehicle, hook, disturbance, fast)
     init = scenario.initial
-    simulator.reset(init.eta, init.nu, init.zeta if continuous else None)
+    simulator.reset(init.eta, init.nu, init.zeta)
     return Setup(vehicle, controller, hook, disturbance, simulator, path)
 
 

@@ -235,6 +235,9 @@ def test_constant_heave_thrust_reaches_quadratic_terminal_speed():
 class Boom:
     n_states = 0
 
+    def reset(self, z0):
+        pass
+
     def begin_step(self, k, t):
         pass
 

@@ -43,6 +43,10 @@ class ControlHook(Protocol):
 
     n_states: int
 
+    def reset(self, z0: np.ndarray | None) -> None:
+        """Forget everything held from a previous run; ``z0`` the initial states (or None)."""
+        ...
+
     def begin_step(self, k: int, t: float) -> None:
         """Called before step k (and before the final evaluation, k = steps) at time t.
 
@@ -76,6 +80,9 @@ class OpenLoop:
     def __init__(self, thrust: Callable[[float], np.ndarray]) -> None:
         self.thrust = thrust
         self._empty = np.zeros(0)
+
+    def reset(self, z0: np.ndarray | None) -> None:
+        return None
 
     def begin_step(self, k: int, t: float) -> None:
         return None
@@ -172,12 +179,17 @@ class Simulator:
 
     # -- state -----------------------------------------------------------------------------
     def reset(self, eta: np.ndarray, nu: np.ndarray, z: np.ndarray | None = None) -> None:
-        """Set the pose η, body velocity ν (n-vectors) and integrator states z; time 0."""
+        """Set the pose η, body velocity ν (n-vectors) and controller states z; time 0.
+
+        ``z`` is the controller's ζ: integrated by MuJoCo when the hook has
+        integrator states (continuous mode), else handed to ``hook.reset``.
+        """
         mujoco.mj_resetData(self.model, self.data)
+        self.hook.reset(z)
         qpos, qvel = self.joints.qpos_qvel(np.asarray(eta, float), np.asarray(nu, float))
         self.data.qpos[:] = qpos
         self.data.qvel[:] = qvel
-        if z is not None:
+        if z is not None and self.hook.n_states:
             self.data.act[self._int_act] = z
         self._eta_prev = np.array(eta, dtype=float)
 
