@@ -5,11 +5,16 @@ the message carries the time and state); 2 bad input (any other
 :class:`MarinePbcError`: scenario, model, gains, an output that cannot be
 written; bad options); 130 interrupted. Errors are one line on stderr,
 ``marine-pbc: error: ...``, never a traceback.
+
+``run`` stores the scenario file's text as written in the recording; the
+recording's meta holds the seed and duration actually used and, under
+``overrides``, those set by ``--seed`` / ``--duration`` (``{}`` when none).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import re
@@ -175,12 +180,22 @@ def cmd_run(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.close()
 
+    # The stored scenario text is the file as written; the meta records the values
+    # actually used (seed, duration) and which of them came from the command line.
+    overrides = {}
+    if args.seed is not None:
+        overrides["seed"] = scenario.seed
+    if args.duration is not None:
+        overrides["duration"] = scenario.simulation.duration
+    record = dataclasses.replace(result.record, meta={**result.record.meta,
+                                                      "overrides": overrides})
+
     written = []
     if rrd is not None:
         from .recording import write_recording
 
         try:
-            write_recording(result.record, rrd, scenario_text=scenario.text,
+            write_recording(record, rrd, scenario_text=scenario.text,
                             vehicle=result.geometry)
         except OSError as e:
             raise _WriteError(f"cannot write {rrd}: {e}") from None
@@ -189,7 +204,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .export import write_csv
 
         try:
-            write_csv(result.record, csv)
+            write_csv(record, csv)
         except OSError as e:
             raise _WriteError(f"cannot write {csv}: {e}") from None
         written.append(csv)
@@ -197,7 +212,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         from .metrics import disturbance_windows, format_summary, summarize
 
-        summary = summarize(result.record, disturbance_windows(scenario))
+        summary = summarize(record, disturbance_windows(scenario))
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
               f"{scenario.reference.kind} reference, seed {scenario.seed}")
         print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))

@@ -7,17 +7,25 @@ All statistics are taken over the recorded samples (one per step):
 - heading error: ``|e_psi|`` with the heading continuous (unwrapped), so a
   full extra turn counts as 2π of error, as in the quadratic Vd of the paper;
 - RMS = sqrt(mean of squares) over the samples with ``start <= t <= end``
-  (both ends included);
+  (both ends included, up to :data:`WINDOW_TIME_RTOL` of rounding in t);
 - time saturated: Σ saturated[k]·(t[k+1] − t[k]) over k < N − 1 (each sample
   stands for the step that follows it).
 
 A record whose ``length`` is 0 is taken as full (all rows), like the CSV export.
+
+The last section holds the golden values of the regression tests
+(:func:`golden_metrics`, their tolerances and :func:`golden_run`, shared by
+``tests/test_regression.py`` and ``scripts/regen_goldens.py``).
 """
 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +39,15 @@ FORCE_UNITS = {3: ("N", "N", "N·m"), 6: ("N", "N", "N", "N·m", "N·m", "N·m")
 BOUNDARY_DECIMALS = 9
 """Window boundaries are rounded to this many decimals before removing
 duplicates, so 20 and 20.000000000001 are one boundary."""
+
+WINDOW_TIME_RTOL = 1e-9
+"""A sample belongs to a window when ``start − ε <= t <= end + ε`` with
+ε = this × max(1 s, |boundary|). The recorded times are the simulator's
+accumulated clock (``t += dt``), which drifts from k·dt by ~1e-11 s over
+15 000 steps (150.00000000000855 instead of 150): without the slack the
+last sample would fall outside the window that ends at the duration, and a
+sample meant to sit on a boundary could fall on either side of it. ε stays
+far below any time step (1.5e-7 s at t = 150 s)."""
 
 
 @dataclass(frozen=True)
@@ -95,9 +112,13 @@ def heading_error_abs(record: RunRecord) -> np.ndarray:
     return np.abs(np.asarray(rec.error)[:, rec.n - 1])
 
 
+def _time_slack(b: float) -> float:
+    return WINDOW_TIME_RTOL * max(1.0, abs(b))
+
+
 def _stats(label: str, start: float, end: float, t: np.ndarray, pos: np.ndarray,
            head: np.ndarray) -> WindowStats:
-    sel = (t >= start) & (t <= end)
+    sel = (t >= start - _time_slack(start)) & (t <= end + _time_slack(end))
     k = int(sel.sum())
     if k == 0:
         nan = math.nan
@@ -187,3 +208,156 @@ def format_summary(summary: Summary, wall_time_s: float, sim_duration: float) ->
         rtf = "real-time factor n/a"
     lines.append(f"wall time {wall_time_s:.2f} s for {sim_duration:g} s simulated ({rtf})")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+# Golden values (tests/test_regression.py and scripts/regen_goldens.py)
+# ---------------------------------------------------------------------------
+
+GOLDEN_RTOL = 1e-6
+"""Relative tolerance of a golden metric.
+
+The runs are deterministic: fixed step, no wall-clock input, seeded noise
+(numpy's PCG64, the same stream on every platform). On one machine two runs
+are bit-identical (tests/test_roundtrip.py checks it). Across machines the
+only differences come from floating-point libraries (libm's sin/cos/exp,
+BLAS kernels, compiler FMA contraction in MuJoCo): ~1 ulp (1e-16 relative) per
+operation. The closed loop is exponentially stable, so such perturbations are
+damped instead of growing; after 15 000 steps they stay many orders below
+1e-6 (typically 1e-12). A genuine change (a gain, a sign, an integrator
+step, a reference parameter, noise drawn in another order) moves these
+metrics by far more than 1e-6. So 1e-6 leaves about six orders of margin for
+the platform and still fails on any change of the model or the code's
+numerics."""
+
+GOLDEN_ATOL = 1e-9
+"""Absolute floor of a golden metric [m, rad, N, N m, s], for values that are
+zero or close to it (errors before the first disturbance of a run that starts
+on a constant reference are exactly 0; well-rejected final errors are 1e-5):
+rounding noise on a near-zero value is not relative to that value."""
+
+GOLDEN_SATURATION_STEPS = 2
+"""Slack on a saturated time, in time steps (tolerance = this × dt). A
+saturation flag is a threshold test, so rounding can flip it at the few steps
+where a command sits exactly at its limit; each flip changes the time by dt."""
+
+
+def _window_tag(label: str, start: float, end: float) -> str:
+    return "all" if label == "all" else f"{start:g}-{end:g}s"
+
+
+def golden_metrics(record: RunRecord, scenario) -> dict[str, float]:
+    """The regression metrics of a run: a flat ``{name: value}`` (SI units, radians).
+
+    Names: ``samples``, ``duration``; per disturbance window
+    (:func:`disturbance_windows`, tagged ``"0-20s"`` ... and ``"all"``)
+    ``<tag>/samples``, ``<tag>/rms_position``, ``<tag>/max_position``,
+    ``<tag>/rms_heading``, ``<tag>/max_heading``; ``final/position_error``,
+    ``final/heading_error``; ``max_abs_tau_c/<X|Y|N|...>``;
+    ``saturated_time/T<j>``.
+    """
+    s = summarize(record, disturbance_windows(scenario))
+    out: dict[str, float] = {"samples": s.overall.samples, "duration": s.duration}
+    for w in s.windows:
+        tag = _window_tag(w.label, w.start, w.end)
+        out[f"{tag}/samples"] = w.samples
+        out[f"{tag}/rms_position"] = w.rms_position
+        out[f"{tag}/max_position"] = w.max_position
+        out[f"{tag}/rms_heading"] = w.rms_heading
+        out[f"{tag}/max_heading"] = w.max_heading
+    out["final/position_error"] = s.final_position_error
+    out["final/heading_error"] = s.final_heading_error
+    for name, v in zip(FORCE_NAMES[s.n], s.max_abs_tau_c, strict=True):
+        out[f"max_abs_tau_c/{name}"] = v
+    for j, v in enumerate(s.saturated_time):
+        out[f"saturated_time/T{j + 1}"] = v
+    return out
+
+
+def golden_tolerance(name: str, dt: float) -> tuple[float, float]:
+    """``(rtol, atol)`` of the golden metric ``name`` (``dt``: the run's time step [s]).
+
+    Sample counts are exact; saturated times get :data:`GOLDEN_SATURATION_STEPS`
+    steps of slack; everything else :data:`GOLDEN_RTOL` / :data:`GOLDEN_ATOL`.
+    """
+    if name == "samples" or name.endswith("/samples"):
+        return 0.0, 0.0
+    if name.startswith("saturated_time/"):
+        return GOLDEN_RTOL, max(GOLDEN_ATOL, GOLDEN_SATURATION_STEPS * dt)
+    return GOLDEN_RTOL, GOLDEN_ATOL
+
+
+def golden_close(name: str, golden: float, actual: float, dt: float) -> bool:
+    """Whether ``actual`` matches ``golden`` within :func:`golden_tolerance` (NaN == NaN)."""
+    if math.isnan(golden) or math.isnan(actual):
+        return math.isnan(golden) and math.isnan(actual)
+    rtol, atol = golden_tolerance(name, dt)
+    return abs(actual - golden) <= atol + rtol * abs(golden)
+
+
+def golden_mismatches(golden: dict[str, float], actual: dict[str, float],
+                      dt: float) -> list[str]:
+    """One line per metric that is missing, unexpected or out of tolerance."""
+    problems = [f"{k}: missing from the run's metrics" for k in golden if k not in actual]
+    problems += [f"{k}: not in the goldens (= {actual[k]!r})" for k in actual if k not in golden]
+    for k, g in golden.items():
+        if k in actual and not golden_close(k, float(g), float(actual[k]), dt):
+            a = float(actual[k])
+            rel = abs(a - g) / abs(g) if g else math.inf
+            rtol, atol = golden_tolerance(k, dt)
+            problems.append(f"{k}: golden {g!r}, got {a!r} (relative difference {rel:.3g}; "
+                            f"rtol {rtol:g}, atol {atol:g})")
+    return problems
+
+
+def golden_run_argv(scenario_path, rrd_path) -> list[str]:
+    """The command the goldens come from: ``marine-pbc run SCENARIO --out RRD --quiet``
+    with this interpreter (headless, default seed and duration)."""
+    return [sys.executable, "-m", "marine_pbc", "run", str(scenario_path), "--out",
+            str(rrd_path), "--quiet"]
+
+
+GOLDEN_RUN_TIMEOUT_S = 900
+"""Upper bound on one golden run (the slowest takes ~15 s on the numpy path)."""
+
+
+@dataclass(frozen=True)
+class GoldenRun:
+    """One scenario run by :func:`golden_run`."""
+
+    scenario_path: Path
+    scenario: object
+    """The loaded :class:`~marine_pbc.scenario.Scenario`."""
+    record: RunRecord
+    """Read back from the recording."""
+    metrics: dict[str, float]
+    wall_time_s: float
+    """Of the subprocess (start-up, simulation and writing)."""
+
+
+class GoldenRunError(RuntimeError):
+    """The CLI run of a scenario failed (message: command, exit code, stderr)."""
+
+
+def golden_run(scenario_path, workdir, *, env: dict[str, str] | None = None) -> GoldenRun:
+    """Run ``scenario_path`` with :func:`golden_run_argv` in a subprocess (cwd
+    ``workdir``), read the ``.rrd`` back and compute :func:`golden_metrics`."""
+    from .recording import record_from_recording
+    from .scenario import load_scenario
+
+    scenario_path = Path(scenario_path)
+    rrd = Path(workdir) / f"{scenario_path.stem}.rrd"
+    argv = golden_run_argv(scenario_path, rrd)
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, cwd=workdir, env=env, capture_output=True, text=True,
+                          timeout=GOLDEN_RUN_TIMEOUT_S)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise GoldenRunError(f"`{' '.join(argv)}` exited with {proc.returncode}: "
+                             f"{proc.stderr.strip() or '(no stderr)'}")
+    if proc.stdout.strip() or proc.stderr.strip():
+        raise GoldenRunError(f"`{' '.join(argv)}` printed output despite --quiet: "
+                             f"{(proc.stdout + proc.stderr).strip()}")
+    scenario = load_scenario(scenario_path)
+    record = record_from_recording(rrd)
+    return GoldenRun(scenario_path, scenario, record, golden_metrics(record, scenario), wall)

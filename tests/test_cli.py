@@ -246,6 +246,17 @@ def test_run_writes_outputs_and_summary(tmp_path, fake_runner, capsys, monkeypat
 
     rec = read_recording(tmp_path / "paper_circle.rrd")
     assert rec.scenario_text == scen.read_text()
+    # The text is the file as written; the meta names the values the overrides set.
+    assert rec.meta["seed"] == 9
+    assert rec.meta["overrides"] == {"seed": 9, "duration": 1.0}
+
+
+def test_run_without_overrides_records_empty_overrides(tmp_path, fake_runner, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", str(SCENARIOS_DIR / "paper_circle.yaml"), "-q"]) == 0
+    from marine_pbc.recording import read_recording
+
+    assert read_recording(tmp_path / "paper_circle.rrd").meta["overrides"] == {}
 
 
 def test_run_no_rrd_quiet(tmp_path, fake_runner, capsys, monkeypatch):

@@ -157,3 +157,40 @@ def test_format_summary():
     assert "wall time 2.00 s" in text
     text0 = format_summary(summarize(make_record(t, err), []), 0.0, 10.0)
     assert "saturated: never" in text0 and "n/a" in text0
+
+
+def test_windows_tolerate_accumulated_clock():
+    """t from ``t += dt`` (as MuJoCo's clock) ends at 150.00000000000855, not 150:
+    the last sample is still in the window ending at the duration, and the
+    samples meant to sit on a boundary are in both windows."""
+    dt, steps = 0.01, 15000
+    t = np.zeros(steps + 1)
+    for k in range(steps):
+        t[k + 1] = t[k] + dt
+    assert t[-1] != 150.0 and t[2000] != 20.0  # the drift this test is about
+    err = np.zeros((steps + 1, 3))
+    s = summarize(make_record(t, err), disturbance_windows(_scenario(150.0, [(20, math.inf)])))
+    assert s.window("all").samples == steps + 1
+    assert s.window("0–20 s").samples == 2001 and s.window("20–150 s").samples == 13001
+
+
+def test_golden_metrics_names_and_values():
+    from marine_pbc.metrics import golden_metrics
+
+    t, err = planar_constant_error()
+    sat = np.zeros((11, 4), dtype=bool)
+    sat[2:5, 1] = True
+    g = golden_metrics(make_record(t, err, saturated=sat),
+                       _scenario(10.0, [(4, math.inf)]))
+    assert list(g) == [
+        "samples", "duration",
+        *(f"{w}/{k}" for w in ("0-4s", "4-10s", "all")
+          for k in ("samples", "rms_position", "max_position", "rms_heading", "max_heading")),
+        "final/position_error", "final/heading_error",
+        "max_abs_tau_c/X", "max_abs_tau_c/Y", "max_abs_tau_c/N",
+        *(f"saturated_time/T{j}" for j in range(1, 5)),
+    ]
+    assert g["samples"] == 11 and g["0-4s/samples"] == 5 and g["4-10s/samples"] == 7
+    assert g["all/rms_position"] == pytest.approx(5.0, abs=TOL)
+    assert g["final/heading_error"] == pytest.approx(0.1, abs=TOL)
+    assert g["saturated_time/T2"] == pytest.approx(3.0, abs=TOL)
