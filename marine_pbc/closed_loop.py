@@ -90,6 +90,11 @@ class ClosedLoop:
         self._last: tuple | None = None
         self.reset(zeta0)
 
+    @property
+    def steps_per_sample(self) -> int:
+        """Sampled mode: the control period in time steps (1 in continuous mode)."""
+        return self._every
+
     # -- hook protocol -------------------------------------------------------------------
     def reset(self, zeta0: np.ndarray | None = None) -> None:
         """Start again: ζ (sampled mode) from ``zeta0`` (zeros if None), nothing held.

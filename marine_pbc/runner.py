@@ -7,6 +7,7 @@ disturbances and the measurement noise.  The CLI writes the outputs.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -66,16 +67,8 @@ def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
 
 def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
     """d̄(t): the body-frame steps active at t, the disturbance's constant part (eq. 49)."""
-    steps = [term for term in disturbance.terms if isinstance(term, BodyStep)]
-    n = disturbance.n
-
-    def d_bar(t: float) -> np.ndarray:
-        total = np.zeros(n)
-        for term in steps:
-            total += term.wrench(t)
-        return total
-
-    return d_bar
+    steps = DisturbanceSum([t for t in disturbance.terms if isinstance(t, BodyStep)], disturbance.n)
+    return functools.partial(steps.wrench, eta=None)
 
 
 def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
@@ -132,7 +125,7 @@ def _simulator(vehicle, hook, disturbance, fast):
     except ImportError:
         return Simulator(vehicle, hook, disturbance), "clean"
     sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
-    return sim, reason
+    return sim, "fast" if reason is None else f"clean ({reason})"
 
 
 def run_meta(scenario: Scenario) -> dict:

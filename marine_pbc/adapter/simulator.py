@@ -32,6 +32,13 @@ from marine_pbc.record import RunRecord
 DIVERGENCE_SPEED = 1e3
 """|q̇| above this [m/s or rad/s] counts as divergence (the vehicle moves at ~1 m/s)."""
 
+_BAD_STATE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+"""MuJoCo warnings raised when it resets a non-finite or huge state."""
+
 
 class ControlHook(Protocol):
     """What the simulator calls at every callback call.
@@ -174,6 +181,8 @@ class Simulator:
         self._hi = np.where(limited, self.model.actuator_ctrlrange[self._thr, 1], np.inf)
         self._eta_prev: np.ndarray | None = None
         self._row: int | None = None
+        self._steps_done = 0
+        self._t0 = 0.0
         self.record: RunRecord | None = None
         self.last_tau_d = np.zeros(self.n)
 
@@ -262,6 +271,8 @@ class Simulator:
         """
         self.record = RunRecord.allocate(rows, self.n, self.vehicle.m, meta)
         self._steps_done = 0
+        self._t0 = float(self.data.time)
+        self._warnings = {w: self.data.warning[w].number for w in _BAD_STATE_WARNINGS}
         with control_callback(self):
             yield self.record
 
@@ -273,10 +284,19 @@ class Simulator:
             raise SimulationError("Simulator.step() must be called inside Simulator.session()")
         if k + 1 >= len(rec.t):
             raise SimulationError(f"record full: the session was opened for {len(rec.t)} rows")
+        # Step k of the session starts at exactly t0 + k·dt: MuJoCo's accumulated
+        # clock drifts by rounding (t[7000] would be 69.9999999999989), which
+        # would shift disturbance windows and references by a step.
+        self.data.time = self._t0 + k * self.dt
         self._guarded(k, mujoco.mj_step)
         self._eta_prev = rec.eta[k]
         self._steps_done = k + 1
         d = self.data
+        if any(d.warning[w].number > self._warnings[w] for w in _BAD_STATE_WARNINGS):
+            raise SimulationDiverged(
+                f"simulation diverged at t = {d.time:.4f} s: MuJoCo reset the state "
+                "(non-finite or huge position, velocity or acceleration)"
+            )
         if not np.all(np.abs(d.qvel) < DIVERGENCE_SPEED):
             eta, nu = self.state()
             raise SimulationDiverged(
@@ -287,6 +307,7 @@ class Simulator:
 
     def finish(self) -> RunRecord:
         """Record the final state (one more callback via ``mj_forward``); return the record."""
+        self.data.time = self._t0 + self._steps_done * self.dt
         self._guarded(self._steps_done, mujoco.mj_forward)
         assert self.record is not None
         return self.record

@@ -1,0 +1,270 @@
+#!/usr/bin/env python
+"""Benchmark of the closed loop (issue 5): a benchmark, not a test.
+
+For each configuration (the planar paper vehicle, ``scenarios/paper_circle.yaml``;
+the 6-DOF vehicle, ``scenarios/helix_6dof.yaml``; both continuous control, RK4,
+dt = 0.01 s, ideal thrusters, recording to memory on) it measures in one process,
+interleaved repetition by repetition:
+
+- ``bare``: a Python loop of ``mujoco.mj_step`` on the same compiled model, no callback;
+- ``fast``: ``FastSimulator.run`` (the native closed loop, record filled);
+- ``clean``: ``Simulator.run`` (the numpy closed loop; a shorter run);
+
+and prints µs per step (median, min, max), the ratios to ``bare`` and the real-time
+factor.  Then the end-to-end figure: ``marine-pbc run scenarios/paper_circle.yaml
+--out <tmp>.rrd`` as a subprocess (cold and warm fast-path cache), the same at
+dt = 0.001 s (a temporary copy of the scenario), and the split interpreter start-up /
+imports / set-up / stepping / logging measured by a driver subprocess that does
+what the CLI does.  Last, the memory of a 1-hour simulated run (peak traced allocation
+against the size of its preallocated record).
+
+    /work/venv/bin/python scripts/bench.py [--reps 7] [--json] [--skip-end-to-end] [--skip-memory]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml"}
+TARGETS = {"planar": 3.0, "6dof": 5.0}
+"""Issue 5: closed loop / bare step, per configuration."""
+E2E_TARGET_S = 2.0
+E2E_FINE_FACTOR = 4.0
+
+
+def _stats(samples: list[float]) -> dict:
+    return {"median": statistics.median(samples), "min": min(samples), "max": max(samples),
+            "n": len(samples)}
+
+
+def bench_config(name: str, reps: int, fast_steps: int, clean_steps: int) -> dict:
+    import mujoco
+
+    from marine_pbc.adapter.fast import FastSimulator
+    from marine_pbc.runner import build
+    from marine_pbc.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIOS / CONFIGS[name])
+    t0 = time.perf_counter()
+    fast = build(scenario, fast=True)
+    setup_s = time.perf_counter() - t0
+    clean = build(scenario, fast=False)
+    assert isinstance(fast.simulator, FastSimulator)
+    assert not isinstance(clean.simulator, FastSimulator)
+    init = scenario.initial
+    dt = scenario.simulation.dt
+    model = fast.vehicle.model
+    data = mujoco.MjData(model)
+
+    def bare() -> float:
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = fast.simulator.data.qpos
+        step = mujoco.mj_step
+        t = time.perf_counter()
+        for _ in range(fast_steps):
+            step(model, data)
+        return (time.perf_counter() - t) / fast_steps
+
+    def closed(setup, steps: int) -> float:
+        sim = setup.simulator
+        sim.reset(init.eta, init.nu, init.zeta)
+        t = time.perf_counter()
+        sim.run(steps * dt)
+        return (time.perf_counter() - t) / steps
+
+    assert mujoco.get_mjcb_control() is None
+    bare_s, fast_s, clean_s = [], [], []
+    closed(fast, 100)  # warm-up: first tables, caches
+    for rep in range(reps):
+        bare_s.append(bare())
+        fast_s.append(closed(fast, fast_steps))
+        if rep < max(1, reps // 3):
+            clean_s.append(closed(clean, clean_steps))
+    ratio_fast = [f / b for f, b in zip(fast_s, bare_s, strict=True)]
+    ratio_clean = [c / statistics.median(bare_s) for c in clean_s]
+    us = 1e6
+    return {
+        "config": name, "scenario": CONFIGS[name], "dt": dt, "steps_fast": fast_steps,
+        "steps_clean": clean_steps, "fast_setup_s": setup_s,
+        "bare_us": _stats([x * us for x in bare_s]),
+        "fast_us": _stats([x * us for x in fast_s]),
+        "clean_us": _stats([x * us for x in clean_s]),
+        "fast_ratio": _stats(ratio_fast), "clean_ratio": _stats(ratio_clean),
+        "fast_rtf": _stats([dt / x for x in fast_s]),
+        "clean_rtf": _stats([dt / x for x in clean_s]),
+        "target_ratio": TARGETS[name],
+    }
+
+
+def bench_memory(hours: float = 1.0) -> dict:
+    """Peak traced allocation of a long planar fast run against the size of its record."""
+    import tracemalloc
+
+    from marine_pbc.runner import build
+    from marine_pbc.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIOS / CONFIGS["planar"])
+    setup = build(scenario, fast=True)
+    sim = setup.simulator
+    sim.run(1.0)  # warm-up
+    init = scenario.initial
+    sim.reset(init.eta, init.nu, init.zeta)
+    duration = 3600.0 * hours
+    tracemalloc.start()
+    t = time.perf_counter()
+    rec = sim.run(duration)
+    wall = time.perf_counter() - t
+    current, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    record_bytes = sum(getattr(rec, k).nbytes for k in rec.SERIES)
+    return {"simulated_s": duration, "steps": len(rec.t) - 1, "wall_s": wall,
+            "record_MB": record_bytes / 1e6, "peak_traced_MB": peak / 1e6,
+            "beyond_record_MB": (peak - record_bytes) / 1e6}
+
+
+DRIVER = r"""
+import json, sys, time
+t0 = time.perf_counter()
+from marine_pbc.cli import main  # noqa: F401  (what the CLI imports at start)
+from marine_pbc.scenario import load_scenario
+from marine_pbc.runner import run_scenario
+from marine_pbc.recording import write_recording
+from marine_pbc.adapter import _native
+t1 = time.perf_counter()
+scenario = load_scenario(sys.argv[1])
+result = run_scenario(scenario)
+t2 = time.perf_counter()
+write_recording(result.record, sys.argv[2], scenario_text=scenario.text, vehicle=result.geometry)
+t3 = time.perf_counter()
+print(json.dumps({"imports": t1 - t0, "load_scenario_and_run": t2 - t1, "logging": t3 - t2,
+                  "timings": result.timings, "path": result.path, "build": _native.BUILD_INFO}))
+"""
+
+
+def _fine_copy(src: Path, dt: float, tmp: Path) -> Path:
+    """A copy of the scenario with ``simulation.dt`` changed (model path made absolute)."""
+    data = yaml.safe_load(src.read_text())
+    data["simulation"]["dt"] = dt
+    data["model"]["file"] = str((src.parent / data["model"]["file"]).resolve())
+    out = tmp / f"{src.stem}_dt{dt:g}.yaml"
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
+def _wall(cmd: list[str], env: dict) -> float:
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
+    wall = time.perf_counter() - t
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+    return wall
+
+
+def bench_end_to_end(reps: int) -> dict:
+    py = sys.executable
+    cli = [py, "-m", "marine_pbc", "run"]
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        env = dict(os.environ)
+        scen = SCENARIOS / "paper_circle.yaml"
+        fine = _fine_copy(scen, 0.001, tmp)
+        rrd = str(tmp / "run.rrd")
+        cold_env = dict(env, MARINE_PBC_CACHE=str(tmp / "cold-cache"))
+        out["startup_s"] = _stats([_wall([py, "-c", "pass"], env) for _ in range(reps)])
+        out["cold_cache_s"] = _wall([*cli, str(scen), "--out", rrd, "--quiet"], cold_env)
+        _wall([*cli, str(scen), "--out", rrd, "--quiet"], env)  # make sure the cache is warm
+        out["warm_s"] = _stats([_wall([*cli, str(scen), "--out", rrd, "--quiet"], env)
+                                for _ in range(reps)])
+        out["fine_dt0.001_s"] = _stats([_wall([*cli, str(fine), "--out", rrd, "--quiet"], env)
+                                        for _ in range(max(1, reps // 2))])
+        splits = []
+        for path in (scen, fine):
+            proc = subprocess.run([py, "-c", DRIVER, str(path), rrd], env=env, cwd=ROOT,
+                                  capture_output=True, text=True, check=True)
+            splits.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+        out["split_dt0.01"], out["split_dt0.001"] = splits
+    out["target_s"] = E2E_TARGET_S
+    out["target_fine_s"] = E2E_FINE_FACTOR * E2E_TARGET_S
+    return out
+
+
+def _fmt(s: dict, unit: str = "", prec: int = 2) -> str:
+    return f"{s['median']:.{prec}f}{unit} [{s['min']:.{prec}f}–{s['max']:.{prec}f}]"
+
+
+def report(results: dict) -> str:
+    lines = ["closed loop per step: median [min–max] over repetitions (one process)"]
+    for r in results["configs"]:
+        lines += [
+            f"{r['config']} ({r['scenario']}, dt = {r['dt']} s, {r['steps_fast']} steps)",
+            f"  bare mj_step     {_fmt(r['bare_us'], ' µs')}",
+            f"  fast closed loop {_fmt(r['fast_us'], ' µs')}   ratio {_fmt(r['fast_ratio'], '×')}"
+            f"   (target ≤ {r['target_ratio']:g}×)   real time ×{r['fast_rtf']['median']:.0f}",
+            f"  clean closed loop {_fmt(r['clean_us'], ' µs', 1)}   ratio "
+            f"{_fmt(r['clean_ratio'], '×', 1)}   real time ×{r['clean_rtf']['median']:.1f}",
+            f"  fast set-up (build from the scenario) {r['fast_setup_s']:.3f} s",
+        ]
+    mem = results.get("memory")
+    if mem:
+        lines.append(
+            f"memory: {mem['simulated_s'] / 3600:g} h at dt = 0.01 s ({mem['steps']} steps, "
+            f"{mem['wall_s']:.1f} s wall): record {mem['record_MB']:.1f} MB, peak traced "
+            f"{mem['peak_traced_MB']:.1f} MB (+{mem['beyond_record_MB']:.2f} MB beyond the record)")
+    e = results.get("end_to_end")
+    if e:
+        lines += [
+            "end to end: marine-pbc run scenarios/paper_circle.yaml --out run.rrd (150 s)",
+            f"  interpreter start-up      {_fmt(e['startup_s'], ' s', 3)}",
+            f"  warm fast-path cache      {_fmt(e['warm_s'], ' s')}"
+            f"   (target ≤ {e['target_s']:g} s)",
+            f"  cold cache (compile)      {e['cold_cache_s']:.2f} s",
+            f"  dt = 0.001 s (15000 → 150000 steps) {_fmt(e['fine_dt0.001_s'], ' s')}"
+            f"   (target ≤ {e['target_fine_s']:g} s)",
+        ]
+        for key in ("split_dt0.01", "split_dt0.001"):
+            s = e[key]
+            lines.append(
+                f"  split {key[6:]}: imports {s['imports']:.2f} s, "
+                f"set-up {s['timings']['setup']:.2f} s, "
+                f"stepping {s['timings']['stepping']:.2f} s, logging {s['logging']:.2f} s "
+                f"(path: {s['path'] or 'fast'})")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--reps", type=int, default=7, help="repetitions (median, min, max)")
+    ap.add_argument("--steps", type=int, default=15000, help="steps per bare/fast repetition")
+    ap.add_argument("--clean-steps", type=int, default=500, help="steps per clean repetition")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    ap.add_argument("--skip-end-to-end", action="store_true", help="only the in-process ratios")
+    ap.add_argument("--skip-memory", action="store_true", help="skip the 1-hour memory run")
+    ap.add_argument("--config", choices=list(CONFIGS), action="append", help="default: all")
+    args = ap.parse_args(argv)
+    results: dict = {"python": sys.version.split()[0], "machine": os.uname().machine,
+                     "cpus": os.cpu_count(), "load_average": os.getloadavg()}
+    results["configs"] = [bench_config(c, args.reps, args.steps, args.clean_steps)
+                          for c in (args.config or list(CONFIGS))]
+    if not args.skip_memory:
+        results["memory"] = bench_memory()
+    if not args.skip_end_to_end:
+        results["end_to_end"] = bench_end_to_end(max(3, args.reps // 2))
+    print(json.dumps(results, indent=2) if args.json else report(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
