@@ -13,11 +13,14 @@ i.e. μ(t − start) − μ(t − end) with the Heaviside convention μ(0) = 1.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+
+from marine_pbc.kinematics import rotation
+from marine_pbc.params import check_dof, vector
 
 __all__ = [
     "Disturbance",
@@ -26,7 +29,6 @@ __all__ = [
     "NedConstant",
     "DisturbanceSum",
     "paper_eq54",
-    "rotation_zyx",
 ]
 
 
@@ -46,43 +48,8 @@ class Disturbance(Protocol):
 # --------------------------------------------------------------------------- helpers
 
 
-def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Rotation matrix R(Θ) from body to NED for ZYX Euler angles (Fossen 2.18).
-
-    R = R_z(ψ) R_y(θ) R_x(φ), so that v_NED = R v_body and
-    v_body = Rᵀ v_NED. (Kept local here; the kinematics module has the
-    same matrix and a later refactor may share it.)
-    """
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-            [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-            [-sth, cth * sphi, cth * cphi],
-        ]
-    )
-
-
-def _check_n(n: int) -> int:
-    if isinstance(n, bool) or n not in (3, 6):
-        raise ValueError(f"disturbance dimension must be 3 or 6, got {n!r}")
-    return int(n)
-
-
-def _vector(name: str, value: Sequence[float], lengths: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a sequence of numbers, got {value!r}") from None
-    if arr.ndim != 1 or arr.shape[0] not in lengths:
-        want = " or ".join(str(k) for k in lengths)
-        raise ValueError(f"{name} must have {want} components, got {value!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    arr.setflags(write=False)
-    return arr
+def _check_dim(n: int) -> int:
+    return check_dof(n, "disturbance dimension")
 
 
 def _window(start: float, end: float) -> tuple[float, float]:
@@ -116,7 +83,7 @@ class BodyStep:
     _value: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        arr = _vector("value", self.value, (3, 6))
+        arr = vector("value", self.value, (3, 6))
         object.__setattr__(self, "_value", arr)
         object.__setattr__(self, "value", tuple(float(v) for v in arr))
         start, end = _window(self.start, self.end)
@@ -162,7 +129,7 @@ class BodySine:
     _amplitude: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        arr = _vector("amplitude", self.amplitude, (3, 6))
+        arr = vector("amplitude", self.amplitude, (3, 6))
         object.__setattr__(self, "_amplitude", arr)
         object.__setattr__(self, "amplitude", tuple(float(v) for v in arr))
         for name in ("omega", "phase"):
@@ -213,7 +180,7 @@ class NedConstant:
     _m: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        f = _vector("force", self.force, (2, 3))
+        f = vector("force", self.force, (2, 3))
         object.__setattr__(self, "force", tuple(float(v) for v in f))
         if f.shape[0] == 2:
             if self.torque is None:
@@ -233,7 +200,7 @@ class NedConstant:
             if self.torque is None:
                 m = np.zeros(3)
             else:
-                m = _vector("torque", self.torque, (3,))  # type: ignore[arg-type]
+                m = vector("torque", self.torque, (3,))  # type: ignore[arg-type]
                 object.__setattr__(self, "torque", tuple(float(v) for v in m))
         object.__setattr__(self, "_f", f)
         object.__setattr__(self, "_m", m)
@@ -257,7 +224,7 @@ class NedConstant:
             c, s = math.cos(psi), math.sin(psi)
             # R(ψ)ᵀ = [[c, s], [−s, c]]
             return np.array([c * f[0] + s * f[1], -s * f[0] + c * f[1], self._m[0]])
-        Rt = rotation_zyx(float(eta[3]), float(eta[4]), float(eta[5])).T
+        Rt = rotation(float(eta[3]), float(eta[4]), float(eta[5])).T
         out = np.empty(6)
         out[:3] = Rt @ f
         out[3:] = Rt @ self._m
@@ -290,7 +257,7 @@ class DisturbanceSum:
                 raise ValueError("an empty DisturbanceSum needs n (use DisturbanceSum.none(n))")
             object.__setattr__(self, "n", dims.pop())
         else:
-            n = _check_n(self.n)
+            n = _check_dim(self.n)
             if dims and dims != {n}:
                 raise ValueError(f"disturbance terms have dimension {dims.pop()}, expected {n}")
             object.__setattr__(self, "n", n)

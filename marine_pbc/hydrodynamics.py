@@ -14,13 +14,23 @@ from __future__ import annotations
 
 import numpy as np
 
+from marine_pbc.kinematics import rotation, skew
+
+__all__ = [
+    "PLANAR",
+    "coriolis",
+    "damping",
+    "parse_quadratic_damping",
+    "restoring",
+    "restoring_potential",
+    "restoring_potential_gradient",
+    "rigid_body_mass",
+    "rotation",
+    "skew",
+]
+
 PLANAR = (0, 1, 5)
 """Indices of surge, sway and yaw in a 6-vector: the paper's horizontal-plane DOFs."""
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    """Skew-symmetric cross-product matrix S(a), S(a) b = a × b.  Shape (3, 3)."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
 def rigid_body_mass(mass: float, r_g: np.ndarray, inertia_o: np.ndarray) -> np.ndarray:
@@ -118,20 +128,6 @@ def damping(D_lin: np.ndarray, D_quad: np.ndarray, nu: np.ndarray) -> np.ndarray
     for i, j, k, value in D_quad:
         D[int(i), int(j)] += value * abs(nu[int(k)])
     return D
-
-
-def rotation(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Body-to-NED rotation R(Θ) = Rz(ψ) Ry(θ) Rx(φ) (Fossen 2011, eq. 2.18)."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    return np.array(
-        [
-            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-            [-st, ct * sf, ct * cf],
-        ]
-    )
 
 
 def restoring(eta: np.ndarray, W: float, B: float, r_g: np.ndarray, r_b: np.ndarray) -> np.ndarray:

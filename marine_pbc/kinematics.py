@@ -38,7 +38,7 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a3, a2], [a3, 0.0, -a1], [-a2, a1, 0.0]])
 
 
-def _rotation(phi: float, theta: float, psi: float) -> np.ndarray:
+def rotation(phi: float, theta: float, psi: float) -> np.ndarray:
     """R(Θ) = Rz(ψ) Ry(θ) Rx(φ), body → NED (Fossen eq. 2.18). Shape (3, 3)."""
     cphi, sphi = cos(phi), sin(phi)
     cth, sth = cos(theta), sin(theta)
@@ -71,7 +71,7 @@ def J(eta: np.ndarray) -> np.ndarray:
     cphi, sphi = cos(phi), sin(phi)
     cth, tth = cos(theta), tan(theta)
     out = np.zeros((6, 6))
-    out[:3, :3] = _rotation(phi, theta, eta[5])
+    out[:3, :3] = rotation(phi, theta, eta[5])
     out[3, 3] = 1.0
     out[3, 4] = sphi * tth
     out[3, 5] = cphi * tth
@@ -101,7 +101,7 @@ def J_inv(eta: np.ndarray) -> np.ndarray:
     cphi, sphi = cos(phi), sin(phi)
     cth, sth = cos(theta), sin(theta)
     out = np.zeros((6, 6))
-    out[:3, :3] = _rotation(phi, theta, eta[5]).T
+    out[:3, :3] = rotation(phi, theta, eta[5]).T
     out[3, 3] = 1.0
     out[3, 5] = -sth
     out[4, 4] = cphi
@@ -150,7 +150,7 @@ def J_dot(eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
     sec2 = 1.0 / (cth * cth)
     omega = _body_rate(cphi, sphi, cth, sth, eta_dot[3:])  # (3,)
     out = np.zeros((6, 6))
-    out[:3, :3] = _rotation(phi, theta, eta[5]) @ skew(omega)  # Ṙ = R S(ω)
+    out[:3, :3] = rotation(phi, theta, eta[5]) @ skew(omega)  # Ṙ = R S(ω)
     out[3, 4] = cphi * tth * phi_dot + sphi * sec2 * theta_dot
     out[3, 5] = -sphi * tth * phi_dot + cphi * sec2 * theta_dot
     out[4, 4] = -sphi * phi_dot
@@ -186,7 +186,7 @@ def J_inv_dot(eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
     cth, sth = cos(theta), sin(theta)
     omega = _body_rate(cphi, sphi, cth, sth, eta_dot[3:])  # (3,)
     out = np.zeros((6, 6))
-    out[:3, :3] = skew(-omega) @ _rotation(phi, theta, eta[5]).T  # d/dt Rᵀ = −S(ω) Rᵀ
+    out[:3, :3] = skew(-omega) @ rotation(phi, theta, eta[5]).T  # d/dt Rᵀ = −S(ω) Rᵀ
     out[3, 5] = -cth * theta_dot
     out[4, 4] = -sphi * phi_dot
     out[4, 5] = cth * cphi * phi_dot - sth * sphi * theta_dot

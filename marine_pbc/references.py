@@ -21,13 +21,14 @@ Conventions (DESIGN.md section 3)
 
 from __future__ import annotations
 
-import bisect
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.polynomial import polynomial as P
+
+from marine_pbc.params import check_dof, finite, positive, vector
+from marine_pbc.waypoints import Waypoints
 
 __all__ = [
     "Reference",
@@ -56,44 +57,12 @@ class Reference(Protocol):
         ...
 
 
-# --------------------------------------------------------------------------- validation
+# --------------------------------------------------------------------------- helpers
 
 
-def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return v
-
-
-def _positive(name: str, value: float) -> float:
-    v = _finite(name, value)
-    if v <= 0.0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
-    return v
-
-
-def _check_n(n: int) -> int:
-    if n not in (3, 6) or isinstance(n, bool):
-        raise ValueError(f"n must be 3 or 6, got {n!r}")
-    return int(n)
-
-
-def _vector(name: str, value, length: int | tuple[int, ...]) -> tuple[float, ...]:
-    lengths = (length,) if isinstance(length, int) else length
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a sequence of numbers, got {value!r}") from None
-    if arr.ndim != 1 or arr.shape[0] not in lengths:
-        want = " or ".join(str(k) for k in lengths)
-        raise ValueError(f"{name} must have {want} components, got {value!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return tuple(float(a) for a in arr)
+def _tuple(name: str, value, lengths: int | tuple[int, ...]) -> tuple[float, ...]:
+    """A checked vector as a tuple (hashable dataclass field)."""
+    return tuple(float(a) for a in vector(name, value, lengths))
 
 
 def _heading_option(value: str | float) -> str | float:
@@ -101,7 +70,7 @@ def _heading_option(value: str | float) -> str | float:
         if value != "tangent":
             raise ValueError(f'heading must be "tangent" or a number [rad], got {value!r}')
         return value
-    return _finite("heading", value)
+    return finite("heading", value)
 
 
 def _pack(n: int, x: float, y: float, z: float, psi: float) -> np.ndarray:
@@ -182,16 +151,16 @@ class Circle:
     depth: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "period", _positive("period", self.period))
-        object.__setattr__(self, "center", _vector("center", self.center, 2))
-        object.__setattr__(self, "start_phase", _finite("start_phase", self.start_phase))
+        object.__setattr__(self, "radius", positive("radius", self.radius))
+        object.__setattr__(self, "period", positive("period", self.period))
+        object.__setattr__(self, "center", _tuple("center", self.center, 2))
+        object.__setattr__(self, "start_phase", finite("start_phase", self.start_phase))
         if self.direction not in (1, -1) or isinstance(self.direction, bool):
             raise ValueError(f"direction must be +1 or -1, got {self.direction!r}")
         object.__setattr__(self, "direction", int(self.direction))
         object.__setattr__(self, "heading", _heading_option(self.heading))
-        object.__setattr__(self, "n", _check_n(self.n))
-        object.__setattr__(self, "depth", _finite("depth", self.depth))
+        object.__setattr__(self, "n", check_dof(self.n))
+        object.__setattr__(self, "depth", finite("depth", self.depth))
 
     @property
     def omega(self) -> float:
@@ -250,14 +219,14 @@ class Helix:
     heading: str | float = "tangent"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "period", _positive("period", self.period))
-        object.__setattr__(self, "depth_rate", _finite("depth_rate", self.depth_rate))
-        center = _vector("center", self.center, (2, 3))
+        object.__setattr__(self, "radius", positive("radius", self.radius))
+        object.__setattr__(self, "period", positive("period", self.period))
+        object.__setattr__(self, "depth_rate", finite("depth_rate", self.depth_rate))
+        center = _tuple("center", self.center, (2, 3))
         if len(center) == 2:
             center = (*center, 0.0)
         object.__setattr__(self, "center", center)
-        object.__setattr__(self, "start_phase", _finite("start_phase", self.start_phase))
+        object.__setattr__(self, "start_phase", finite("start_phase", self.start_phase))
         if self.direction not in (1, -1) or isinstance(self.direction, bool):
             raise ValueError(f"direction must be +1 or -1, got {self.direction!r}")
         object.__setattr__(self, "direction", int(self.direction))
@@ -343,14 +312,14 @@ class Sinusoid:
     depth: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "forward_speed", _positive("forward_speed", self.forward_speed))
-        object.__setattr__(self, "amplitude", _finite("amplitude", self.amplitude))
-        object.__setattr__(self, "period", _positive("period", self.period))
-        object.__setattr__(self, "start", _vector("start", self.start, 2))
-        object.__setattr__(self, "start_heading", _finite("start_heading", self.start_heading))
+        object.__setattr__(self, "forward_speed", positive("forward_speed", self.forward_speed))
+        object.__setattr__(self, "amplitude", finite("amplitude", self.amplitude))
+        object.__setattr__(self, "period", positive("period", self.period))
+        object.__setattr__(self, "start", _tuple("start", self.start, 2))
+        object.__setattr__(self, "start_heading", finite("start_heading", self.start_heading))
         object.__setattr__(self, "heading", _heading_option(self.heading))
-        object.__setattr__(self, "n", _check_n(self.n))
-        object.__setattr__(self, "depth", _finite("depth", self.depth))
+        object.__setattr__(self, "n", check_dof(self.n))
+        object.__setattr__(self, "depth", finite("depth", self.depth))
 
     def evaluate(self, t: float) -> Evaluation:
         """Return ``(eta_ref, eta_ref_dot, eta_ref_ddot)`` at time ``t`` [s]."""
@@ -403,7 +372,7 @@ class ConstantPose:
     pose: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "pose", _vector("pose", self.pose, (3, 6)))
+        object.__setattr__(self, "pose", _tuple("pose", self.pose, (3, 6)))
 
     @property
     def n(self) -> int:
@@ -414,269 +383,3 @@ class ConstantPose:
         """Return ``(pose, 0, 0)`` (new arrays) for any ``t``."""
         n = self.n
         return np.array(self.pose), np.zeros(n), np.zeros(n)
-
-
-# --------------------------------------------------------------------------- waypoints
-
-# Quintic Hermite basis on s ∈ [0, 1] (coefficients of 1, s, …, s⁵) for zero
-# end accelerations: p(s) = P0 h00 + T V0 h10 + P1 h01 + T V1 h11.
-_H00 = np.array([1.0, 0.0, 0.0, -10.0, 15.0, -6.0])
-_H10 = np.array([0.0, 1.0, 0.0, -6.0, 8.0, -3.0])
-_H01 = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
-_H11 = np.array([0.0, 0.0, 0.0, -4.0, 7.0, -3.0])
-
-_HEADING_SAMPLES = 256
-"""Samples per segment of the tangent-heading branch table (see Waypoints)."""
-
-_MAX_HEADING_STEP = math.pi / 4.0
-"""Largest heading change allowed between table samples; more means the path
-(nearly) stops inside a segment, where the tangent heading is undefined."""
-
-
-@dataclass(frozen=True)
-class Waypoints:
-    """Smooth path through timed waypoints, C² in position.
-
-    Between consecutive waypoints each coordinate is a quintic polynomial in
-    time with prescribed position, velocity and acceleration at both ends, so
-    position, velocity and acceleration are continuous everywhere, including
-    at the first and last waypoints where the path starts from and comes to
-    rest. Before ``times[0]`` the first point is held, after ``times[-1]``
-    the last point.
-
-    Waypoint velocity rule (documented choice): V₀ = V_{K−1} = 0; interior
-    V_i = (P_{i+1} − P_{i−1}) / (t_{i+1} − t_{i−1}) (non-uniform Catmull–Rom),
-    except that both ends of a zero-length segment (two identical consecutive
-    waypoints: a pause) get V = 0. All waypoint accelerations are zero. The
-    path may overshoot a waypoint coordinate where the neighbours lie on the
-    same side (as any C² interpolant through sharp corners does).
-
-    Heading
-    -------
-    ``heading="given"``: ``points`` hold full poses ([x, y, ψ] for n = 3,
-    [x, y, z, φ, θ, ψ] for n = 6) and the angles are interpolated by the same
-    rule, so ψ*, ψ̇*, ψ̈* are continuous. Angles are used as given (not
-    wrapped): give a continuous sequence.
-
-    ``heading="tangent"``: ``points`` hold positions ([x, y] for n = 3,
-    [x, y, z] for n = 6); φ* = θ* = 0 and ψ* = atan2(ẏ*, ẋ*), exact and
-    continuous (unwrapped). At the first and last waypoints, where the path
-    is at rest, ψ* is the limiting direction of travel (the velocity there
-    has a double zero, divided out analytically), and that value is held
-    before/after the path. The tangent heading depends on the third
-    derivative of the position, which quintic segments do not match, so ψ̈*
-    may jump at interior waypoints, and ψ̇* generally steps from 0 to a
-    non-zero value where the motion starts and ends; use ``"given"`` when a
-    C² heading is required. The tangent is undefined where the horizontal
-    motion stops (a pause, a waypoint with zero interior velocity, or a
-    reversal inside a segment); such paths raise :class:`ValueError`. The
-    2π branch of atan2 is chosen from a table of the unwrapped heading
-    sampled at construction (``_HEADING_SAMPLES`` per segment); the value and
-    derivatives themselves are analytic.
-
-    Parameters
-    ----------
-    points : (K, d) array_like
-        K ≥ 2 waypoints; d as described above.
-    times : (K,) array_like
-        Strictly increasing arrival times [s].
-    n : {3, 6}
-        DOF count.
-    heading : {"tangent", "given"}
-        Heading rule (see above).
-    """
-
-    points: tuple[tuple[float, ...], ...]
-    times: tuple[float, ...]
-    n: int = 3
-    heading: str = "tangent"
-    _coeffs: np.ndarray = field(init=False, repr=False, compare=False)
-    _durations: tuple[float, ...] = field(init=False, repr=False, compare=False)
-    _q: np.ndarray | None = field(init=False, repr=False, compare=False)
-    _psi_table: np.ndarray | None = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        n = _check_n(self.n)
-        object.__setattr__(self, "n", n)
-        if self.heading not in ("tangent", "given"):
-            raise ValueError(f'heading must be "tangent" or "given", got {self.heading!r}')
-        tangent = self.heading == "tangent"
-        d = (2 if n == 3 else 3) if tangent else n
-        try:
-            pts = np.array(self.points, dtype=float)
-            ts = np.array(self.times, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError("points and times must be numeric arrays") from None
-        if pts.ndim != 2 or pts.shape[1] != d:
-            raise ValueError(
-                f"points must have shape (K, {d}) for n={n}, heading={self.heading!r}; "
-                f"got shape {pts.shape}"
-            )
-        K = pts.shape[0]
-        if K < 2:
-            raise ValueError(f"need at least 2 waypoints, got {K}")
-        if ts.shape != (K,):
-            raise ValueError(f"times must have shape ({K},), got {ts.shape}")
-        if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(ts))):
-            raise ValueError("points and times must be finite")
-        T = np.diff(ts)
-        if np.any(T <= 0.0):
-            raise ValueError(f"times must be strictly increasing, got {ts.tolist()}")
-        object.__setattr__(self, "points", tuple(tuple(float(v) for v in p) for p in pts))
-        object.__setattr__(self, "times", tuple(float(v) for v in ts))
-        object.__setattr__(self, "_durations", tuple(float(v) for v in T))
-
-        # Waypoint velocities (rule in the class docstring).
-        V = np.zeros_like(pts)
-        V[1:-1] = (pts[2:] - pts[:-2]) / (ts[2:] - ts[:-2])[:, None]
-        pause = np.all(pts[1:] == pts[:-1], axis=1)  # zero-length segments
-        V[:-1][pause] = 0.0
-        V[1:][pause] = 0.0
-
-        # Segment coefficients in s = (t − t_j)/T_j: shape (K−1, 6, d).
-        coeffs = (
-            _H00[None, :, None] * pts[:-1, None, :]
-            + _H10[None, :, None] * (V[:-1] * T[:, None])[:, None, :]
-            + _H01[None, :, None] * pts[1:, None, :]
-            + _H11[None, :, None] * (V[1:] * T[:, None])[:, None, :]
-        )
-        coeffs.setflags(write=False)
-        object.__setattr__(self, "_coeffs", coeffs)
-
-        if tangent:
-            q, table = self._tangent_setup(coeffs, V)
-            object.__setattr__(self, "_q", q)
-            object.__setattr__(self, "_psi_table", table)
-        else:
-            object.__setattr__(self, "_q", None)
-            object.__setattr__(self, "_psi_table", None)
-
-    @staticmethod
-    def _tangent_setup(coeffs: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Reduced horizontal velocity polynomials and the heading branch table.
-
-        For each segment, q(s) is dp_xy/ds divided by s² when the segment
-        starts at rest and by (1 − s)² when it ends at rest (exact: the
-        velocity and acceleration vanish there), so q has the direction of
-        travel on the closed segment. Returns ``q`` of shape (K−1, 3, 5, 2)
-        (q, q', q'' coefficient arrays padded to degree 4) and the unwrapped
-        heading samples of shape (K−1, _HEADING_SAMPLES + 1).
-        """
-        nseg = coeffs.shape[0]
-        K = nseg + 1
-        horizontal_rest = np.all(V[:, :2] == 0.0, axis=1)
-        interior = np.flatnonzero(horizontal_rest[1:-1]) + 1
-        if interior.size:
-            raise ValueError(
-                f"tangent heading is undefined at waypoint {int(interior[0])}: the horizontal "
-                'motion stops there (pause or reversal); use heading="given"'
-            )
-        q_all = np.zeros((nseg, 3, 5, 2))
-        s_grid = np.linspace(0.0, 1.0, _HEADING_SAMPLES + 1)
-        wrapped = np.empty((nseg, s_grid.size))
-        for j in range(nseg):
-            cols = []
-            for k in range(2):
-                dp = P.polyder(coeffs[j, :, k])  # degree 4 in s
-                if j == 0:  # starts at rest (V₀ = 0 and A₀ = 0): divide by s²
-                    dp = dp[2:]
-                if j == K - 2:  # ends at rest: divide by (1 − s)²
-                    dp, _ = P.polydiv(dp, [1.0, -2.0, 1.0])
-                cols.append(dp)
-            for k in range(2):
-                c = cols[k]
-                for order in range(3):
-                    q_all[j, order, : c.size, k] = c
-                    c = P.polyder(c) if c.size > 1 else np.zeros(1)
-            qx = P.polyval(s_grid, q_all[j, 0, :, 0])
-            qy = P.polyval(s_grid, q_all[j, 0, :, 1])
-            scale = max(float(np.max(np.hypot(qx, qy))), 1e-300)
-            if float(np.min(np.hypot(qx, qy))) <= 1e-9 * scale:
-                raise ValueError(
-                    f"tangent heading is undefined in segment {j}: the horizontal motion "
-                    'stops inside it; use heading="given"'
-                )
-            wrapped[j] = np.arctan2(qy, qx)
-        unwrapped = np.unwrap(wrapped.ravel()).reshape(wrapped.shape)
-        steps = np.abs(np.diff(unwrapped, axis=1))
-        if float(np.max(steps)) > _MAX_HEADING_STEP:
-            j = int(np.argmax(np.max(steps, axis=1)))
-            raise ValueError(
-                f"tangent heading is undefined in segment {j}: the horizontal motion "
-                'nearly stops or reverses inside it; use heading="given"'
-            )
-        q_all.setflags(write=False)
-        unwrapped.setflags(write=False)
-        return q_all, unwrapped
-
-    def _column_state(self, t: float) -> tuple[int, float, np.ndarray, np.ndarray, np.ndarray]:
-        """Segment index, normalized time s and the interpolated columns."""
-        times = self.times
-        c = self._coeffs
-        if t <= times[0]:
-            p = c[0, 0].copy()
-            z = np.zeros_like(p)
-            return 0, 0.0, p, z, z.copy()
-        if t >= times[-1]:
-            j = len(times) - 2
-            p = np.array(self.points[-1])
-            z = np.zeros_like(p)
-            return j, 1.0, p, z, z.copy()
-        j = bisect.bisect_right(times, t) - 1
-        T = self._durations[j]
-        s = (t - times[j]) / T
-        s2 = s * s
-        s3 = s2 * s
-        # rows: d⁰/dt⁰, d/dt, d²/dt² of [1, s, …, s⁵] (chain rule: ds/dt = 1/T)
-        iT = 1.0 / T
-        iT2 = iT * iT
-        basis = np.array(
-            [
-                [1.0, s, s2, s3, s3 * s, s3 * s2],
-                [0.0, iT, 2.0 * s * iT, 3.0 * s2 * iT, 4.0 * s3 * iT, 5.0 * s3 * s * iT],
-                [0.0, 0.0, 2.0 * iT2, 6.0 * s * iT2, 12.0 * s2 * iT2, 20.0 * s3 * iT2],
-            ]
-        )
-        p, dp, ddp = basis @ c[j]
-        return j, s, p, dp, ddp
-
-    def _tangent_heading(self, j: int, s: float, moving: bool) -> tuple[float, float, float]:
-        """ψ*, ψ̇*, ψ̈* from the reduced velocity q of segment j at s."""
-        q = self._q
-        assert q is not None and self._psi_table is not None
-        s2 = s * s
-        # rows q, q', q'' (derivatives in s); columns x, y
-        (qx, qy), (qxd, qyd), (qxdd, qydd) = (
-            np.array([1.0, s, s2, s2 * s, s2 * s2]) @ q[j]
-        ).tolist()
-        psi_w = math.atan2(qy, qx)
-        ref = float(self._psi_table[j, int(round(s * _HEADING_SAMPLES))])
-        psi = psi_w + TWO_PI * round((ref - psi_w) / TWO_PI)
-        if not moving:
-            return psi, 0.0, 0.0
-        N = qx * qyd - qy * qxd
-        D = qx * qx + qy * qy
-        Nd = qx * qydd - qy * qxdd
-        Dd = 2.0 * (qx * qxd + qy * qyd)
-        T = self._durations[j]
-        return psi, N / D / T, (Nd * D - N * Dd) / (D * D) / (T * T)
-
-    def evaluate(self, t: float) -> Evaluation:
-        """Return ``(eta_ref, eta_ref_dot, eta_ref_ddot)`` at time ``t`` [s]."""
-        j, s, p, dp, ddp = self._column_state(t)
-        if self.heading == "given":
-            return p, dp, ddp
-        moving = self.times[0] < t < self.times[-1]
-        psi, psid, psidd = self._tangent_heading(j, s, moving)
-        n = self.n
-        if n == 3:
-            return (
-                np.array([p[0], p[1], psi]),
-                np.array([dp[0], dp[1], psid]),
-                np.array([ddp[0], ddp[1], psidd]),
-            )
-        return (
-            np.array([p[0], p[1], p[2], 0.0, 0.0, psi]),
-            np.array([dp[0], dp[1], dp[2], 0.0, 0.0, psid]),
-            np.array([ddp[0], ddp[1], ddp[2], 0.0, 0.0, psidd]),
-        )

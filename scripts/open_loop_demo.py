@@ -21,7 +21,8 @@ MODEL = Path(__file__).resolve().parent.parent / "models" / "open_frame_uuv.xml"
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated time [s] (default 5)")
+    parser.add_argument("--duration", type=float, default=5.0,
+                        help="simulated time [s] (default 5)")
     parser.add_argument("--joints", choices=["planar", "free"], default="planar",
                         help="joint variant of the vehicle (default planar)")
     args = parser.parse_args()

@@ -14,8 +14,8 @@ from marine_pbc.disturbances import (
     DisturbanceSum,
     NedConstant,
     paper_eq54,
-    rotation_zyx,
 )
+from marine_pbc.kinematics import rotation
 
 EXACT_TOL = 1e-12
 """Values of order 100 N computed by a few flops agree to rounding (≈ 1e-13)."""
@@ -130,7 +130,7 @@ def test_rotation_zyx_is_a_rotation():
     rng = np.random.default_rng(0)
     for _ in range(20):
         phi, theta, psi = rng.uniform(-1.2, 1.2, 3)
-        R = rotation_zyx(phi, theta, psi)
+        R = rotation(phi, theta, psi)
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=EXACT_TOL)
         assert np.linalg.det(R) == pytest.approx(1.0, abs=EXACT_TOL)
     # R = Rz(ψ) Ry(θ) Rx(φ)
@@ -139,7 +139,7 @@ def test_rotation_zyx_is_a_rotation():
     Rx = np.array([[1, 0, 0], [0, c(phi), -s(phi)], [0, s(phi), c(phi)]])
     Ry = np.array([[c(theta), 0, s(theta)], [0, 1, 0], [-s(theta), 0, c(theta)]])
     Rz = np.array([[c(psi), -s(psi), 0], [s(psi), c(psi), 0], [0, 0, 1]])
-    np.testing.assert_allclose(rotation_zyx(phi, theta, psi), Rz @ Ry @ Rx, atol=EXACT_TOL)
+    np.testing.assert_allclose(rotation(phi, theta, psi), Rz @ Ry @ Rx, atol=EXACT_TOL)
 
 
 def test_ned_force_6dof_attitude():
@@ -152,7 +152,7 @@ def test_ned_force_6dof_attitude():
     for _ in range(20):
         eta = np.r_[rng.normal(size=3), rng.uniform(-1.2, 1.2, 3)]
         w = d.wrench(1.0, eta)
-        R = rotation_zyx(*eta[3:])
+        R = rotation(*eta[3:])
         np.testing.assert_allclose(R @ w[:3], f_ned, atol=EXACT_TOL * 10)
         np.testing.assert_allclose(R @ w[3:], m_ned, atol=EXACT_TOL * 10)
     # level, facing east: north is to port, down stays down

@@ -1,0 +1,190 @@
+"""Read a rerun recording back into numpy arrays (rerun's RrdReader, no viewer)."""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+from rerun.error_utils import RerunWarning
+
+from marine_pbc.errors import RecordingError
+from marine_pbc.record import POSE_NAMES, RunRecord
+from marine_pbc.recording.layout import (
+    _SCALARS_COLUMN,
+    _SCENE_PREFIXES,
+    _TEXT_COLUMN,
+    META_ENTITY,
+    SCENARIO_ENTITY,
+    TIME_ENTITY,
+    TIMELINE,
+    VERSION_ENTITY,
+    Recording,
+    series_layout,
+)
+
+# ---------------------------------------------------------------------------
+# reading
+
+
+def _single_values(column: Any, entity: str) -> np.ndarray:
+    """Flatten a ``list<double>`` column that holds exactly one value per row."""
+    flat = column.flatten().to_numpy(zero_copy_only=False)
+    if len(flat) != len(column) or column.null_count:
+        raise RecordingError(f"{entity}: expected exactly one scalar per row")
+    return np.asarray(flat, dtype=np.float64)
+
+
+def _last_text(batches: Iterable[Any]) -> str | None:
+    text = None
+    for rb in batches:
+        if _TEXT_COLUMN in rb.schema.names and rb.num_rows:
+            cell = rb.column(_TEXT_COLUMN)[rb.num_rows - 1].as_py()
+            if cell:
+                text = cell[0]
+    return text
+
+
+def read_recording(path: str | os.PathLike[str]) -> Recording:
+    """Read a recording written by :func:`write_recording` (no viewer needed).
+
+    Raises :class:`RecordingError` when the file is missing, not an RRD file,
+    truncated, or lacks the series layout (e.g. series of different lengths).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"recording {path} does not exist")
+    times: dict[str, list[np.ndarray]] = {}
+    values: dict[str, list[np.ndarray]] = {}
+    static: dict[str, list[Any]] = {}
+    try:
+        with warnings.catch_warnings():
+            # rerun warns about a file without footer; the store() check below turns
+            # that into an error (write_recording always writes the footer, so its
+            # absence means the file was cut short, maybe at a message boundary).
+            warnings.simplefilter("ignore", RerunWarning)
+            reader = rr.chunk.RrdReader(path)
+        stores = reader.recordings()
+        if not stores:
+            raise RecordingError(f"recording {path} contains no recording store")
+        store = stores[0]
+        try:
+            reader.store(store=store)
+        except (RuntimeError, ValueError) as exc:
+            raise RecordingError(
+                f"recording {path} is incomplete (no footer; truncated?): {exc}") from exc
+        has_blueprint = bool(reader.blueprints())
+        for chunk in reader.stream(store=store):
+            entity = chunk.entity_path.lstrip("/")
+            if not chunk.is_static and entity.startswith(_SCENE_PREFIXES):
+                continue  # visual-only data, not needed to rebuild the record
+            rb = chunk.to_record_batch()
+            if chunk.is_static:
+                static.setdefault(entity, []).append(rb)
+                continue
+            if _SCALARS_COLUMN not in rb.schema.names or TIMELINE not in rb.schema.names:
+                continue
+            ns = rb.column(TIMELINE).cast("int64").to_numpy()
+            times.setdefault(entity, []).append(ns)
+            values.setdefault(entity, []).append(_single_values(rb.column(_SCALARS_COLUMN),
+                                                                entity))
+    except RecordingError:
+        raise
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise RecordingError(f"cannot read recording {path}: {exc}") from exc
+
+    if TIME_ENTITY not in times:
+        raise RecordingError(f"recording {path} has no {TIME_ENTITY} series")
+    series: dict[str, np.ndarray] = {}
+    ref_ns: np.ndarray | None = None
+    for entity in times:
+        ns = np.concatenate(times[entity])
+        vals = np.concatenate(values[entity])
+        order = np.argsort(ns, kind="stable")
+        ns, vals = ns[order], vals[order]
+        if entity == TIME_ENTITY:
+            ref_ns = ns
+        series[entity] = vals
+        times[entity] = [ns]
+    assert ref_ns is not None
+    for entity in series:
+        ns = times[entity][0]
+        if ns.shape != ref_ns.shape or not np.array_equal(ns, ref_ns):
+            raise RecordingError(
+                f"recording {path}: series {entity} has {ns.size} rows on other times than "
+                f"{TIME_ENTITY} ({ref_ns.size} rows)")
+    t = series.pop(TIME_ENTITY)
+
+    meta_text = _last_text(static.get(META_ENTITY, []))
+    try:
+        meta = json.loads(meta_text) if meta_text else {}
+    except json.JSONDecodeError as exc:
+        raise RecordingError(f"recording {path}: {META_ENTITY} is not valid JSON: {exc}") from exc
+    return Recording(
+        t=t,
+        sim_time_ns=ref_ns,
+        series=series,
+        scenario_text=_last_text(static.get(SCENARIO_ENTITY, [])),
+        meta=meta,
+        version=_last_text(static.get(VERSION_ENTITY, [])),
+        application_id=store.application_id,
+        recording_id=store.recording_id,
+        has_blueprint=has_blueprint,
+        static_entities=sorted(static),
+    )
+
+
+def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
+    """Rebuild the :class:`RunRecord` that was written to ``path``.
+
+    ``n`` and ``m`` are inferred from the entity names; ``meta`` is the parsed
+    JSON (tuples come back as lists, non-JSON values as their ``repr``).
+    """
+    rec = read_recording(path)
+    keys = set(rec.series)
+    n = next((k for k, names in POSE_NAMES.items()
+              if {f"pose/{p}" for p in names} == {s for s in keys if s.startswith("pose/")}),
+             None)
+    if n is None:
+        raise RecordingError(f"recording {path}: pose series do not match 3 or 6 DOF")
+    m = sum(1 for s in keys if s.startswith("thrust/"))
+    N = rec.t.shape[0]
+    cols: dict[str, list[tuple[int, np.ndarray]]] = {}
+    for entity, attr, col in series_layout(n, m):
+        if entity == TIME_ENTITY:
+            continue
+        if entity not in rec.series:
+            raise RecordingError(f"recording {path}: series {entity} is missing")
+        cols.setdefault(attr, []).append((col if col is not None else 0, rec.series[entity]))
+
+    def stack(attr: str, width: int) -> np.ndarray:
+        out = np.empty((N, width))
+        for i, v in cols.get(attr, []):
+            out[:, i] = v
+        return out
+
+    sat = stack("saturated", m)
+    if not np.all((sat == 0.0) | (sat == 1.0)):
+        raise RecordingError(f"recording {path}: saturated series hold values other than 0/1")
+    return RunRecord(
+        n=n,
+        m=m,
+        t=rec.t.copy(),
+        eta=stack("eta", n),
+        nu=stack("nu", n),
+        eta_ref=stack("eta_ref", n),
+        error=stack("error", n),
+        tau_c=stack("tau_c", n),
+        thrust=stack("thrust", m),
+        zeta=stack("zeta", n),
+        Hd=rec.series["Hd"].copy(),
+        tau_d=stack("tau_d", n),
+        saturated=sat.astype(bool),
+        meta=rec.meta,
+        length=N,
+    )

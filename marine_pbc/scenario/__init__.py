@@ -1,0 +1,133 @@
+"""Scenario files: schema, loading and validation.
+
+A scenario YAML file describes one run (model, integration, controller gains,
+reference, disturbances, measurement noise, thruster limits, initial state and
+default outputs). :func:`load_scenario` reads it with ``yaml.safe_load`` and
+turns it into frozen dataclasses; every problem is reported as one
+:class:`~marine_pbc.errors.ScenarioError` naming the full key path
+(``disturbances[1].start``), the offending value and what was expected.
+
+Units: SI and radians everywhere in the dataclasses. Degrees appear only in
+the YAML, under keys ending in ``_deg``; they are converted here.
+
+The reference and disturbance ``params`` mappings hold exactly the keyword
+arguments of the constructors in :mod:`marine_pbc.references` and
+:mod:`marine_pbc.disturbances` (``Circle(**params)`` etc.), already in SI
+units and radians.
+
+Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
+[x, y] / [x, y, z], "att" vectors [psi] / [phi, theta, psi]; [default])::
+
+    name: str [file stem]          description: str [""]        seed: int >= 0 [0]
+    model:       file (relative to the scenario file, else models/), joints [planar]
+    simulation:  duration > 0, dt in (0, duration], integrator RK4|Euler [RK4]
+    controller:  mode continuous|sampled [continuous], rate_hz (sampled only; 1/rate
+                 an integer multiple of dt), singularity_margin_deg in (0, 90) [5],
+                 gains: S11 S22 S33 K_I K_d, each n numbers (diagonal) or n×n
+    reference:   type circle:    radius, period, center [0,0], start_phase_deg [0],
+                                 direction ±1 [1], heading tangent | heading_deg,
+                                 depth (free only) [0]
+                 type sinusoid:  forward_speed > 0, amplitude, period, start [0,0],
+                                 start_heading_deg [0], heading | heading_deg, depth
+                 type constant:  position (pos), attitude_deg (att)
+                 type waypoints: points, times (increasing), heading given|tangent
+                                 [given]; given: rows pos+att_deg, tangent: rows pos
+                 type helix:     (free only) radius, period, depth_rate,
+                                 center [x,y(,z)], start_phase_deg, direction, heading
+    disturbances: list of {type, start [0], end [forever]} with
+                 body_step: value (n) | body_sine: amplitude (n), omega | frequency_hz,
+                 phase | phase_deg [0] (sin(omega t + phase), t absolute) |
+                 ned_constant: force [F_N, F_E(, F_D)], torque (optional)
+    noise:       (omit/null: none) position, heading_deg (planar) | attitude_deg
+                 (free), velocity_linear, velocity_angular_deg; sigmas >= 0 [0]
+    thrusters:   limit null | model | L > 0 | [min, max] [null],
+                 time_constant null | > 0 [null]
+    allocation:  mode pseudo_inverse | saturate (needs a limit) [pseudo_inverse]
+    initial:     position (pos), attitude_deg (att), velocity (n), zeta (n) [zeros]
+    output:      rrd, csv: default CLI output paths (relative to the cwd) [null]
+"""
+
+
+from __future__ import annotations
+
+from .config import (
+    ALLOCATION_MODES,
+    CONTROLLER_MODES,
+    DISTURBANCE_TYPES,
+    GAIN_CONDITIONS,
+    GAIN_NAMES,
+    INTEGRATORS,
+    JOINT_DOFS,
+    MAX_SINGULARITY_MARGIN_DEG,
+    MODELS_DIR,
+    RATE_MULTIPLE_TOL,
+    REFERENCE_TYPES,
+    REPO_DIR,
+    SCENARIOS_DIR,
+    STEP_COUNT_TOL,
+    AllocationConfig,
+    ControllerConfig,
+    DisturbanceConfig,
+    InitialConfig,
+    ModelConfig,
+    NoiseConfig,
+    OutputConfig,
+    ReferenceConfig,
+    Scenario,
+    SimulationConfig,
+    ThrusterConfig,
+    n_attitude,
+    n_position,
+)
+from .loader import (
+    load_scenario,
+    parse_scenario_text,
+)
+from .motion import (
+    CIRCLE_KEYS,
+    HELIX_KEYS,
+    SINUSOID_KEYS,
+)
+from .sections import (
+    TOP_KEYS,
+    parse_scenario,
+    with_overrides,
+)
+
+__all__ = [
+    "REPO_DIR",
+    "SCENARIOS_DIR",
+    "MODELS_DIR",
+    "RATE_MULTIPLE_TOL",
+    "STEP_COUNT_TOL",
+    "MAX_SINGULARITY_MARGIN_DEG",
+    "JOINT_DOFS",
+    "INTEGRATORS",
+    "CONTROLLER_MODES",
+    "ALLOCATION_MODES",
+    "REFERENCE_TYPES",
+    "DISTURBANCE_TYPES",
+    "GAIN_NAMES",
+    "GAIN_CONDITIONS",
+    "n_position",
+    "n_attitude",
+    "ModelConfig",
+    "SimulationConfig",
+    "ControllerConfig",
+    "ReferenceConfig",
+    "DisturbanceConfig",
+    "NoiseConfig",
+    "ThrusterConfig",
+    "AllocationConfig",
+    "InitialConfig",
+    "OutputConfig",
+    "Scenario",
+    "load_scenario",
+    "parse_scenario_text",
+    "CIRCLE_KEYS",
+    "SINUSOID_KEYS",
+    "HELIX_KEYS",
+    "TOP_KEYS",
+    "parse_scenario",
+    "with_overrides",
+]

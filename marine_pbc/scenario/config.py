@@ -1,0 +1,305 @@
+"""Scenario dataclasses and constants: the validated, SI-unit form of a scenario file."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO_DIR = Path(__file__).resolve().parents[2]
+"""The checkout holding the package (``scenarios/`` and ``models/`` live here)."""
+
+SCENARIOS_DIR = REPO_DIR / "scenarios"
+"""Bundled scenario files."""
+
+MODELS_DIR = REPO_DIR / "models"
+"""Bundled MJCF models; a bare ``model.file`` name is also looked up here."""
+
+RATE_MULTIPLE_TOL = 1e-9
+"""Relative tolerance on "1/rate_hz is an integer multiple of dt": the ratio
+(1/rate_hz)/dt may differ from an integer by this much (absorbs the binary
+rounding of decimal values such as dt = 0.01, rate_hz = 20)."""
+
+STEP_COUNT_TOL = 1e-9
+"""Slack when counting the steps that fit in the duration, so that a duration
+that is a multiple of dt in decimal (150 / 0.01) gives the exact count."""
+
+MAX_SINGULARITY_MARGIN_DEG = 90.0
+"""The singularity margin is measured from theta = +-90 deg; it must be below this."""
+
+JOINT_DOFS = {"planar": 3, "free": 6}
+"""DOF count of each joint set of the model."""
+
+INTEGRATORS = ("RK4", "Euler")
+CONTROLLER_MODES = ("continuous", "sampled")
+ALLOCATION_MODES = ("pseudo_inverse", "saturate")
+REFERENCE_TYPES = ("circle", "sinusoid", "constant", "waypoints", "helix")
+DISTURBANCE_TYPES = ("body_step", "body_sine", "ned_constant")
+GAIN_NAMES = ("S11", "S22", "S33", "K_I", "K_d")
+
+GAIN_CONDITIONS = {
+    "S11": "S11 + S11ᵀ negative definite",
+    "S22": "S22 + S22ᵀ negative definite",
+    "S33": "S33 + S33ᵀ negative definite",
+    "K_I": "K_I symmetric positive definite",
+    "K_d": "K_d symmetric positive definite",
+}
+"""What each gain must satisfy (section 4 of the paper), for error messages."""
+
+
+# ---------------------------------------------------------------------------
+# Dataclasses
+# ---------------------------------------------------------------------------
+
+
+def n_position(n: int) -> int:
+    """Number of position coordinates in a pose of n DOF (2 planar, 3 free)."""
+    return 2 if n == 3 else 3
+
+
+def n_attitude(n: int) -> int:
+    """Number of Euler angles in a pose of n DOF (1 planar: psi, 3 free)."""
+    return n - n_position(n)
+
+
+def _frozen_array(values: Any) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """``model:``. ``path`` is the resolved, existing MJCF file."""
+
+    file: str
+    """As written in the scenario."""
+    path: Path
+    """Absolute path of the model file."""
+    joints: str
+    """``"planar"`` (surge, sway, yaw) or ``"free"`` (6 DOF)."""
+
+    @property
+    def n(self) -> int:
+        return JOINT_DOFS[self.joints]
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """``simulation:``."""
+
+    duration: float
+    """Simulated time [s]."""
+    dt: float
+    """Integration step [s]."""
+    integrator: str
+    """``"RK4"`` or ``"Euler"``."""
+
+    @property
+    def steps(self) -> int:
+        """Number of integration steps: ``floor(duration / dt)`` (the recorded
+        rows are ``steps + 1``, at ``k * dt``)."""
+        return int(math.floor(self.duration / self.dt + STEP_COUNT_TOL))
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerConfig:
+    """``controller:``. Gain matrices are read-only n×n arrays."""
+
+    mode: str
+    """``"continuous"`` (evaluated at every integrator stage) or ``"sampled"``."""
+    rate_hz: float | None
+    """Control rate for ``sampled`` (None for continuous)."""
+    sample_steps: int
+    """Integration steps per control sample (1 for continuous)."""
+    singularity_margin: float
+    """Minimum distance of theta from +-pi/2 [rad] (6 DOF only)."""
+    S11: np.ndarray
+    S22: np.ndarray
+    S33: np.ndarray
+    K_I: np.ndarray
+    K_d: np.ndarray
+
+    def gains(self) -> Any:
+        """A :class:`marine_pbc.controller.Gains` built from the matrices."""
+        from ..controller import Gains
+
+        return Gains(**{name: np.array(getattr(self, name)) for name in GAIN_NAMES})
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceConfig:
+    """``reference:``. ``kind`` is the YAML ``type``; ``params`` are the
+    constructor keyword arguments (SI units, radians):
+
+    - ``circle`` → ``Circle(radius, period, center, start_phase, direction, heading, n,
+      depth)``
+    - ``sinusoid`` → ``Sinusoid(forward_speed, amplitude, period, start, start_heading,
+      heading, n, depth)``
+    - ``constant`` → ``ConstantPose(pose)``
+    - ``waypoints`` → ``Waypoints(points, times, n, heading)``
+    - ``helix`` → ``Helix(radius, period, depth_rate, center, start_phase, direction,
+      heading)``
+
+    ``heading`` is ``"tangent"`` or a fixed angle [rad] (waypoints: ``"tangent"``
+    or ``"given"``). :meth:`build` constructs the object.
+    """
+
+    kind: str
+    params: Mapping[str, Any]
+
+    def build(self) -> Any:
+        """The reference object, e.g. ``Circle(**params)``."""
+        from .. import references
+
+        cls = {"circle": references.Circle, "sinusoid": references.Sinusoid,
+               "constant": references.ConstantPose, "waypoints": references.Waypoints,
+               "helix": references.Helix}[self.kind]
+        return cls(**self.params)
+
+
+@dataclass(frozen=True, eq=False)
+class DisturbanceConfig:
+    """One entry of ``disturbances:``. ``kind`` is the YAML ``type``:
+
+    - ``body_step`` → ``BodyStep(value, start, end)``
+    - ``body_sine`` → ``BodySine(amplitude, omega, phase, start, end)``
+    - ``ned_constant`` → ``NedConstant(force, start, end[, torque])``
+
+    ``end`` is ``math.inf`` when the YAML leaves it out. :meth:`build`
+    constructs the object.
+    """
+
+    kind: str
+    params: Mapping[str, Any]
+
+    def build(self) -> Any:
+        """The disturbance object, e.g. ``BodyStep(**params)``."""
+        from .. import disturbances
+
+        cls = {"body_step": disturbances.BodyStep, "body_sine": disturbances.BodySine,
+               "ned_constant": disturbances.NedConstant}[self.kind]
+        return cls(**self.params)
+
+    @property
+    def start(self) -> float:
+        return float(self.params["start"])
+
+    @property
+    def end(self) -> float:
+        return float(self.params["end"])
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """``noise:``: standard deviations of additive white Gaussian measurement
+    noise (SI, radians). ``attitude`` applies to every Euler angle (the heading
+    alone in the planar case)."""
+
+    position: float = 0.0
+    """[m]"""
+    attitude: float = 0.0
+    """[rad]"""
+    velocity_linear: float = 0.0
+    """[m/s]"""
+    velocity_angular: float = 0.0
+    """[rad/s]"""
+
+    def eta_sigma(self, n: int) -> np.ndarray:
+        """Per-coordinate sigma of the pose measurement, shape (n,)."""
+        k = n_position(n)
+        return np.array([self.position] * k + [self.attitude] * (n - k))
+
+    def nu_sigma(self, n: int) -> np.ndarray:
+        """Per-coordinate sigma of the body-velocity measurement, shape (n,)."""
+        k = n_position(n)
+        return np.array([self.velocity_linear] * k + [self.velocity_angular] * (n - k))
+
+    def build(self, rng: np.random.Generator, n: int) -> Any:
+        """A :class:`marine_pbc.noise.MeasurementNoise` with these sigmas."""
+        from ..noise import MeasurementNoise
+
+        return MeasurementNoise(self.position, self.attitude, self.velocity_linear,
+                                self.velocity_angular, rng=rng, n=n)
+
+    @property
+    def is_zero(self) -> bool:
+        return not any((self.position, self.attitude, self.velocity_linear,
+                        self.velocity_angular))
+
+
+@dataclass(frozen=True)
+class ThrusterConfig:
+    """``thrusters:``."""
+
+    limits: tuple[float, float] | None = None
+    """(min, max) force of every thruster [N]; None = unlimited (ideal), or
+    the model's limits when ``from_model``."""
+    from_model: bool = False
+    """``limit: model``: use the model's actuator ``ctrlrange`` as the limits."""
+    time_constant: float | None = None
+    """First-order lag [s]; None = no thruster dynamics."""
+
+
+@dataclass(frozen=True)
+class AllocationConfig:
+    """``allocation:``."""
+
+    mode: str = "pseudo_inverse"
+    """``"pseudo_inverse"`` or ``"saturate"`` (needs thruster limits)."""
+
+
+@dataclass(frozen=True, eq=False)
+class InitialConfig:
+    """``initial:``: read-only arrays of length n (SI, radians)."""
+
+    eta: np.ndarray
+    """Pose [x, y, psi] or [x, y, z, phi, theta, psi]."""
+    nu: np.ndarray
+    """Body velocity."""
+    zeta: np.ndarray
+    """Integrator state of the controller."""
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """``output:``: default output paths for the CLI (relative paths are taken
+    relative to the current working directory when the CLI runs)."""
+
+    rrd: str | None = None
+    csv: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario."""
+
+    name: str
+    description: str
+    seed: int
+    model: ModelConfig
+    simulation: SimulationConfig
+    controller: ControllerConfig
+    reference: ReferenceConfig
+    disturbances: tuple[DisturbanceConfig, ...]
+    noise: NoiseConfig | None
+    """None when the scenario is noise-free."""
+    thrusters: ThrusterConfig
+    allocation: AllocationConfig
+    initial: InitialConfig
+    output: OutputConfig
+    source_path: Path | None = None
+    """The file it was loaded from (None for :func:`parse_scenario` input)."""
+    text: str = field(default="", repr=False)
+    """The raw YAML text (stored in recordings)."""
+
+    @property
+    def n(self) -> int:
+        """DOF count: 3 (planar) or 6 (free)."""
+        return self.model.n
+
+

@@ -1,0 +1,316 @@
+"""Parsers of the scenario sections and the top-level parse_scenario / with_overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import GainError, ScenarioError
+from .checks import _check_keys, _choice, _integer, _mapping, _number, _required, _string, _vector
+from .config import (
+    ALLOCATION_MODES,
+    CONTROLLER_MODES,
+    GAIN_CONDITIONS,
+    GAIN_NAMES,
+    INTEGRATORS,
+    JOINT_DOFS,
+    MAX_SINGULARITY_MARGIN_DEG,
+    MODELS_DIR,
+    RATE_MULTIPLE_TOL,
+    AllocationConfig,
+    ControllerConfig,
+    InitialConfig,
+    ModelConfig,
+    NoiseConfig,
+    OutputConfig,
+    Scenario,
+    SimulationConfig,
+    ThrusterConfig,
+    _frozen_array,
+)
+from .motion import _parse_disturbance, _parse_reference, _pose
+
+# ---------------------------------------------------------------------------
+# Sections
+# ---------------------------------------------------------------------------
+
+TOP_KEYS = ("name", "description", "seed", "model", "simulation", "controller", "reference",
+            "disturbances", "noise", "thrusters", "allocation", "initial", "output")
+
+
+def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
+    path = "model"
+    d = _mapping(v, path, "a mapping with file and joints")
+    _check_keys(d, path, ("file", "joints"))
+    file = _string(_required(d, "file", path, "the path of the MJCF model file"),
+                   "model.file", "the path of the MJCF model file (a string)")
+    joints = _choice(d.get("joints", "planar"), "model.joints", JOINT_DOFS)
+    candidates = [Path(base_dir) / file]
+    if not Path(file).is_absolute():
+        candidates.append(MODELS_DIR / file)
+    for c in candidates:
+        if c.is_file():
+            return ModelConfig(file=file, path=c.resolve(), joints=joints)
+    shown = " or ".join(str(c) for c in dict.fromkeys(candidates))
+    raise ScenarioError("model.file", file, f"an existing model file (looked for {shown})")
+
+
+def _parse_simulation(v: Any) -> SimulationConfig:
+    path = "simulation"
+    d = _mapping(v, path, "a mapping with duration, dt and integrator")
+    _check_keys(d, path, ("duration", "dt", "integrator"))
+    duration = _number(_required(d, "duration", path, "a positive number of seconds"),
+                       "simulation.duration", positive=True,
+                       what="a positive number of seconds")
+    dt = _number(_required(d, "dt", path, "a positive step in seconds"), "simulation.dt",
+                 positive=True, what="a positive step in seconds")
+    if dt > duration:
+        raise ScenarioError("simulation.dt", d["dt"],
+                            f"a step no longer than the duration ({duration:g} s)")
+    integrator = _choice(d.get("integrator", "RK4"), "simulation.integrator", INTEGRATORS)
+    return SimulationConfig(duration=duration, dt=dt, integrator=integrator)
+
+
+def _gain_matrix(v: Any, path: str, n: int) -> np.ndarray:
+    expected = f"a list of {n} numbers (the diagonal) or a {n}×{n} nested list ({n} DOF)"
+    if not isinstance(v, list) or len(v) != n:
+        raise ScenarioError(path, v, expected)
+    if all(not isinstance(x, list) for x in v):
+        return np.diag([_number(x, f"{path}[{i}]") for i, x in enumerate(v)])
+    if not all(isinstance(row, list) and len(row) == n for row in v):
+        raise ScenarioError(path, v, expected)
+    return np.array([[_number(x, f"{path}[{i}][{j}]") for j, x in enumerate(row)]
+                     for i, row in enumerate(v)])
+
+
+def _parse_controller(v: Any, n: int, dt: float) -> ControllerConfig:
+    path = "controller"
+    d = _mapping(v, path, "a mapping with mode and gains")
+    _check_keys(d, path, ("mode", "rate_hz", "singularity_margin_deg", "gains"))
+    mode = _choice(d.get("mode", "continuous"), "controller.mode", CONTROLLER_MODES)
+    rate_hz: float | None = None
+    sample_steps = 1
+    if mode == "sampled":
+        rate_v = _required(d, "rate_hz", path, "a positive control rate [Hz] for mode: sampled")
+        rate_hz = _number(rate_v, "controller.rate_hz", positive=True,
+                          what="a positive control rate [Hz]")
+        ratio = 1.0 / rate_hz / dt
+        k = round(ratio)
+        if k < 1 or abs(ratio - k) > RATE_MULTIPLE_TOL * max(1.0, ratio):
+            raise ScenarioError("controller.rate_hz", rate_v,
+                                f"a rate whose period 1/rate_hz is an integer multiple of "
+                                f"simulation.dt = {dt:g} s (1/rate_hz / dt = {ratio:.6g})")
+        sample_steps = int(k)
+    elif "rate_hz" in d:
+        raise ScenarioError("controller.rate_hz", d["rate_hz"],
+                            "no rate_hz with mode: continuous (set mode: sampled to use it)")
+    margin_v = d.get("singularity_margin_deg", 5.0)
+    margin = _number(margin_v, "controller.singularity_margin_deg", positive=True,
+                     what=f"an angle in (0, {MAX_SINGULARITY_MARGIN_DEG:g}) degrees")
+    if margin >= MAX_SINGULARITY_MARGIN_DEG:
+        raise ScenarioError("controller.singularity_margin_deg", margin_v,
+                            f"an angle in (0, {MAX_SINGULARITY_MARGIN_DEG:g}) degrees")
+    gpath = "controller.gains"
+    g = _mapping(_required(d, "gains", path, "a mapping of S11, S22, S33, K_I, K_d"), gpath,
+                 "a mapping of S11, S22, S33, K_I, K_d")
+    _check_keys(g, gpath, GAIN_NAMES)
+    mats = {}
+    for name in GAIN_NAMES:
+        raw = _required(g, name, gpath, f"a list of {n} numbers or a {n}×{n} nested list")
+        mats[name] = _gain_matrix(raw, f"{gpath}.{name}", n)
+
+    from ..controller import Gains  # the design conditions live with the controller
+
+    try:
+        Gains(**{k: m.copy() for k, m in mats.items()})
+    except GainError as e:
+        name = e.matrix if e.matrix in GAIN_NAMES else "S11"
+        cond = GAIN_CONDITIONS.get(e.matrix, "gains satisfying the IDA-PBC conditions")
+        detail = str(e).removeprefix(f"{e.matrix}: ")
+        if "eigenvalues" in detail:
+            detail = detail[detail.index("eigenvalues"):]
+        raise ScenarioError(f"{gpath}.{name}", g.get(name), f"{cond} ({detail})") from None
+    return ControllerConfig(mode=mode, rate_hz=rate_hz, sample_steps=sample_steps,
+                            singularity_margin=math.radians(margin),
+                            **{k: _frozen_array(m) for k, m in mats.items()})
+
+
+def _parse_noise(v: Any, n: int) -> NoiseConfig | None:
+    if v is None:
+        return None
+    path = "noise"
+    d = _mapping(v, path, "a mapping of noise standard deviations (or null)")
+    angle_key = "heading_deg" if n == 3 else "attitude_deg"
+    other = "attitude_deg" if n == 3 else "heading_deg"
+    if other in d:
+        raise ScenarioError(f"noise.{other}", d[other],
+                            f"{angle_key} for model.joints: {'planar' if n == 3 else 'free'}")
+    _check_keys(d, path, ("position", angle_key, "velocity_linear", "velocity_angular_deg"))
+
+    def sigma(key: str, unit: str) -> float:
+        return _number(d.get(key, 0.0), f"noise.{key}", nonnegative=True,
+                       what=f"a non-negative standard deviation [{unit}]")
+
+    return NoiseConfig(position=sigma("position", "m"),
+                       attitude=math.radians(sigma(angle_key, "deg")),
+                       velocity_linear=sigma("velocity_linear", "m/s"),
+                       velocity_angular=math.radians(sigma("velocity_angular_deg", "deg/s")))
+
+
+def _parse_thrusters(v: Any) -> ThrusterConfig:
+    if v is None:
+        return ThrusterConfig()
+    path = "thrusters"
+    d = _mapping(v, path, "a mapping with limit and time_constant")
+    _check_keys(d, path, ("limit", "time_constant"))
+    limits: tuple[float, float] | None = None
+    lim = d.get("limit")
+    from_model = False
+    if lim == "model":
+        from_model = True
+    elif lim is not None:
+        what = "null (unlimited), model, a positive number L (±L N) or [min, max] in N"
+        if isinstance(lim, list):
+            if len(lim) != 2:
+                raise ScenarioError("thrusters.limit", lim, what)
+            lo = _number(lim[0], "thrusters.limit[0]")
+            hi = _number(lim[1], "thrusters.limit[1]")
+            if not lo < hi:
+                raise ScenarioError("thrusters.limit", lim, "[min, max] with min < max")
+            limits = (lo, hi)
+        else:
+            L = _number(lim, "thrusters.limit", positive=True, what=what)
+            limits = (-L, L)
+    tc = d.get("time_constant")
+    time_constant = None
+    if tc is not None:
+        time_constant = _number(tc, "thrusters.time_constant", positive=True,
+                                what="null (no dynamics) or a positive time constant [s]")
+    return ThrusterConfig(limits=limits, from_model=from_model, time_constant=time_constant)
+
+
+def _parse_allocation(v: Any, thrusters: ThrusterConfig) -> AllocationConfig:
+    if v is None:
+        return AllocationConfig()
+    path = "allocation"
+    d = _mapping(v, path, "a mapping with mode")
+    _check_keys(d, path, ("mode",))
+    mode = _choice(d.get("mode", "pseudo_inverse"), "allocation.mode", ALLOCATION_MODES)
+    if mode == "saturate" and thrusters.limits is None and not thrusters.from_model:
+        raise ScenarioError("allocation.mode", mode,
+                            "pseudo_inverse when thrusters.limit is null "
+                            "(saturate needs thruster limits)")
+    return AllocationConfig(mode=mode)
+
+
+def _parse_initial(v: Any, n: int) -> InitialConfig:
+    if v is None:
+        v = {}
+    path = "initial"
+    d = _mapping(v, path, "a mapping with position, attitude_deg, velocity, zeta")
+    _check_keys(d, path, ("position", "attitude_deg", "velocity", "zeta"))
+    eta = _pose(d, path, n, required=False)
+    vel_what = "body velocity [u, v, r]" if n == 3 else "body velocity [u, v, w, p, q, r]"
+    nu = _vector(d.get("velocity", [0.0] * n), "initial.velocity", n,
+                 vel_what + " in m/s and rad/s")
+    zeta = _vector(d.get("zeta", [0.0] * n), "initial.zeta", n, "controller integrator state")
+    return InitialConfig(eta=_frozen_array(eta), nu=_frozen_array(nu),
+                         zeta=_frozen_array(zeta))
+
+
+def _parse_output(v: Any) -> OutputConfig:
+    if v is None:
+        return OutputConfig()
+    path = "output"
+    d = _mapping(v, path, "a mapping with rrd and csv")
+    _check_keys(d, path, ("rrd", "csv"))
+    out = {}
+    for key in ("rrd", "csv"):
+        val = d.get(key)
+        if val is not None:
+            val = _string(val, f"output.{key}", "null or a file path")
+            if not val.strip():
+                raise ScenarioError(f"output.{key}", val, "null or a non-empty file path")
+        out[key] = val
+    return OutputConfig(**out)
+
+
+def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
+                   source: str = "<string>", source_path: Path | None = None) -> Scenario:
+    """Validate a scenario given as the ``yaml.safe_load`` result.
+
+    ``base_dir`` is the directory relative model paths start from; ``source``
+    names the input in errors about the document as a whole.
+    """
+    if data is None:
+        raise ScenarioError(source, "", "a YAML mapping of scenario keys (the file is empty)")
+    if not isinstance(data, dict):
+        raise ScenarioError(source, data, "a YAML mapping of scenario keys at the top level")
+    d = _mapping(data, "")
+    _check_keys(d, "", TOP_KEYS)
+
+    if source_path is not None:
+        default_name = source_path.stem
+    else:
+        default_name = Path(source).stem if source != "<string>" else "scenario"
+    name = _string(d.get("name", default_name), "name", "a string")
+    if not name.strip():
+        raise ScenarioError("name", name, "a non-empty string")
+    description = d.get("description", "")
+    description = _string("" if description is None else description, "description")
+    seed = _integer(d.get("seed", 0), "seed", "a non-negative integer")
+    if seed < 0:
+        raise ScenarioError("seed", seed, "a non-negative integer")
+
+    model = _parse_model(_required(d, "model", "", "a mapping with file and joints"),
+                         Path(base_dir))
+    n = model.n
+    simulation = _parse_simulation(_required(d, "simulation", "",
+                                             "a mapping with duration, dt and integrator"))
+    controller = _parse_controller(_required(d, "controller", "", "a mapping with gains"),
+                                   n, simulation.dt)
+    reference = _parse_reference(_required(d, "reference", "", "a mapping with a type"), n)
+
+    dist_v = d.get("disturbances")
+    if dist_v is None:
+        dist_v = []
+    if not isinstance(dist_v, list):
+        raise ScenarioError("disturbances", dist_v, "a list of disturbances (or nothing)")
+    disturbances = tuple(_parse_disturbance(x, f"disturbances[{i}]", n)
+                         for i, x in enumerate(dist_v))
+
+    noise = _parse_noise(d.get("noise"), n)
+    thrusters = _parse_thrusters(d.get("thrusters"))
+    allocation = _parse_allocation(d.get("allocation"), thrusters)
+    initial = _parse_initial(d.get("initial"), n)
+    output = _parse_output(d.get("output"))
+
+    return Scenario(name=name, description=description.strip(), seed=seed, model=model,
+                    simulation=simulation, controller=controller, reference=reference,
+                    disturbances=disturbances, noise=noise, thrusters=thrusters,
+                    allocation=allocation, initial=initial, output=output,
+                    source_path=source_path, text=text)
+
+
+def with_overrides(scenario: Scenario, seed: int | None = None,
+                   duration: float | None = None) -> Scenario:
+    """A copy with the command-line overrides applied (validated like the YAML)."""
+    changes: dict[str, Any] = {}
+    if seed is not None:
+        s = _integer(seed, "seed", "a non-negative integer")
+        if s < 0:
+            raise ScenarioError("seed", seed, "a non-negative integer")
+        changes["seed"] = s
+    if duration is not None:
+        T = _number(duration, "simulation.duration", positive=True,
+                    what="a positive number of seconds")
+        if scenario.simulation.dt > T:
+            raise ScenarioError("simulation.duration", duration,
+                                f"a duration no shorter than simulation.dt = "
+                                f"{scenario.simulation.dt:g} s")
+        changes["simulation"] = dataclasses.replace(scenario.simulation, duration=T)
+    return dataclasses.replace(scenario, **changes) if changes else scenario
