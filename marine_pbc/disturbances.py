@@ -40,8 +40,11 @@ class Disturbance(Protocol):
         """Number of generalized axes (3 or 6)."""
         ...
 
-    def wrench(self, t: float, eta: np.ndarray) -> np.ndarray:
-        """Body-frame generalized force τd (n,) at time ``t`` and pose ``eta``."""
+    def wrench(self, t: float, eta: np.ndarray, t_window: float | None = None) -> np.ndarray:
+        """Body-frame generalized force τd (n,) at time ``t`` and pose ``eta``.
+
+        On/off windows are tested at ``t_window`` (default ``t``).
+        """
         ...
 
 
@@ -95,9 +98,12 @@ class BodyStep:
         """Number of generalized axes, ``len(value)``."""
         return len(self.value)
 
-    def wrench(self, t: float, eta: np.ndarray | None = None) -> np.ndarray:
-        """Body-frame force at ``t`` (``eta`` unused)."""
-        if self.start <= t < self.end:
+    def wrench(
+        self, t: float, eta: np.ndarray | None = None, t_window: float | None = None
+    ) -> np.ndarray:
+        """Body-frame force at ``t`` (``eta`` unused); window tested at ``t_window`` (or t)."""
+        tw = t if t_window is None else t_window
+        if self.start <= tw < self.end:
             return self._value.copy()
         return np.zeros(self._value.shape[0])
 
@@ -146,9 +152,12 @@ class BodySine:
         """Number of generalized axes, ``len(amplitude)``."""
         return len(self.amplitude)
 
-    def wrench(self, t: float, eta: np.ndarray | None = None) -> np.ndarray:
-        """Body-frame force at ``t`` (``eta`` unused)."""
-        if self.start <= t < self.end:
+    def wrench(
+        self, t: float, eta: np.ndarray | None = None, t_window: float | None = None
+    ) -> np.ndarray:
+        """Body-frame force at ``t`` (``eta`` unused); window tested at ``t_window`` (or t)."""
+        tw = t if t_window is None else t_window
+        if self.start <= tw < self.end:
             return self._amplitude * math.sin(self.omega * t + self.phase)
         return np.zeros(self._amplitude.shape[0])
 
@@ -213,10 +222,14 @@ class NedConstant:
         """3 for a planar force [F_N, F_E], 6 for [F_N, F_E, F_D]."""
         return 3 if len(self.force) == 2 else 6
 
-    def wrench(self, t: float, eta: np.ndarray) -> np.ndarray:
-        """Body-frame generalized force R(Θ)ᵀ [f_NED; m_NED] at ``t``, pose ``eta``."""
+    def wrench(self, t: float, eta: np.ndarray, t_window: float | None = None) -> np.ndarray:
+        """Body-frame generalized force R(Θ)ᵀ [f_NED; m_NED] at ``t``, pose ``eta``.
+
+        The window is tested at ``t_window`` (default ``t``).
+        """
         n = self.n
-        if not (self.start <= t < self.end):
+        tw = t if t_window is None else t_window
+        if not (self.start <= tw < self.end):
             return np.zeros(n)
         f = self._f
         if n == 3:
@@ -272,11 +285,19 @@ class DisturbanceSum:
         """Build from any iterable of terms."""
         return cls(tuple(terms), n)
 
-    def wrench(self, t: float, eta: np.ndarray) -> np.ndarray:
-        """Σ of the terms' body-frame forces at ``t``, pose ``eta``."""
+    def wrench(self, t: float, eta: np.ndarray, t_window: float | None = None) -> np.ndarray:
+        """Σ of the terms' body-frame forces at ``t``, pose ``eta``.
+
+        ``t_window`` (default ``t``) is the time at which every term's window
+        [start, end) is tested.  The simulator passes the start of the current
+        integration step, so a window edge falls on a step boundary and every
+        stage of one step sees the same set of active terms: a step input then
+        costs RK4 no accuracy (testing each stage time instead would switch the
+        term on inside the step that ends at ``start``, an O(dt) error).
+        """
         out = np.zeros(self.n)  # type: ignore[arg-type]
         for term in self.terms:
-            out += term.wrench(t, eta)
+            out += term.wrench(t, eta, t_window)
         return out
 
 

@@ -16,9 +16,6 @@ import numpy as np
 
 from marine_pbc import hydrodynamics as hd
 
-GRAVITY = 9.81
-"""Standard gravity used by the models [m/s²] (the MJCF option must match)."""
-
 
 @dataclass(frozen=True)
 class VehicleParams:

@@ -395,3 +395,66 @@ def test_reset_restarts_the_sampled_controller_from_the_given_zeta():
         sim.reset(eta0, np.zeros(3), np.zeros(3))
         runs.append(sim.run(2.0).eta.copy())
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+ODE_RTOL = 1e-11
+ODE_ATOL = 1e-12
+"""The independent closed-loop solution is integrated far tighter than asserted."""
+CLOSED_LOOP_POSITION_TOL = 1e-7
+"""MuJoCo RK4 at dt = 0.01 against the ODE of the closed loop, across the eq. (54) step
+at 20 s: RK4's O(dt⁴) global error (measured 1.8e-10 m); a disturbance switched inside
+a step (measured 2.4e-4 m), or ζ integrated by a cruder rule than RK4, fails it."""
+CLOSED_LOOP_ZETA_TOL = 1e-6
+"""Same comparison for ζ (measured 7.2e-10; the step-inside-a-step error was 1.5e-3)."""
+
+
+@pytest.mark.parametrize("fast", [False, True], ids=["clean", "fast"])
+def test_closed_loop_in_mujoco_is_the_continuous_time_system(fast):
+    """ζ is integrated with the vehicle: MuJoCo's closed loop equals an ODE solution of
+    η̇ = Rν, M ν̇ = τc + τd − Cν − Dν, ζ̇ = (40), with the paper's printed M, C, D.
+
+    The run starts off the reference and crosses the step of eq. (54) at t = 20 s; the
+    ODE is integrated piecewise on [0, 20] and [20, 30] (the disturbance is smooth on
+    each piece)."""
+    from scipy.integrate import solve_ivp
+
+    from marine_pbc.adapter.fast import make_simulator
+    from marine_pbc.disturbances import paper_eq54
+
+    vehicle = load_vehicle(cases.PAPER_MODEL, "planar", thruster_limits=None, n_integrators=3)
+    reference = Circle(radius=3.5, period=75.0)
+    controller = IdaPbcController(vehicle.plant, Gains.paper())
+    disturbance = paper_eq54()
+    hook = ClosedLoop(controller, reference, Allocator(vehicle.B), dt=0.01)
+    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
+    assert (reason is None) == fast
+    eta0 = reference.evaluate(0.0)[0] + np.array([0.2, -0.15, 0.1])
+    sim.reset(eta0, np.zeros(3), np.zeros(3))
+    duration = 30.0
+    rec = sim.run(duration)
+
+    M = np.array([[290.0, 0, 0], [0, 404, 50], [0, 50, 132]])
+
+    def rhs(t, s, tau_d):
+        eta, nu, zeta = s[:3], s[3:6], s[6:]
+        u, v, r = nu
+        C = np.array([[0, 0, -404 * v - 50 * r], [0, 0, 290 * u], [404 * v + 50 * r, -290 * u, 0]])
+        D = np.diag([95 + 268 * abs(v), 613 + 164 * abs(u), 105])
+        tau_c, zeta_dot = controller.evaluate(eta, nu, zeta, *reference.evaluate(t))
+        nu_dot = np.linalg.solve(M, tau_c + tau_d - C @ nu - D @ nu)
+        c, s_ = np.cos(eta[2]), np.sin(eta[2])
+        return np.concatenate([[c * u - s_ * v, s_ * u + c * v, r], nu_dot, zeta_dot])
+
+    state = np.concatenate([eta0, np.zeros(6)])
+    pieces = [(0.0, 20.0, np.zeros(3)), (20.0, duration, np.array([100.0, 200.0, 20.0]))]
+    errors_eta, errors_zeta = [], []
+    for start, end, tau_d in pieces:
+        rows_ = (rec.t >= start - 1e-9) & (rec.t <= end + 1e-9)
+        sol = solve_ivp(rhs, (start, end), state, t_eval=rec.t[rows_], args=(tau_d,),
+                        method="DOP853", rtol=ODE_RTOL, atol=ODE_ATOL)
+        assert sol.success
+        errors_eta.append(np.max(np.abs(sol.y[:2].T - rec.eta[rows_, :2])))
+        errors_zeta.append(np.max(np.abs(sol.y[6:].T - rec.zeta[rows_])))
+        state = sol.y[:, -1]
+    assert max(errors_eta) <= CLOSED_LOOP_POSITION_TOL
+    assert max(errors_zeta) <= CLOSED_LOOP_ZETA_TOL

@@ -203,3 +203,14 @@ def test_terms_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         step.start = 3.0  # type: ignore[misc]
     assert step == BodyStep([1, 2, 3])
+
+
+def test_window_is_tested_at_the_given_step_start_time():
+    """Inside an integration step the window follows the step start, not the stage time."""
+    d = paper_eq54()
+    # last RK4 stage of the step [19.99, 20]: t = 20 but the step started before the onset
+    assert not d.wrench(20.0, ETA3, t_window=19.99).any()
+    np.testing.assert_array_equal(d.wrench(20.0, ETA3, t_window=20.0), [100.0, 200.0, 20.0])
+    ned = NedConstant([-10.0, -10.0], start=70.0)
+    assert not ned.wrench(70.0, ETA3, t_window=69.99).any()
+    assert ned.wrench(70.005, ETA3, t_window=70.0).any()

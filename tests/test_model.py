@@ -98,3 +98,19 @@ def test_bad_models_raise_model_error(tmp_path):
     broken.write_text("<mujoco><worldbody>")
     with pytest.raises(ModelError, match="cannot parse"):
         load_vehicle(broken)
+
+
+def test_implicit_integrators_and_multibody_vehicles_are_refused(tmp_path):
+    text = PAPER_MODEL.read_text()
+    implicit = tmp_path / "implicit.xml"
+    implicit.write_text(text.replace('integrator="RK4"', 'integrator="implicitfast"').replace(
+        "open_frame_uuv_", str(PAPER_MODEL.parent / "open_frame_uuv_")))
+    with pytest.raises(ModelError, match="RK4 or Euler"):
+        load_vehicle(implicit)
+    two = tmp_path / "two.xml"
+    two.write_text(text.replace('<include file="open_frame_uuv_hull.xml"/>',
+                                '<include file="open_frame_uuv_hull.xml"/>'
+                                '<body name="arm"><geom size="0.05" mass="1"/></body>').replace(
+        "open_frame_uuv_", str(PAPER_MODEL.parent / "open_frame_uuv_")))
+    with pytest.raises(ModelError, match="single rigid body"):
+        load_vehicle(two)

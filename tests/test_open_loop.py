@@ -310,3 +310,39 @@ def test_vehicle_params_validate():
     bad[0, 1] = 5.0
     with pytest.raises(ValueError, match="symmetric"):
         VehicleParams(p.M_RB, bad, p.D_lin, p.D_quad, p.W, p.B, p.r_g, p.r_b)
+
+
+LAG_TOL = 1e-9
+"""Error of the lagged force relative to the command: RK4 integrates ḟ = (u − f)/τ with a
+local error ~(dt/τ)⁵/120 (measured 2.7e-11 of u at the first step, less later), so the
+applied force tracks u (1 − e^(−t/τ)) for a constant command u."""
+
+
+def test_first_order_thruster_dynamics_follow_the_exponential_lag():
+    tau, command = 0.5, 30.0
+    veh = load_vehicle(PAPER_MODEL, "planar", thruster_limits=None, thruster_time_constant=tau)
+    sim = Simulator(veh, OpenLoop(lambda t: np.full(4, command)))
+    sim.reset(np.zeros(3), np.zeros(3))
+    with sim.session(301):
+        for k in range(300):
+            sim.step()
+            t = (k + 1) * sim.dt
+            force = sim.data.act[sim.model.actuator_actadr[veh.thruster_ids]]
+            expected = command * (1 - np.exp(-t / tau))
+            np.testing.assert_allclose(force, expected, rtol=0, atol=LAG_TOL * command)
+        sim.finish()
+
+
+def test_a_vehicle_compiles_while_another_simulation_runs():
+    """MuJoCo runs mjcb_control while compiling; load_vehicle lifts the callback meanwhile."""
+    veh = load_vehicle(PAPER_MODEL, "planar")
+    sim = Simulator(veh)
+    sim.reset(np.zeros(3), np.zeros(3))
+    with sim.session(3):
+        sim.step()
+        other = load_vehicle(MODEL_6DOF, "free")
+        assert mujoco.get_mjcb_control() is not None  # reinstalled
+        sim.step()
+        sim.finish()
+    assert other.n == 6
+    assert mujoco.get_mjcb_control() is None

@@ -151,13 +151,24 @@ def _active(term, t: np.ndarray) -> np.ndarray:
     return (term.start <= t) & (t < term.end)
 
 
-def disturbance_tables(terms: list, t: np.ndarray, body: np.ndarray, ned: np.ndarray) -> None:
+def window_times(t: np.ndarray, rk4: bool) -> np.ndarray:
+    """The step-start time of every stage time of :func:`stage_times` (on/off windows are
+    tested there, as the clean simulator does: see ``DisturbanceSum.wrench``)."""
+    if not rk4 or len(t) % 3:
+        return t
+    return np.repeat(t[::3], 3)
+
+
+def disturbance_tables(terms: list, t: np.ndarray, body: np.ndarray, ned: np.ndarray,
+                       t_window: np.ndarray | None = None) -> None:
     """Fill ``body`` (N, n) with the time-only body-frame part and ``ned`` (N, 6) with
-    the NED force [3] and moment [3] (planar: [F_N, F_E, 0, 0, 0, M_z]) at times ``t``."""
+    the NED force [3] and moment [3] (planar: [F_N, F_E, 0, 0, 0, M_z]) at times ``t``,
+    windows tested at ``t_window`` (default ``t``)."""
     body[:] = 0.0
     ned[:] = 0.0
+    tw = t if t_window is None else t_window
     for term in terms:
-        on = _active(term, t)
+        on = _active(term, tw)
         kind = type(term)
         if kind is BodyStep:
             body[on] += np.asarray(term.value)

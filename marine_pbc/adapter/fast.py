@@ -215,7 +215,8 @@ class FastSimulator(Simulator):
         L = len(times)
         tab["t"][:L] = times
         _tables.reference_table(hook.reference, times, tab["ref"][:L])
-        _tables.disturbance_tables(self._terms, times, tab["body"][:L], tab["ned"][:L])
+        _tables.disturbance_tables(self._terms, times, tab["body"][:L], tab["ned"][:L],
+                                   _tables.window_times(times, self._rk4 and steps > 0))
         row_t = times[:: 3 if self._rk4 and steps else 1][:rows]
         _tables.d_bar_table(hook.d_bar, row_t, tab["dbar"][:rows], self._d_bar_terms)
         due = np.ones(rows, dtype=bool)

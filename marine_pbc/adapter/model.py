@@ -179,10 +179,19 @@ def load_vehicle(
     if timestep is not None:
         spec.option.timestep = timestep
 
+    # MuJoCo runs mjcb_control on temporary data while compiling, which a Python
+    # callback cannot handle: lift an installed callback (e.g. of a running
+    # simulation in this process) for the duration of the compile.
+    installed = mujoco.get_mjcb_control()
     try:
+        if installed is not None:
+            mujoco.set_mjcb_control(None)
         model = spec.compile()
     except Exception as exc:
         raise ModelError(f"{path}: cannot compile: {_one_line(exc)}") from exc
+    finally:
+        if installed is not None:
+            mujoco.set_mjcb_control(installed)
     return _describe(model, JOINT_SETS[joints], path)
 
 
@@ -218,8 +227,15 @@ def _describe(model: mujoco.MjModel, joints: type, path: Path) -> CompiledVehicl
         )
     if model.nv != joints.nv:
         raise ModelError(f"{path}: expected only the vehicle's joints, found nv = {model.nv}")
+    exact = (mujoco.mjtIntegrator.mjINT_RK4, mujoco.mjtIntegrator.mjINT_EULER)
+    if model.opt.integrator not in exact:
+        raise ModelError(f"{path}: the integrator must be RK4 or Euler (the exact added-mass "
+                         "method does not hold for implicit integrators)")
 
     bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, VEHICLE_BODY)
+    if model.nbody != 2:
+        raise ModelError(f"{path}: the vehicle must be a single rigid body (found "
+                         f"{model.nbody - 1} bodies besides the world)")
     mass = float(model.body_mass[bid])
     r_g = np.array(model.body_ipos[bid])
     # Inertia about the CG in the principal frame body_iquat, moved to the body origin.

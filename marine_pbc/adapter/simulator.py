@@ -74,8 +74,9 @@ class ControlHook(Protocol):
 
 
 class Disturbance(Protocol):
-    def wrench(self, t: float, eta: np.ndarray) -> np.ndarray:
-        """Body-frame generalized force (n,) at time t and pose η."""
+    def wrench(self, t: float, eta: np.ndarray, t_window: float | None = None) -> np.ndarray:
+        """Body-frame generalized force (n,) at time t and pose η; on/off windows are
+        tested at t_window, the start of the current step."""
         ...
 
 
@@ -183,6 +184,7 @@ class Simulator:
         self._row: int | None = None
         self._steps_done = 0
         self._t0 = 0.0
+        self._t_step = 0.0
         self.record: RunRecord | None = None
         self.last_tau_d = np.zeros(self.n)
 
@@ -238,7 +240,7 @@ class Simulator:
         )  # (6,) body-frame water force
         tau_d = np.zeros(self.n)
         if self.disturbance is not None:
-            tau_d = np.asarray(self.disturbance.wrench(t, eta), dtype=float)
+            tau_d = np.asarray(self.disturbance.wrench(t, eta, self._t_step), dtype=float)
             f_b[self._dofs] += tau_d
         A = self._M_mj + E.T @ self._M_A @ E
         qacc = np.linalg.solve(A, f + E.T @ f_b)
@@ -315,6 +317,7 @@ class Simulator:
     def _guarded(self, row: int, fn: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> None:
         d = self.data
         self._row = row
+        self._t_step = float(d.time)  # windows switch on step boundaries (see DisturbanceSum)
         try:
             self.hook.begin_step(row, d.time)
             fn(self.model, d)
