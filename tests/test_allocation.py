@@ -20,20 +20,51 @@ KKT_TOL = 1e-8
 stops at 1e-11 relative; 1e-8 is loose enough for rounding, tight enough to
 catch a wrong active set (gradients of order 1 or more)."""
 
+LSQ_SOLVER_TOL = 1e-12
+"""Stopping tolerance of the scipy.optimize.lsq_linear oracle (BVLS): as tight as it
+usefully goes in double precision, so its optimum is exact to ≈ 1e-12 relative."""
+
 COST_TOL = 1e-8
-"""Residual norms are compared with lsq_linear (run at tol=1e-12) relative to
+"""Residual norms are compared with lsq_linear (run at LSQ_SOLVER_TOL) relative to
 1 + ‖τ‖; both are exact optima, so they agree to ≈ 1e-12 relative."""
 
 ORACLE_TOL = 1e-9
 """The exact enumeration oracle and the active-set solver agree to rounding
 (≈ 1e-13 observed); 1e-9 [N] is far below any physically meaningful thrust."""
 
+SLSQP_FTOL = 1e-14
+"""Stopping tolerance (ftol) of the SLSQP minimum-norm oracle: near the double-precision
+resolution of ½‖u‖², so SLSQP iterates until it stalls on rounding (or maxiter)."""
+
 SLSQP_TOL = 1e-6
-"""SLSQP (ftol 1e-14) meets its equality constraint only to ≈ 1e-9; the
+"""SLSQP (ftol SLSQP_FTOL) meets its equality constraint only to ≈ 1e-9; the
 minimum-norm comparison allows 1e-6 [N] of slack for its inaccuracy."""
+
+SLSQP_MINIMISER_TOL = 1e-4
+"""[N] ours vs SLSQP's minimiser: ½‖u‖² is strongly convex, so the min-norm u is unique,
+but SLSQP only approximates it (observed ≈ 4e-9 N); 1e-4 N is generous slack for an
+iterative solver yet far below any thrust that matters."""
 
 BOUND_TOL = 1e-9
 """An entry within 1e-9 N of a limit counts as on it (rounding of u₁ + N y)."""
+
+ORACLE_TIE_RTOL = 1e-9
+"""Enumerated candidates whose residuals agree to this (relative to 1 + cost) tie, and
+the smaller norm wins: the pinv-based residuals carry rounding ≈ 1e-14 relative."""
+
+FEASIBLE_RESIDUAL = 1e-9
+"""τ counts as attainable when the box optimum from lsq_linear leaves a residual
+‖B u − τ‖/(1 + ‖τ‖) at most this: for attainable τ that residual is rounding and
+solver error only (LSQ_SOLVER_TOL); the allocator's own FEASIBLE_RTOL is 1e-9 too,
+on a slightly different scale (‖τ‖ + ‖B‖‖u‖)."""
+
+UNDECIDABLE_RESIDUAL = 1e-6
+"""τ whose optimal residual lies in (FEASIBLE_RESIDUAL, this) are too close to the edge
+of the attainable set for the two tolerances to agree, so the test skips them."""
+
+EXACT_TOL = 1e-12
+"""[N] hand-solvable allocations (small integer B and τ, entries ≤ 40 N) are
+reproduced to rounding (a few ulps, ≈ 1e-14 N)."""
 
 N_RANDOM = 240
 """Random τ per optimality test (the brief asks for at least 200)."""
@@ -101,11 +132,11 @@ def lexicographic_oracle(B, lo, hi, tau):
         free = pattern == 0
         if free.any():
             u[free] = np.linalg.pinv(B[:, free]) @ (tau - B[:, ~free] @ u[~free])
-        if np.any(u < lo - 1e-9) or np.any(u > hi + 1e-9):
+        if np.any(u < lo - BOUND_TOL) or np.any(u > hi + BOUND_TOL):
             continue
         cost = float(np.linalg.norm(B @ u - tau))
         norm = float(np.linalg.norm(u))
-        tol = 1e-9 * (1.0 + cost)
+        tol = ORACLE_TIE_RTOL * (1.0 + cost)
         if best is None or cost < best[0] - tol or (abs(cost - best[0]) <= tol and norm < best[1]):
             best = (cost, norm, u)
     assert best is not None
@@ -175,10 +206,11 @@ def test_pseudo_inverse_mode_does_not_clip():
     alloc = Allocator(B, limits, "pseudo_inverse")
     tau = np.array([400.0, 0.0, 0.0])
     u, feasible = alloc.allocate(tau)
-    np.testing.assert_allclose(u, np.linalg.pinv(B) @ tau)
+    np.testing.assert_allclose(u, np.linalg.pinv(B) @ tau, rtol=ROUND_TRIP_RTOL)
     assert np.any(u > limits[:, 1])
     assert not feasible
-    np.testing.assert_allclose(B @ u, tau)  # the unclipped command would reach τ
+    # the unclipped command would reach τ
+    np.testing.assert_allclose(B @ u, tau, rtol=ROUND_TRIP_RTOL)
 
 
 # ------------------------------------------------------------------ saturation
@@ -194,7 +226,7 @@ def test_saturate_is_box_least_squares_optimum(layout):
     for tau in random_taus(B, limits, rng, N_RANDOM):
         u, _ = alloc.allocate(tau)
         assert_kkt(B, lo, hi, tau, u)
-        ref = lsq_linear(B, tau, bounds=(lo, hi), method="bvls", tol=1e-12)
+        ref = lsq_linear(B, tau, bounds=(lo, hi), method="bvls", tol=LSQ_SOLVER_TOL)
         # the optimal B u is unique (projection onto a convex set), u need not be
         np.testing.assert_allclose(B @ u, B @ ref.x, atol=COST_TOL * (1.0 + np.linalg.norm(tau)))
         n_saturated += bool(np.any(alloc.at_limit(u)))
@@ -229,13 +261,13 @@ def test_saturate_minimum_norm_6x8_against_slsqp():
             constraints=[{"type": "eq", "fun": lambda v, b=b_star: B @ v - b, "jac": lambda v: B}],
             bounds=list(zip(lo, hi, strict=True)),
             method="SLSQP",
-            options={"ftol": 1e-14, "maxiter": 500},
+            options={"ftol": SLSQP_FTOL, "maxiter": 500},
         )
         if not res.success:
             continue
         checked += 1
         assert np.linalg.norm(u) <= np.linalg.norm(res.x) + SLSQP_TOL
-        np.testing.assert_allclose(u, res.x, atol=1e-4)  # the minimiser is unique
+        np.testing.assert_allclose(u, res.x, atol=SLSQP_MINIMISER_TOL)  # the minimiser is unique
     assert checked > 40
 
 
@@ -246,15 +278,17 @@ def test_feasible_flag(layout):
     rng = np.random.default_rng(6)
     n_true = n_false = 0
     for tau in random_taus(B, limits, rng, N_RANDOM):
-        ref = lsq_linear(B, tau, bounds=(lo, hi), method="bvls", tol=1e-12)
+        ref = lsq_linear(B, tau, bounds=(lo, hi), method="bvls", tol=LSQ_SOLVER_TOL)
         residual = np.linalg.norm(B @ ref.x - tau) / (1.0 + np.linalg.norm(tau))
-        if 1e-9 < residual < 1e-6:
+        if FEASIBLE_RESIDUAL < residual < UNDECIDABLE_RESIDUAL:
             continue  # too close to the boundary of the attainable set to call
         u, feasible = alloc.allocate(tau)
-        assert feasible == (residual <= 1e-9)
+        assert feasible == (residual <= FEASIBLE_RESIDUAL)
         if feasible:
             n_true += 1
-            np.testing.assert_allclose(B @ u, tau, atol=1e-9 * (1.0 + np.linalg.norm(tau)))
+            np.testing.assert_allclose(
+                B @ u, tau, atol=FEASIBLE_RESIDUAL * (1.0 + np.linalg.norm(tau))
+            )
         else:
             n_false += 1
     assert n_true > 50 and n_false > 50
@@ -274,7 +308,7 @@ def test_rank_deficient_matrix_and_fixed_thruster():
         np.testing.assert_allclose(u, lexicographic_oracle(B, lo, hi, tau), atol=ORACLE_TOL)
     # surge split equally (minimum norm) between the parallel thrusters
     u, feasible = alloc.allocate([40.0, 0.0, 0.0])
-    np.testing.assert_allclose(u, [20.0, 20.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(u, [20.0, 20.0, 0.0, 0.0], atol=EXACT_TOL)
     assert feasible
 
     B2 = np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]])  # rank 2
@@ -282,10 +316,10 @@ def test_rank_deficient_matrix_and_fixed_thruster():
     assert a2.rank == 2
     u, feasible = a2.allocate([2.0, 1.0, 2.0])  # in range(B2)
     assert feasible
-    np.testing.assert_allclose(u, [1.0, 1.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(u, [1.0, 1.0, 1.0], atol=EXACT_TOL)
     u, feasible = a2.allocate([2.0, 1.0, 0.0])  # not in range: least squares
     assert not feasible
-    np.testing.assert_allclose(u, np.linalg.pinv(B2) @ [2.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(u, np.linalg.pinv(B2) @ [2.0, 1.0, 0.0], atol=EXACT_TOL)
     limits2 = np.array([[-0.5, 0.5]] * 3)
     a3 = Allocator(B2, limits2, "saturate")
     for tau in random_taus(B2, limits2, rng, 60):

@@ -67,6 +67,24 @@ SIM_FINAL_ERROR = 1e-6
 """|η̃| and |ζ − α| after 150 s: the slowest closed-loop mode decays ≈ 10× per 10 s
 with the paper's gains, so the errors are ≈ 1e-7 by then."""
 
+SIM_HD_FINAL_RATIO = 1e-12
+"""H_d(150 s)/H_d(0): H_d is quadratic in errors that have decayed from O(1) to ≈ 1e-7
+(see SIM_FINAL_ERROR), so the ratio is ≈ 1e-14 (observed ≈ 5e-15)."""
+
+ROUNDING_RTOL = 1e-12
+"""Two evaluations of the same closed form (H_d, p*, Jᵀ∇V vs G, p̃ = 0 at the
+equilibrium), relative to the largest term: both are a few O(1e3) products and at
+most one solve, so they agree to ≈ 1e-15; 1e-12 leaves margin."""
+
+ALPHA_ATOL = 1e-10
+"""[N] residual of α in (49), (S22 + S33ᵀ) K_I α = d̄ with |d̄| ≈ 50 N: one
+well-conditioned n×n solve, rounding ≈ 1e-14 N (observed ≈ 4e-14 N)."""
+
+TURN_ATOL = 1e-9
+"""[N] floor for τc with ψ and ψ* both shifted by 2π: ψ − ψ* then rounds differently
+by ≈ ε·2π ≈ 1e-15 rad, which the gains turn into ≈ 1e-13 N on |τc| ≈ 2e3 N
+(observed ≈ 3e-13 N); relative part ROUNDING_RTOL."""
+
 N_STATES = 120
 """Random states per Property-1 case (the brief asks for ≥ 100)."""
 
@@ -470,7 +488,9 @@ def test_alpha_is_eq49(case):
     controller = IdaPbcController(plant, gains)
     d_bar = rng.normal(scale=50, size=plant.n)
     alpha = controller.alpha(d_bar)
-    np.testing.assert_allclose((gains.S22 + gains.S33.T) @ gains.K_I @ alpha, d_bar, atol=1e-10)
+    np.testing.assert_allclose(
+        (gains.S22 + gains.S33.T) @ gains.K_I @ alpha, d_bar, atol=ALPHA_ATOL
+    )
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -490,7 +510,7 @@ def test_alpha_equilibrium_is_a_fixed_point_of_the_error_dynamics(case):
         nu = np.linalg.solve(J_c(eta), eta_ref_dot)  # Mν = p* = M J⁻¹ η̇* at η̃ = 0, ζ = α
         zeta = alpha.copy()
         phi = error_coordinates(plant, gains, alpha, ref, t, eta, nu, zeta)
-        np.testing.assert_allclose(phi[1], 0.0, atol=1e-12 * np.abs(plant.M).max())
+        np.testing.assert_allclose(phi[1], 0.0, atol=ROUNDING_RTOL * np.abs(plant.M).max())
         rates = error_rates(controller, plant, gains, alpha, ref, d_bar, t, eta, nu, zeta)
         scale = np.abs(d_bar).max()
         for r in rates:
@@ -548,7 +568,7 @@ def test_Hd_is_non_increasing_along_the_closed_loop(case):
         alpha = controller.alpha(d_bar)
         args = (eta, nu, zeta, *ref(t)[:2], alpha)
         assert controller.Hd(*args) == pytest.approx(
-            _Hd_c(plant, gains, alpha, ref, t, eta, nu, zeta).real, rel=1e-12
+            _Hd_c(plant, gains, alpha, ref, t, eta, nu, zeta).real, rel=ROUNDING_RTOL
         )
         x_dot = closed_loop(controller, plant, ref, d_bar, t, eta, nu, zeta)
         h = COMPLEX_STEP
@@ -596,7 +616,7 @@ def test_paper_closed_loop_converges_to_alpha_with_constant_disturbance():
         ]
     )
     assert np.diff(H).max() <= SIM_HD_INCREASE_ATOL * H[0]
-    assert H[-1] < 1e-12 * H[0]
+    assert H[-1] < SIM_HD_FINAL_RATIO * H[0]
     np.testing.assert_allclose(sol.y[:3, -1], ref(ts[-1])[0], rtol=0, atol=SIM_FINAL_ERROR)
     np.testing.assert_allclose(sol.y[6:, -1], alpha, rtol=0, atol=SIM_FINAL_ERROR)
 
@@ -628,7 +648,9 @@ def test_p_star_is_eq46(case):
         alpha = rng.normal(size=n)
         expected = plant.M @ nu - error_coordinates(plant, gains, alpha, ref, t, eta, nu, zeta)[1]
         got = controller.p_star(eta, zeta, *ref(t)[:2], alpha)
-        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+        np.testing.assert_allclose(
+            got, expected, rtol=0, atol=ROUNDING_RTOL * np.abs(expected).max()
+        )
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -658,7 +680,9 @@ def test_test_plant6_grad_V_and_A1():
         fd = np.array([_cd6(plant.V, eta, e) for e in np.eye(6)])
         np.testing.assert_allclose(g, fd, rtol=0, atol=FD_RTOL * plant.W)
         # A1: Jᵀ∇V = G (Fossen's g(η), typed independently)
-        np.testing.assert_allclose(kin.J(eta).T @ g, plant.G(eta), rtol=0, atol=1e-12 * plant.W)
+        np.testing.assert_allclose(
+            kin.J(eta).T @ g, plant.G(eta), rtol=0, atol=ROUNDING_RTOL * plant.W
+        )
         nu = rng.normal(size=6)
         C = plant.C(nu)
         np.testing.assert_allclose(C, -C.T, atol=0)
@@ -675,7 +699,7 @@ def test_heading_is_not_wrapped():
     tau, _ = controller.evaluate(eta, nu, zeta, *ref)
     tau_both, _ = controller.evaluate(eta + turn, nu, zeta, ref[0] + turn, *ref[1:])
     tau_one, _ = controller.evaluate(eta + turn, nu, zeta, *ref)
-    np.testing.assert_allclose(tau_both, tau, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(tau_both, tau, rtol=ROUNDING_RTOL, atol=TURN_ATOL)
     assert np.abs(tau_one - tau).max() > 1.0
 
 

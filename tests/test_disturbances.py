@@ -113,7 +113,7 @@ def test_ned_force_planar_rotation(psi, expected):
     d = NedConstant((-10.0, -10.0), start=70.0)
     assert d.n == 3
     eta = np.array([3.0, -1.0, psi])
-    np.testing.assert_allclose(d.wrench(80.0, eta), expected, atol=1e-12)
+    np.testing.assert_allclose(d.wrench(80.0, eta), expected, atol=EXACT_TOL)
     assert not d.wrench(69.0, eta).any()
 
 

@@ -10,6 +10,7 @@ measures the speed).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 import tracemalloc
@@ -45,11 +46,20 @@ TABLE_RTOL = 1e-13
 """Vectorised reference tables vs ``evaluate``: numpy's array sin/cos may differ from
 ``math`` by an ulp or two; relative to the largest value of each column."""
 
+DIST_TABLE_TOL = 1e-14
+"""Disturbance tables vs ``wrench`` at ψ = 0 (rtol and atol): the same terms (|sum| ≲ 13 N),
+split between the body and NED tables and added back, with numpy's array sin for
+``math.sin``: at most an ulp or two of the sum (≈ 4e-15); observed exactly equal."""
+
 DURATION = 60.0
 """Issue requirement: the length of the fast-vs-clean comparison runs [s]."""
 
 SHORT = 8.0
 """Variant runs (sampled, Euler, thruster dynamics, model mismatch) [s]."""
+
+COUPLED_DURATION = 20.0
+"""The coupled 6-DOF comparison runs [s]: long enough for the roll/pitch transients and
+the body sine (from 10 s) to act, short to keep the clean runs ≈ 2 s each."""
 
 GAINS_6DOF = Gains.from_diagonals(S11=[-0.3] * 3 + [-1.0] * 3, S22=[-40.0] * 6, S33=[-2.0] * 6,
                                   K_I=[0.5] * 6, K_d=[0.5] * 6)
@@ -89,9 +99,35 @@ def planar_case(*, mode="continuous", noise=True, limits=None, tau=None, integra
     return veh, hook, dist, eta0
 
 
-def six_dof_case(*, mode="continuous", noise=True, integrator=None):
+def coupled_params(p: VehicleParams) -> VehicleParams:
+    """``p`` with the couplings the bundled 6-DOF model lacks (it has only M_A's sway–yaw pair).
+
+    A full symmetric M_A (``full_added_mass()`` of ``tests/test_open_loop.py``), a non-symmetric
+    off-diagonal D_lin (symmetric part still positive definite), B = 1.002 W and a centre
+    of buoyancy off the z axis.
+    """
+    M_A = np.diag([150.0, 264, 500, 12, 25, 114.6])
+    for (i, j), value in {(1, 5): 50.0, (0, 4): 15.0, (1, 3): -10.0, (2, 4): 8.0, (0, 2): 20.0,
+                          (3, 5): 2.0}.items():
+        M_A[i, j] = M_A[j, i] = value
+    D_lin = np.array(p.D_lin, dtype=float)
+    for (i, j), value in {(0, 1): 20.0, (1, 0): -12.0, (1, 5): 30.0, (5, 1): 18.0, (2, 4): -9.0,
+                          (4, 2): 6.0, (0, 5): 5.0, (3, 4): 3.0}.items():
+        D_lin[i, j] = value
+    params = dataclasses.replace(p, M_A=M_A, D_lin=D_lin, B=1.002 * p.W,
+                                 r_b=np.array([0.02, -0.01, -0.08]))
+    assert np.min(np.linalg.eigvalsh(params.M_A)) > 0
+    assert np.min(np.linalg.eigvalsh(0.5 * (D_lin + D_lin.T))) > 0
+    assert np.count_nonzero(M_A - np.diag(np.diag(M_A))) > 2  # more than the sway–yaw pair
+    return params
+
+
+def six_dof_case(*, mode="continuous", noise=True, integrator=None, coupled=False):
     veh = load_vehicle(MODEL_6DOF, "free", thruster_limits=None,
                        n_integrators=6 if mode == "continuous" else 0, integrator=integrator)
+    if coupled:
+        params = coupled_params(veh.params)
+        veh = dataclasses.replace(veh, params=params, plant=Plant(params, veh.plant.dofs))
     ctrl = IdaPbcController(veh.plant, GAINS_6DOF)
     ref = Helix(radius=3.0, period=60.0, depth_rate=0.02, center=(0.0, 0.0, 1.0))
     dist = DisturbanceSum((
@@ -164,6 +200,35 @@ def test_six_dof_fast_equals_clean(six_dof_pair):
     assert np.abs(clean.eta[:, 3:5]).max() > 0.05  # roll/pitch move: restoring moments act
     assert_same(clean, fast)
     np.testing.assert_allclose(fast_sim.z, clean_sim.z, rtol=SAME_RTOL)
+    assert_callback_clear(fast_sim)
+
+
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_six_dof_coupled_fast_equals_clean(mode):
+    """Full M_A, off-diagonal D_lin, B ≠ W and r_b off the z axis, in the plant and in the
+    controller's design model: terms of the native code that the other cases multiply by 0."""
+    clean_sim, clean = run(six_dof_case, Simulator, COUPLED_DURATION, mode=mode, coupled=True)
+    veh, hook, dist, eta0 = six_dof_case(mode=mode, coupled=True)
+    fast_sim, reason = make_simulator(veh, hook, dist)
+    assert reason is None and isinstance(fast_sim, FastSimulator)  # the native path, no fallback
+    fast_sim.reset(eta0, np.zeros(6))
+    fast = fast_sim.run(COUPLED_DURATION)
+    ctx, p = fast_sim._ctx, veh.params
+    assert ctx.calls == 4 * (fast.length - 1) + 1  # native callback: 4 RK4 stages a step + final
+    # the coupled coefficients reached the C context (plant and design model)
+    np.testing.assert_array_equal(np.reshape(ctx.M_A[:36], (6, 6)), p.M_A)
+    np.testing.assert_array_equal(np.reshape(ctx.D_lin[:36], (6, 6)), p.D_lin)
+    np.testing.assert_array_equal(np.reshape(ctx.c_D_lin[:36], (6, 6)), p.D_lin)
+    np.testing.assert_array_equal(np.reshape(ctx.c_M6[:36], (6, 6)), p.M)
+    assert ctx.buoyancy == ctx.c_B == p.B != ctx.c_W
+    np.testing.assert_array_equal(ctx.r_b[:3], p.r_b)
+    np.testing.assert_array_equal(ctx.c_r_b[:3], p.r_b)
+    assert np.abs(clean.eta[:, 3:5]).max() > 0.05  # roll/pitch move: restoring moments act
+    assert np.abs(clean.tau_d).max() > 1.0  # the body sine is on
+    assert_same(clean, fast)
+    np.testing.assert_allclose(fast_sim.z, clean_sim.z, rtol=SAME_RTOL)
+    for a, b in zip(fast_sim.state(), clean_sim.state(), strict=True):
+        np.testing.assert_allclose(a, b, rtol=SAME_RTOL, atol=SAME_RTOL)
     assert_callback_clear(fast_sim)
 
 
@@ -269,7 +334,8 @@ def test_disturbance_and_d_bar_tables():
     _tables.disturbance_tables(_tables.disturbance_terms(dist, 3), t, body, ned)
     eta = np.array([0.0, 0.0, 0.0])  # ψ = 0: body = NED
     expected = np.array([dist.wrench(ti, eta) for ti in t])
-    np.testing.assert_allclose(body + ned[:, [0, 1, 5]], expected, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(body + ned[:, [0, 1, 5]], expected, rtol=DIST_TABLE_TOL,
+                               atol=DIST_TABLE_TOL)
     steps = DisturbanceSum((BodyStep((1.0, 2.0, 3.0), start=1.0),))
     assert _tables.time_only_terms(functools.partial(steps.wrench, eta=None)) is not None
     assert _tables.time_only_terms(steps.wrench) is None  # needs η: not a d̄(t)

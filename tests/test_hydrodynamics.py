@@ -17,6 +17,17 @@ FD_TOL = 1e-7
 rounding ~1e-16·1e3/h ≈ 1e-7 relative to the gradient scale."""
 PAPER_TOL = 1e-12
 """The paper's printed matrices are reproduced to rounding."""
+ROUNDING_RTOL = 1e-12
+"""Two evaluations of the same closed form (C(ν)ν vs the Kirchhoff cross products,
+V(η) vs eq. 16) sum the same O(1e2–1e3) products in a different order: they agree to
+rounding, ≈ 1e-15 relative; 1e-12 leaves margin and still catches any wrong term."""
+ROUNDING_ATOL = 1e-9
+"""Absolute floor for entries that cancel to ≈ 0 in those comparisons: rounding of
+O(1e2–1e3) terms is ≲ 1e-13, so 1e-9 is a wide margin."""
+A1_RTOL = 1e-9
+"""Jᵀ(η)∇V = G(η) (assumption A1), relative to W: both sides are sums of O(W·|r|)
+trigonometric products (rounding ≈ 1e-16·W, T(Θ) entries ≲ 3 for |θ| ≤ 1.2), while a
+wrong or missing term would be O(W·|r|) ≳ 1e-2·W."""
 
 PAPER_M = np.array([[290.0, 0, 0], [0, 404, 50], [0, 50, 132]])
 
@@ -57,7 +68,7 @@ def test_coriolis_is_skew_for_rigid_body_and_full_added_mass():
             kirchhoff = np.concatenate(
                 [np.cross(nu[3:], h[:3]), np.cross(nu[:3], h[:3]) + np.cross(nu[3:], h[3:])]
             )
-            np.testing.assert_allclose(C @ nu, kirchhoff, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(C @ nu, kirchhoff, rtol=ROUNDING_RTOL, atol=ROUNDING_ATOL)
 
 
 def test_planar_restriction_is_the_papers_M_and_C():
@@ -120,7 +131,7 @@ def test_restoring_potential_gradient_matches_finite_differences_and_G():
         J = np.zeros((6, 6))
         J[:3, :3] = R
         J[3:, 3:] = euler_rate_matrix(eta[3], eta[4])
-        np.testing.assert_allclose(J.T @ grad, hd.restoring(eta, W, B, r_g, r_b), atol=1e-9 * W)
+        np.testing.assert_allclose(J.T @ grad, hd.restoring(eta, W, B, r_g, r_b), atol=A1_RTOL * W)
 
 
 def test_neutral_buoyancy_potential_is_eq16():
@@ -137,5 +148,5 @@ def test_neutral_buoyancy_potential_is_eq16():
             + W * np.cos(theta) * np.cos(phi) * ZB
         )
         assert hd.restoring_potential(eta, W, W, r_g, r_b) == pytest.approx(
-            eq16, rel=1e-12, abs=1e-9
+            eq16, rel=ROUNDING_RTOL, abs=ROUNDING_ATOL
         )

@@ -29,6 +29,23 @@ the gap 2·EDGE_DELTA; a discontinuity of a C² quintic spline would be O(1e-2).
 EXACT_TOL = 1e-12
 """Identities that hold to rounding (values of order 1–100)."""
 
+HEADING_TOL = 1e-9
+"""[rad] headings computed two ways (the reference's ψ* vs atan2 of its velocity, or
+the phase ωt vs its closed form) agree to rounding, ≈ 1e-15 rad per radian of
+angle (|ψ| ≲ 15 rad here); 1e-9 rad leaves margin yet catches any wrong heading."""
+
+HEADING_DEG_TOL = 1e-6
+"""[deg] the same heading in degrees: HEADING_TOL × 180/π ≈ 6e-8°, rounded up."""
+
+PAPER_SPEED_TOL = 1e-4
+"""[m/s] the paper quotes the circle's surge speed to four decimals (0.2932 m/s;
+exactly 2π·3.5/75 = 0.29322 m/s), so agreement is to that rounding scale."""
+
+PEAK_TOL = 1e-6
+"""[m] the sinusoid's sampled extremes vs its amplitude: the peaks t = 7.5 + 15k s lie
+on the 0.1 s sampling grid (up to rounding of the grid times), so the sampled extreme
+equals the amplitude to ≈ 1e-15 m; 1e-6 m leaves margin."""
+
 
 def fd_errors(ref, t: float) -> tuple[float, float]:
     """Largest |FD − analytic| for η̇* and η̈* at t."""
@@ -56,7 +73,7 @@ def assert_tangent(ref, times) -> None:
         psi = eta[-1]
         want = math.atan2(d[1], d[0])
         diff = (psi - want + math.pi) % (2 * math.pi) - math.pi
-        assert abs(diff) < 1e-9, (t, psi, want)
+        assert abs(diff) < HEADING_TOL, (t, psi, want)
 
 
 def assert_continuous_heading(ref, t0: float, t1: float, max_step: float) -> np.ndarray:
@@ -91,13 +108,13 @@ def test_circle_derivatives_and_tangent(direction, n):
 def test_circle_paper_scenario_1():
     """Radius 3.5 m, period 75 s: surge ≈ 0.29 m/s, heading ≈ 810° at t = 150 s."""
     ref = Circle(3.5, 75.0)
-    assert ref.speed == pytest.approx(0.2932, abs=1e-4)
+    assert ref.speed == pytest.approx(0.2932, abs=PAPER_SPEED_TOL)
     eta0, d0, _ = ref.evaluate(0.0)
     np.testing.assert_allclose(eta0, [3.5, 0.0, math.pi / 2], atol=EXACT_TOL)
     psi = assert_continuous_heading(ref, 0.0, 150.0, max_step=0.01)
-    assert psi[-1] - psi[0] == pytest.approx(4 * math.pi, abs=1e-9)  # never wrapped
-    assert math.degrees(psi[-1]) == pytest.approx(810.0, abs=1e-6)
-    assert d0[2] == pytest.approx(2 * math.pi / 75.0)
+    assert psi[-1] - psi[0] == pytest.approx(4 * math.pi, abs=HEADING_TOL)  # never wrapped
+    assert math.degrees(psi[-1]) == pytest.approx(810.0, abs=HEADING_DEG_TOL)
+    assert d0[2] == pytest.approx(2 * math.pi / 75.0, abs=EXACT_TOL)
 
 
 def test_circle_direction_and_fixed_heading():
@@ -106,7 +123,7 @@ def test_circle_direction_and_fixed_heading():
     # +1: from +x towards +y (phase increases); −1 the other way
     assert ccw.evaluate(1.0)[0][1] > 0.0
     assert cw.evaluate(1.0)[0][1] < 0.0
-    assert cw.evaluate(0.0)[0][2] == pytest.approx(-math.pi / 2)
+    assert cw.evaluate(0.0)[0][2] == pytest.approx(-math.pi / 2, abs=EXACT_TOL)
     fixed = Circle(2.0, 20.0, heading=0.7)
     for t in (0.0, 5.0, 33.0):
         eta, d, dd = fixed.evaluate(t)
@@ -120,8 +137,8 @@ def test_helix():
     assert_derivatives(ref, TIMES)
     assert_tangent(ref, TIMES)
     eta, d, dd = ref.evaluate(10.0)
-    assert eta[2] == pytest.approx(3.5)
-    assert d[2] == pytest.approx(0.05)
+    assert eta[2] == pytest.approx(3.5, abs=EXACT_TOL)
+    assert d[2] == pytest.approx(0.05, abs=EXACT_TOL)
     np.testing.assert_array_equal(eta[3:5], 0.0)
     assert Helix(2.0, 40.0, 0.0, center=(0.0, 0.0)).center == (0.0, 0.0, 0.0)
     assert_derivatives(Helix(1.0, 10.0, -0.1, direction=-1, heading=1.0), TIMES)
@@ -146,11 +163,11 @@ def test_sinusoid_paper_scenario_2():
         eta0, [0.0, 0.0, math.atan2(1.2 * 2 * math.pi / 30, 0.2)], atol=EXACT_TOL
     )
     eta150, _, _ = ref.evaluate(150.0)
-    assert eta150[0] == pytest.approx(30.0)
-    assert eta150[1] == pytest.approx(0.0, abs=1e-12)
+    assert eta150[0] == pytest.approx(30.0, abs=EXACT_TOL)
+    assert eta150[1] == pytest.approx(0.0, abs=EXACT_TOL)
     ys = [ref.evaluate(t)[0][1] for t in np.linspace(0, 150, 1501)]
-    assert max(ys) == pytest.approx(1.2, abs=1e-6)
-    assert min(ys) == pytest.approx(-1.2, abs=1e-6)
+    assert max(ys) == pytest.approx(1.2, abs=PEAK_TOL)
+    assert min(ys) == pytest.approx(-1.2, abs=PEAK_TOL)
     psi = assert_continuous_heading(ref, 0.0, 150.0, max_step=0.01)
     assert np.max(np.abs(psi)) < math.pi / 2  # tangent stays within ±90° of the track
 
@@ -159,7 +176,7 @@ def test_sinusoid_fixed_heading_and_straight_line():
     ref = Sinusoid(0.5, 0.0, 10.0, start_heading=0.4)
     for t in (0.0, 3.0):
         eta, d, dd = ref.evaluate(t)
-        assert eta[2] == pytest.approx(0.4)
+        assert eta[2] == pytest.approx(0.4, abs=EXACT_TOL)
         assert d[2] == 0.0 and dd[2] == 0.0
     fixed = Sinusoid(0.5, 1.0, 10.0, heading=-1.0)
     assert fixed.evaluate(2.0)[0][2] == -1.0
@@ -276,7 +293,7 @@ def test_waypoints_tangent_heading_is_exact_and_continuous():
     evals = [ref.evaluate(t) for t in ts]
     psi = np.array([e[0][2] for e in evals])
     direction = np.unwrap([math.atan2(e[1][1], e[1][0]) for e in evals])
-    np.testing.assert_allclose(psi, direction, atol=1e-9)
+    np.testing.assert_allclose(psi, direction, atol=HEADING_TOL)
     assert psi[-1] - psi[0] > math.pi  # a loop turned to starboard: beyond ±π, never wrapped
 
 
