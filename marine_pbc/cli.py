@@ -124,18 +124,36 @@ class Progress:
 # ---------------------------------------------------------------------------
 
 
-def _output_path(value: str | None, option: str) -> Path | None:
+def _output_path(value: str | None, option: str, protected: tuple[Path, ...] = ()) -> Path | None:
+    """A checked output file path, or None.  ``protected``: inputs it must not replace."""
     if value is None:
         return None
     p = Path(value)
-    if not p.name:
+    if not p.name or value.endswith(("/", os.sep)):
         raise _UsageError(f"{option}: {value!r} is not a file path")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise _UsageError(f"{option}: directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise _UsageError(f"{option}: directory {str(parent)!r} is not writable")
     if p.is_dir():
         raise _UsageError(f"{option}: {value!r} is a directory")
+    if p.exists() and not p.is_file():
+        raise _UsageError(f"{option}: {value!r} exists and is not a regular file")
+    if any(p.resolve() == q.resolve() for q in protected):
+        raise _UsageError(f"{option}: {value!r} is an input of the run (scenario or model "
+                          "file); choose another output path")
     return p
+
+
+def resolve_scenario(arg: str) -> str:
+    """A scenario argument as a path: a bundled scenario may be named without its
+    directory and ``.yaml`` (``marine-pbc run paper_circle``)."""
+    if not Path(arg).exists() and os.sep not in arg and "/" not in arg:
+        bundled = SCENARIOS_DIR / (arg if arg.endswith((".yaml", ".yml")) else f"{arg}.yaml")
+        if bundled.is_file():
+            return str(bundled)
+    return arg
 
 
 def _rerun_executable() -> str | None:
@@ -152,20 +170,30 @@ def _spawn_viewer(path: Path, out: TextIO) -> None:
         print(f"note: the rerun viewer is not on PATH; view the recording with `rerun {path}`",
               file=out)
         return
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        print(f"note: no display to open the viewer on; view the recording with `rerun {path}`",
+              file=out)
+        return
     subprocess.Popen([exe, str(path)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, start_new_session=True)
     print(f"opened the rerun viewer on {path}", file=out)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    args.scenario = resolve_scenario(args.scenario)
     scenario = load_scenario(args.scenario)
     scenario = with_overrides(scenario, seed=args.seed, duration=args.duration)
 
+    inputs = (Path(args.scenario), scenario.model.path)
     if args.no_rrd:
         rrd = None
     else:
-        rrd = _output_path(args.out or scenario.output.rrd or f"{scenario.name}.rrd", "--out")
-    csv = _output_path(args.csv or scenario.output.csv, "--csv")
+        rrd = _output_path(args.out or scenario.output.rrd or f"{scenario.name}.rrd",
+                           "--out" if args.out else "output.rrd" if scenario.output.rrd
+                           else "--out", inputs)
+    csv = _output_path(args.csv or scenario.output.csv,
+                       "--csv" if args.csv or not scenario.output.csv else "output.csv", inputs)
     if rrd is not None and csv is not None and rrd.resolve() == csv.resolve():
         raise _UsageError("--out and --csv name the same file")
     if args.spawn and rrd is None:
@@ -201,11 +229,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise _WriteError(f"cannot write {rrd}: {e}") from None
         written.append(rrd)
     if csv is not None:
+        from .errors import RecordingError
         from .export import write_csv
 
         try:
             write_csv(record, csv)
-        except OSError as e:
+        except (OSError, RecordingError) as e:
+            for p in written:  # all or nothing: no recording without its CSV
+                p.unlink(missing_ok=True)
             raise _WriteError(f"cannot write {csv}: {e}") from None
         written.append(csv)
 
@@ -216,6 +247,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
               f"{scenario.reference.kind} reference, seed {scenario.seed}")
         print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))
+        print(f"simulator: {result.path}")
         for p in written:
             print(f"wrote {p}")
     if args.spawn and rrd is not None:
@@ -231,8 +263,12 @@ def _describe(s: Scenario) -> str:
 def cmd_validate(args: argparse.Namespace) -> int:
     failed = 0
     for path in args.scenarios:
+        path = resolve_scenario(path)
         try:
             s = load_scenario(path)
+            from .runner import build  # compiles the model, builds the controller: no stepping
+
+            build(s, fast=False)
         except MarinePbcError as e:
             _error(_scenario_message(path, e))
             failed += 1
@@ -386,8 +422,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                              else EXIT_BAD_INPUT)
     try:
         return args.func(args)
-    except KeyboardInterrupt:
-        print(f"\n{PROG}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # the progress line, if any, was already ended
+        print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except SimulationError as e:
         _error(str(e))
@@ -405,3 +441,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _WriteError as e:
         _error(str(e))
         return EXIT_BAD_INPUT
+    except MemoryError:
+        _error("out of memory (shorten simulation.duration or enlarge simulation.dt)")
+        return EXIT_SIMULATION

@@ -16,10 +16,12 @@ import numpy as np
 
 from marine_pbc import __version__
 from marine_pbc.adapter import CompiledVehicle, Simulator, load_vehicle
+from marine_pbc.adapter.simulator import mujoco_warnings_collected
 from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.disturbances import BodyStep, DisturbanceSum
+from marine_pbc.errors import ModelError, ScenarioError, SingularityError
 from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario
@@ -81,18 +83,36 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
     n = scenario.n
     ctrl_cfg = scenario.controller
     continuous = ctrl_cfg.mode == "continuous"
-    vehicle = load_vehicle(
-        scenario.model.path,
-        scenario.model.joints,
-        thruster_limits=thruster_limits(scenario),
-        thruster_time_constant=scenario.thrusters.time_constant,
-        n_integrators=n if continuous else 0,
-        integrator=scenario.simulation.integrator,
-        timestep=scenario.simulation.dt,
-    )
-    controller = IdaPbcController(
-        vehicle.plant, ctrl_cfg.gains(), singularity_margin=ctrl_cfg.singularity_margin
-    )
+    try:
+        vehicle = load_vehicle(
+            scenario.model.path,
+            scenario.model.joints,
+            thruster_limits=thruster_limits(scenario),
+            thruster_time_constant=scenario.thrusters.time_constant,
+            n_integrators=n if continuous else 0,
+            integrator=scenario.simulation.integrator,
+            timestep=scenario.simulation.dt,
+        )
+        rank = int(np.linalg.matrix_rank(vehicle.B))
+        if rank < n:
+            raise ModelError(
+                f"{vehicle.path}: its thrusters actuate {rank} of the {n} DOF of "
+                f"joints: {scenario.model.joints}; the IDA-PBC controller needs a fully "
+                "actuated vehicle (for 6 DOF use open_frame_uuv_6dof.xml)"
+            )
+        controller = IdaPbcController(
+            vehicle.plant, ctrl_cfg.gains(), singularity_margin=ctrl_cfg.singularity_margin
+        )
+    except ModelError as exc:
+        raise ModelError(f"model.file: {exc}") from exc
+    try:
+        controller.check_singularity(scenario.initial.eta)
+    except SingularityError as exc:
+        raise ScenarioError(
+            "initial.attitude_deg",
+            [round(float(np.degrees(a)), 6) for a in scenario.initial.eta[3:]],
+            f"a pitch farther than controller.singularity_margin_deg from ±90° ({exc})",
+        ) from exc
     limits = None
     model = vehicle.model
     if np.any(model.actuator_ctrllimited[vehicle.thruster_ids]):
@@ -161,11 +181,12 @@ def run_scenario(
         The run failed (callback error, divergence), with the simulation time.
     """
     t0 = time.perf_counter()
-    setup = build(scenario, fast=fast)
-    t1 = time.perf_counter()
-    record = setup.simulator.run(
-        scenario.simulation.duration, progress=progress, meta=run_meta(scenario)
-    )
+    with mujoco_warnings_collected():  # no MuJoCo lines on stderr, no MUJOCO_LOG.TXT
+        setup = build(scenario, fast=fast)
+        t1 = time.perf_counter()
+        record = setup.simulator.run(
+            scenario.simulation.duration, progress=progress, meta=run_meta(scenario)
+        )
     t2 = time.perf_counter()
     veh = setup.vehicle
     geometry = VehicleGeometry(

@@ -204,7 +204,7 @@ def fake_result(scenario, rows: int = 101) -> SimpleNamespace:
     rec.t[:] = np.arange(rows) * scenario.simulation.dt
     rec.error[:, 0] = 0.1
     rec.length = rows
-    return SimpleNamespace(record=rec, wall_time_s=0.5, geometry=None)
+    return SimpleNamespace(record=rec, wall_time_s=0.5, geometry=None, path="fake")
 
 
 @pytest.fixture
@@ -300,11 +300,44 @@ def test_spawn_starts_viewer_detached(tmp_path, fake_runner, capsys, monkeypatch
     monkeypatch.setattr(cli, "_rerun_executable", lambda: "/opt/rerun")
     monkeypatch.setattr(cli.subprocess, "Popen",
                         lambda argv, **kw: started.append((argv, kw)))
+    monkeypatch.setenv("DISPLAY", ":0")
     rc = cli.main(["run", str(SCENARIOS_DIR / "paper_circle_clean.yaml"), "--spawn", "-q"])
     assert rc == 0
     ((argv, kw),) = started
     assert argv == ["/opt/rerun", "paper_circle_clean.rrd"]
     assert kw["start_new_session"] is True
+
+
+def test_spawn_without_a_display_prints_a_note(tmp_path, fake_runner, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(cli, "_rerun_executable", lambda: "/opt/rerun")
+    monkeypatch.setattr(cli.subprocess, "Popen", lambda *a, **k: pytest.fail("no display"))
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(cli.sys, "platform", "linux")
+    assert cli.main(["run", str(SCENARIOS_DIR / "paper_circle_clean.yaml"), "--spawn"]) == 0
+    assert "no display" in capsys.readouterr().out
+
+
+def test_outputs_must_not_replace_inputs_or_special_files(tmp_path, fake_runner, capsys,
+                                                          monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scenario = tmp_path / "s.yaml"
+    text = (SCENARIOS_DIR / "paper_circle_clean.yaml").read_text()
+    scenario.write_text(text.replace("../models/", str(SCENARIOS_DIR.parent / "models") + "/"))
+    before = scenario.read_text()
+    for argv in (["--out", str(scenario)], ["--csv", str(scenario)], ["--csv", "/dev/null"],
+                 ["--out", "sub/"]):
+        assert cli.main(["run", str(scenario), *argv]) == 2
+        assert capsys.readouterr().err.count("\n") == 1
+    assert scenario.read_text() == before
+    assert not (tmp_path / "sub").exists()
+
+
+def test_bundled_scenarios_can_be_named_without_path(tmp_path, fake_runner, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "paper_circle_clean", "-q"]) == 0
+    assert (tmp_path / "paper_circle_clean.rrd").is_file()
 
 
 def test_output_default_from_scenario(tmp_path, fake_runner, capsys, monkeypatch):

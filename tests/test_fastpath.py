@@ -346,7 +346,7 @@ def test_disturbance_and_d_bar_tables():
 def test_callback_removed_after_divergence():
     veh, hook, dist, eta0 = planar_case(noise=False)
     sim = FastSimulator(veh, hook, dist)
-    sim.reset(eta0, np.array([5e3, 0.0, 0.0]))  # |q̇| beyond the divergence bound
+    sim.reset(eta0, np.array([1.5e3, 0.0, 0.0]))  # |q̇| beyond the bound, commands below theirs
     with pytest.raises(SimulationDiverged, match=r"diverged at t = 0\.0100 s"):
         sim.run(1.0)
     assert_callback_clear(sim)

@@ -48,8 +48,13 @@ enum {
   ST_CHOLESKY = 7,  /* M_mj + Eᵀ M_A E not positive definite */
   ST_ROWS = 8,      /* record full */
   ST_NOSAMPLE = 9,  /* sampled mode called before its first sample */
-  ST_MJRESET = 10,  /* MuJoCo found a bad qpos/qvel/qacc and reset the data */
+  ST_MJRESET = 10,  /* MuJoCo found a bad qpos/qvel/qacc/ctrl and reset the data */
+  ST_COMMAND = 11,  /* thruster command non-finite or beyond MPBC_MAX_COMMAND; ζ̇ non-finite */
 };
+
+/* |thruster command| at or above this [N] counts as divergence (thrusters give ~1e2 N);
+ * the same value as DIVERGENCE_COMMAND in adapter/simulator.py. */
+#define MPBC_MAX_COMMAND 1e6
 
 typedef struct {
   /* ---- layout ---- */
@@ -483,6 +488,10 @@ void mpbc_callback(const mjModel *m, mjData *d) {
   }
 
   /* 3. commands and this call's actuator force */
+  for (int k = 0; k < c->m; k++)
+    if (!(fabs(u[k]) < MPBC_MAX_COMMAND)) { fail(c, ST_COMMAND, t, u[k]); mju_zero(d->qfrc_applied, nv); return; }
+  for (int i = 0; i < c->n_int; i++)
+    if (!isfinite(zdot[i])) { fail(c, ST_COMMAND, t, zdot[i]); mju_zero(d->qfrc_applied, nv); return; }
   for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = u[k];
   for (int i = 0; i < c->n_int; i++) d->ctrl[c->int_id[i]] = zdot[i];
   mj_fwdActuation(m, d);
@@ -582,13 +591,13 @@ long mpbc_run_steps(const mjModel *m, mjData *d, long n) {
   if (!c || (void *)d != c->data) return -1;
   const int calls = c->rk4 ? 4 : 1;
   for (long s = 0; s < n; s++) {
-    int bad[3];
-    for (int w = 0; w < 3; w++) bad[w] = d->warning[mjWARN_BADQPOS + w].number;
+    int bad[4]; /* mjWARN_BADQPOS, BADQVEL, BADQACC, BADCTRL */
+    for (int w = 0; w < 4; w++) bad[w] = d->warning[mjWARN_BADQPOS + w].number;
     d->time = c->time0 + (double)c->row * c->h; /* no accumulated rounding in the clock */
     const double t0 = d->time;
     c->stage = 0;
     mj_step(m, d);
-    for (int w = 0; w < 3; w++) /* mj_step resets the data on a bad state: report, not continue */
+    for (int w = 0; w < 4; w++) /* mj_step resets the data on a bad state: report, not continue */
       if (d->warning[mjWARN_BADQPOS + w].number != bad[w]) fail(c, ST_MJRESET, t0, mjWARN_BADQPOS + w);
     if (!c->status && c->stage != calls) fail(c, ST_STAGES, d->time, c->stage);
     if (c->status) return s;

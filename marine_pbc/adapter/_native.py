@@ -46,7 +46,7 @@ STATUS = {
     4: "row outside the filled tables", 5: "non-finite control force",
     6: "unexpected number of callback calls", 7: "mass matrix not positive definite",
     8: "record full", 9: "sampled controller called before its first sample",
-    10: "MuJoCo reset the state",
+    10: "MuJoCo reset the state", 11: "thruster command beyond bounds",
 }
 """Status codes of the C context (see the enum in ``_fastpath.c``)."""
 

@@ -33,7 +33,7 @@ import numpy as np
 from marine_pbc.adapter import _native, _tables
 from marine_pbc.adapter._native import FastPathUnavailable
 from marine_pbc.adapter.model import CompiledVehicle
-from marine_pbc.adapter.simulator import DIVERGENCE_SPEED, Simulator
+from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
 from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
@@ -309,9 +309,13 @@ class FastSimulator(Simulator):
                 f"nu = {np.array2string(nu, precision=4)}"
             )
         if code == 10:
-            what = {3: "qpos", 4: "qvel", 5: "qacc"}.get(int(val), "state")
+            what = {3: "qpos", 4: "qvel", 5: "qacc", 6: "ctrl"}.get(int(val), "state")
             raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: MuJoCo found a "
                                      f"non-finite or huge {what} and reset the state")
+        if code == 11:
+            raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: controller output "
+                                     f"{val:.4g} (thruster commands must stay below "
+                                     f"{DIVERGENCE_COMMAND:g} N, ζ̇ finite)")
         if code == 2:  # the controller's own message for the measured pitch
             try:
                 self.hook.controller.check_singularity(np.array([0, 0, 0, 0, val, 0], dtype=float))

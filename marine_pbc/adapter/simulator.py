@@ -32,12 +32,17 @@ from marine_pbc.record import RunRecord
 DIVERGENCE_SPEED = 1e3
 """|q̇| above this [m/s or rad/s] counts as divergence (the vehicle moves at ~1 m/s)."""
 
+DIVERGENCE_COMMAND = 1e6
+"""|thruster command| at or above this [N] counts as divergence (the thrusters give ~1e2 N);
+the fast path's C code uses the same bound (MPBC_MAX_COMMAND)."""
+
 _BAD_STATE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
 )
-"""MuJoCo warnings raised when it resets a non-finite or huge state."""
+"""MuJoCo warnings raised when it resets a non-finite or huge state or control."""
 
 
 class ControlHook(Protocol):
@@ -141,6 +146,20 @@ def control_callback(sim: Simulator) -> Iterator[None]:
             mujoco.set_mjcb_control(None)
 
 
+@contextlib.contextmanager
+def mujoco_warnings_collected() -> Iterator[list[str]]:
+    """Collect MuJoCo's warnings in a list instead of printing them to stderr and
+    appending them to ``MUJOCO_LOG.TXT`` in the working directory (process-global;
+    restored on exit).  The simulators detect bad states from ``d.warning`` anyway."""
+    previous = mujoco.get_mju_user_warning()
+    messages: list[str] = []
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 class Simulator:
     """Closed- or open-loop simulation of a compiled vehicle with exact hydrodynamics.
 
@@ -226,6 +245,14 @@ class Simulator:
         t = d.time
 
         u, zdot = self.hook(t, eta, nu, d.act[self._int_act])
+        if not (np.all(np.abs(u) < DIVERGENCE_COMMAND) and np.all(np.isfinite(zdot))):
+            raise SimulationDiverged(
+                f"simulation diverged at t = {t:.4f} s: controller output "
+                f"u = {np.array2string(np.asarray(u), precision=4)} (thruster commands must "
+                f"stay below {DIVERGENCE_COMMAND:g} N, ζ̇ finite); "
+                f"eta = {np.array2string(eta, precision=4)}, "
+                f"nu = {np.array2string(nu, precision=4)}"
+            )
         d.ctrl[self._thr] = u
         if len(self._int):
             d.ctrl[self._int] = zdot
@@ -297,7 +324,7 @@ class Simulator:
         if any(d.warning[w].number > self._warnings[w] for w in _BAD_STATE_WARNINGS):
             raise SimulationDiverged(
                 f"simulation diverged at t = {d.time:.4f} s: MuJoCo reset the state "
-                "(non-finite or huge position, velocity or acceleration)"
+                "(non-finite or huge position, velocity, acceleration or control)"
             )
         if not np.all(np.abs(d.qvel) < DIVERGENCE_SPEED):
             eta, nu = self.state()

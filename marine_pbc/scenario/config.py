@@ -24,6 +24,11 @@ RATE_MULTIPLE_TOL = 1e-9
 (1/rate_hz)/dt may differ from an integer by this much (absorbs the binary
 rounding of decimal values such as dt = 0.01, rate_hz = 20)."""
 
+MAX_STEPS = 5_000_000
+"""Most integration steps a run may have: the run record (one row per step, up
+to ~420 bytes a row) is held in memory, so 5e6 steps is at most ~2 GB
+(13.9 h simulated at dt = 0.01 s)."""
+
 STEP_COUNT_TOL = 1e-9
 """Slack when counting the steps that fit in the duration, so that a duration
 that is a multiple of dt in decimal (150 / 0.01) gives the exact count."""

@@ -19,8 +19,10 @@ from .config import (
     INTEGRATORS,
     JOINT_DOFS,
     MAX_SINGULARITY_MARGIN_DEG,
+    MAX_STEPS,
     MODELS_DIR,
     RATE_MULTIPLE_TOL,
+    STEP_COUNT_TOL,
     AllocationConfig,
     ControllerConfig,
     InitialConfig,
@@ -71,8 +73,23 @@ def _parse_simulation(v: Any) -> SimulationConfig:
     if dt > duration:
         raise ScenarioError("simulation.dt", d["dt"],
                             f"a step no longer than the duration ({duration:g} s)")
+    _check_step_count(duration, dt, d["duration"])
     integrator = _choice(d.get("integrator", "RK4"), "simulation.integrator", INTEGRATORS)
     return SimulationConfig(duration=duration, dt=dt, integrator=integrator)
+
+
+def _check_step_count(duration: float, dt: float, value: Any) -> None:
+    """The duration must be a whole number of steps, and not more than MAX_STEPS."""
+    ratio = duration / dt
+    steps = round(ratio)
+    if abs(ratio - steps) > STEP_COUNT_TOL * max(1.0, ratio):
+        raise ScenarioError("simulation.duration", value,
+                            f"a whole number of steps of dt = {dt:g} s "
+                            f"(e.g. {max(steps, 1) * dt:g} s)")
+    if steps > MAX_STEPS:
+        raise ScenarioError("simulation.duration", value,
+                            f"at most {MAX_STEPS:,} steps of dt = {dt:g} s "
+                            f"({MAX_STEPS * dt:g} s): the run record is kept in memory")
 
 
 def _gain_matrix(v: Any, path: str, n: int) -> np.ndarray:
@@ -312,5 +329,6 @@ def with_overrides(scenario: Scenario, seed: int | None = None,
             raise ScenarioError("simulation.duration", duration,
                                 f"a duration no shorter than simulation.dt = "
                                 f"{scenario.simulation.dt:g} s")
+        _check_step_count(T, scenario.simulation.dt, duration)
         changes["simulation"] = dataclasses.replace(scenario.simulation, duration=T)
     return dataclasses.replace(scenario, **changes) if changes else scenario
