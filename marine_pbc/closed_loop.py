@@ -56,7 +56,9 @@ class ClosedLoop:
     noise : measurement noise (``measure(η, ν)``), fed to the controller only.
     d_bar : the constant part d̄(t) of the body-frame disturbance, used only to log
         H_d with α = α(d̄) (eq. 49); ``None`` means d̄ = 0.
-    zeta0 : initial ζ in sampled mode (continuous mode takes it from the simulator).
+
+    The initial ζ is given to :meth:`Simulator.reset`, which passes it to
+    :meth:`reset` (sampled mode) or to MuJoCo's integrator states (continuous).
     """
 
     def __init__(
@@ -70,7 +72,6 @@ class ClosedLoop:
         steps_per_sample: int = 1,
         noise: Noise | None = None,
         d_bar: Callable[[float], np.ndarray] | None = None,
-        zeta0: np.ndarray | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -88,7 +89,7 @@ class ClosedLoop:
         self.d_bar = d_bar
         self._zero = np.zeros(self.n)
         self._last: tuple | None = None
-        self.reset(zeta0)
+        self.reset()
 
     @property
     def steps_per_sample(self) -> int:

@@ -1,7 +1,7 @@
 """The run record: preallocated arrays that hold one simulation's history.
 
 The simulator fills one row per step (row ``k`` holds the values at
-``t[k] = k * dt``); logging, metrics and export only read it.
+``t[k] = t0 + k * dt``, t0 = 0 after a reset); logging, metrics and export only read it.
 """
 
 from __future__ import annotations

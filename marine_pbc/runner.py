@@ -16,6 +16,7 @@ import numpy as np
 
 from marine_pbc import __version__
 from marine_pbc.adapter import CompiledVehicle, Simulator, load_vehicle
+from marine_pbc.adapter.fast import make_simulator
 from marine_pbc.adapter.simulator import mujoco_warnings_collected
 from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
@@ -37,14 +38,14 @@ class RunResult:
     wall_time_s : wall-clock time of set-up plus stepping [s].
     geometry : vehicle drawing data for the recording.
     timings : wall-clock split {"setup": s, "stepping": s}.
-    path : which simulator ran ("clean" or "fast") and why.
+    path : which simulator ran: ``"fast"``, or ``"clean (<why the fast path was not used>)"``.
     """
 
     record: RunRecord
     wall_time_s: float
     geometry: VehicleGeometry
     timings: dict[str, float] = field(default_factory=dict)
-    path: str = "clean"
+    path: str = "fast"
 
 
 @dataclass
@@ -140,10 +141,6 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
 
 
 def _simulator(vehicle, hook, disturbance, fast):
-    try:
-        from marine_pbc.adapter.fast import make_simulator
-    except ImportError:
-        return Simulator(vehicle, hook, disturbance), "clean"
     sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
     return sim, "fast" if reason is None else f"clean ({reason})"
 

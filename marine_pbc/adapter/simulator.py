@@ -369,7 +369,8 @@ class Simulator:
     ) -> RunRecord:
         """Step for ``duration`` seconds from the current state and return the record.
 
-        Row k of the record holds the state at t = k·dt and the controller values
+        Row k of the record holds the state at t = t0 + k·dt (t0 the time at the start,
+        0 after :meth:`reset`) and the controller values
         computed there (the first callback call of step k); the last row holds the
         final state.  Raises :class:`SimulationError` (with the simulation time) if
         the callback fails and :class:`SimulationDiverged` if the state blows up.
