@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from marine_pbc.adapter import Simulator, load_vehicle
+from marine_pbc.adapter.fast import make_simulator
 from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import Gains, IdaPbcController
@@ -110,6 +111,8 @@ class Run:
     record: RunRecord
     alpha: np.ndarray
     wall: float
+    simulator: str = "clean"
+    """``"fast"``, or why the clean numpy path ran."""
 
 
 def simulate(
@@ -126,6 +129,7 @@ def simulate(
     noise=None,
     d_bar: Callable[[float], np.ndarray] | None = None,
     nu0: np.ndarray | None = None,
+    fast: bool | None = None,
 ) -> Run:
     """Close the loop with ideal thrusters, start at (η0, ν0 = 0, ζ = 0) and run."""
     hook = ClosedLoop(
@@ -138,13 +142,15 @@ def simulate(
         noise=noise,
         d_bar=d_bar,
     )
-    sim = Simulator(vehicle, hook, disturbance)
+    # The native fast path when this machine has it (it is checked against the clean
+    # path, its oracle, in test_fastpath.py; MARINE_PBC_FAST=0 runs these on the clean path).
+    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
     sim.reset(eta0, np.zeros(vehicle.n) if nu0 is None else nu0)
     start = time.perf_counter()
     record = sim.run(duration)
     wall = time.perf_counter() - start
     d_end = np.zeros(vehicle.n) if d_bar is None else d_bar(record.t[-1])
-    return Run(record=record, alpha=controller.alpha(d_end), wall=wall)
+    return Run(record=record, alpha=controller.alpha(d_end), wall=wall, simulator=reason or "fast")
 
 
 def paper_vehicle(mode: str = "continuous", dt: float = DT):
@@ -167,7 +173,8 @@ def _eq54_d_bar(t: float) -> np.ndarray:
     return D_BAR if t >= 20.0 else np.zeros(3)
 
 
-def _circle_case(mode: str, dt: float, steps_per_sample: int, duration: float, noise=None) -> Run:
+def _circle_case(mode: str, dt: float, steps_per_sample: int, duration: float, noise=None,
+                 fast: bool | None = None) -> Run:
     vehicle = paper_vehicle(mode, dt)
     controller = IdaPbcController(vehicle.plant, Gains.paper())
     return simulate(
@@ -182,6 +189,7 @@ def _circle_case(mode: str, dt: float, steps_per_sample: int, duration: float, n
         steps_per_sample=steps_per_sample,
         noise=noise,
         d_bar=_constant_d_bar,
+        fast=fast,
     )
 
 
@@ -274,7 +282,8 @@ def noise() -> dict[str, Run]:
 
     def noisy(seed: int) -> Run:
         meas = MeasurementNoise.from_seed(seed, **NOISE_SIGMAS)
-        return _circle_case("sampled", DT, 1, NOISE_DURATION, noise=meas)
+        # The clean path, like the replay below, so that the replay can be bit for bit.
+        return _circle_case("sampled", DT, 1, NOISE_DURATION, noise=meas, fast=False)
 
     runs = {"a": noisy(NOISE_SEED_A), "a_again": noisy(NOISE_SEED_A), "b": noisy(NOISE_SEED_B)}
     vehicle = paper_vehicle("sampled")
@@ -285,17 +294,6 @@ def noise() -> dict[str, Run]:
     runs["replay"] = Run(record=record, alpha=np.zeros(3), wall=time.perf_counter() - start)
     return runs
 
-
-COST = {
-    "scenario2": 11.7,
-    "property3": 11.5,
-    "property2": 11.4,
-    "six_dof": 9.3,
-    "sampled_100hz": 7.6,
-    "sampled_zoh": 6.4,
-    "noise": 4.1,
-}
-"""Measured wall time of each case [s] (one core); the test module starts the longest first."""
 
 CASES: dict[str, Callable[[], object]] = {
     "property2": property2,

@@ -7,18 +7,13 @@ allocation is the pseudo-inverse, so the applied force is τc exactly.  The simu
 defined in ``closed_loop_cases.py``; every number quoted as "measured" below comes from
 them (mujoco 4.0.1, numpy 2.4).
 
-Each simulation runs once per module: the ``runs`` fixture starts every case the selected
-tests need in a pool of worker processes (one per core, longest first) and each case
-fixture waits for its own result: measured 32 s for the file on two cores, 62 s in one
-process.  ``MARINE_PBC_TEST_WORKERS=1`` runs them in-process instead, one by one, when
-first needed (for debugging or profiling).
+Each simulation runs once per module (the ``runs`` fixture), on the native fast path when
+the machine has a C compiler (``closed_loop_cases.simulate``; the fast path is checked
+against the clean numpy path in ``test_fastpath.py``, and ``MARINE_PBC_FAST=0`` runs these
+checks on the clean path): ≈ 0.5 s a 150 s case instead of ≈ 11 s.
 """
 
 from __future__ import annotations
-
-import multiprocessing
-import os
-from concurrent.futures import Future, ProcessPoolExecutor
 
 import closed_loop_cases as cases
 import numpy as np
@@ -128,48 +123,21 @@ noise-free sampled run [m] (measured 1.5 mm)."""
 
 
 # ----------------------------------------------------------------------------- fixtures
-WORKERS_ENV = "MARINE_PBC_TEST_WORKERS"
-
-
 class _Runs:
-    """Results of the cases, computed in a process pool (started eagerly) or in-process."""
+    """Results of the cases, each computed in-process when first needed, once per module."""
 
-    def __init__(self, names: set[str], workers: int) -> None:
+    def __init__(self) -> None:
         self._results: dict[str, object] = {}
-        self._futures: dict[str, Future] = {}
-        self._pool: ProcessPoolExecutor | None = None
-        if workers > 1 and len(names) > 1:
-            self._pool = ProcessPoolExecutor(
-                max_workers=min(workers, len(names)),
-                mp_context=multiprocessing.get_context("spawn"),
-            )
-            for name in sorted(names, key=lambda n: -cases.COST.get(n, 0.0)):
-                self._futures[name] = self._pool.submit(cases.CASES[name])
 
     def __getitem__(self, name: str):
         if name not in self._results:
-            future = self._futures.get(name)
-            self._results[name] = future.result() if future is not None else cases.CASES[name]()
+            self._results[name] = cases.CASES[name]()
         return self._results[name]
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 @pytest.fixture(scope="module")
-def runs(request):
-    """Start every case that a selected test of this module depends on."""
-    names = {
-        name
-        for item in request.session.items
-        for name in getattr(item, "fixturenames", ())
-        if name in cases.CASES
-    }
-    workers = int(os.environ.get(WORKERS_ENV, os.cpu_count() or 1))
-    pool = _Runs(names, workers)
-    yield pool
-    pool.close()
+def runs() -> _Runs:
+    return _Runs()
 
 
 @pytest.fixture(scope="module")
