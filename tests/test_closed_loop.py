@@ -63,6 +63,10 @@ P3_MAX_YAW_RATE = 0.3
 P3_ZETA_FACTOR = 1.5
 """‖ζ‖ ≤ P3_ZETA_FACTOR · ‖α(d̄)‖ over the run: ζ moves from 0 to α and the sinusoid only
 oscillates it about α (measured max ‖ζ‖ / ‖α‖ = 1.03)."""
+P3_EQ52_STEP_RTOL = 1e-4
+"""(52) integrated over one step by the trapezoid rule against the logged H_d increment,
+relative to the largest predicted increment: the trapezoid error is O(dt³) per step,
+≈ dt²/12 ≈ 1e-5 relative here (measured 1.0e-6)."""
 P3_RECOVERY_TIME = 125.0
 """Issue requirement: the sinusoid of (54) ends at t = 120 s; the error must be back below
 P3_RECOVERY_TOL within 5 s (measured: last above 5 cm at t = 121.34 s)."""
@@ -244,6 +248,56 @@ def test_property3_states_stay_bounded(property3):
     alpha = np.linalg.norm(property3.alpha)
     assert np.max(np.linalg.norm(rec.zeta, axis=1)) < P3_ZETA_FACTOR * alpha
     assert np.all(np.isfinite(rec.Hd))
+
+
+def _eq52_terms(run: cases.Run):
+    """Per row: H_d, the exact rate ∇H_dᵀ sym(F) ∇H_d + ∇_p̃H_dᵀ d(t) of (52), |∇H_d|² and
+    |d(t)|², from the logged states of the Property 3 run (d(t) the sine part of (54))."""
+    rec = run.record
+    controller = IdaPbcController(cases.paper_vehicle().plant, Gains.paper())
+    g = controller.gains
+    sym = [0.5 * (S + S.T) for S in (g.S11, g.S22, g.S33)]
+    sine = (rec.t >= 70.0) & (rec.t < 120.0)
+    d = np.where(sine[:, None], cases.D_BAR / 2 * np.sin(0.5 * np.pi * rec.t)[:, None], 0.0)
+    rate, grad_sq = np.empty(len(rec.t)), np.empty(len(rec.t))
+    for k, t in enumerate(rec.t):
+        eta_ref, eta_ref_dot, _ = cases.CIRCLE.evaluate(t)
+        alpha = controller.alpha(cases._eq54_d_bar(t))
+        p_tilde = controller.M @ rec.nu[k] - controller.p_star(
+            rec.eta[k], rec.zeta[k], eta_ref, eta_ref_dot, alpha)
+        grads = (2 * g.K_d @ rec.error[k], controller.M_inv @ p_tilde,
+                 g.K_I @ (rec.zeta[k] - alpha))
+        rate[k] = sum(x @ S @ x for x, S in zip(grads, sym, strict=True)) + grads[1] @ d[k]
+        grad_sq[k] = sum(x @ x for x in grads)
+    return controller, rec.Hd, rate, grad_sq, np.sum(d * d, axis=1)
+
+
+def test_property3_eq52_holds_along_the_run(property3):
+    """The logged H_d changes at the rate (52) predicts (trapezoid over each step), that rate
+    obeys the gradient bound −(λ/2)|∇H_d|² + |d|²/(2λ), and H_d stays below the comparison
+    bound of Property 3 (marine_pbc.stability) on [0, 20) and from t = 20 s on."""
+    from marine_pbc.stability import dissipation_constants
+
+    rec = property3.record
+    controller, Hd, rate, grad_sq, d_sq = _eq52_terms(property3)
+    dt = rec.t[1] - rec.t[0]
+    steps = (rec.t[:-1] >= 20.0) | (rec.t[1:] < 20.0)  # α jumps at 20 s: skip that step
+    predicted = 0.5 * dt * (rate[:-1] + rate[1:])
+    change = np.diff(Hd)
+    scale = np.abs(predicted[steps]).max()
+    assert np.max(np.abs(change - predicted)[steps]) <= P3_EQ52_STEP_RTOL * scale
+    consts = dissipation_constants(controller.gains, controller.M)
+    assert np.all(rate <= consts.rate_bound(grad_sq, d_sq) + P3_EQ52_STEP_RTOL * scale / dt)
+    d_sup = np.linalg.norm(cases.D_BAR / 2)
+    before = rec.t < 20.0
+    assert np.all(Hd[before] <= consts.Hd_bound(rec.t[before], Hd[0], 0.0) * (1 + 1e-9))
+    after = rec.t >= 20.0
+    k20 = int(np.argmax(after))
+    bound = consts.Hd_bound(rec.t[after] - rec.t[k20], Hd[k20], d_sup)
+    assert np.all(Hd[after] <= bound)
+    # The pose error the bound implies, and how conservative it is for the paper's gains.
+    implied = np.sqrt(bound.max() / np.linalg.eigvalsh(controller.gains.K_d).min())
+    assert np.max(position_error(rec)) < implied
 
 
 def test_property3_recovers_after_the_sinusoid_ends(property3):

@@ -581,6 +581,74 @@ def test_Hd_is_non_increasing_along_the_closed_loop(case):
         assert Hd_dot == pytest.approx(quad, abs=HD_DOT_RTOL * scale)
 
 
+@pytest.mark.parametrize("case", list(CASES))
+def test_eq52_Hd_rate_with_a_time_varying_disturbance(case):
+    """(52) with d(t) ≠ 0: Ḣ_d = ∇H_dᵀ sym(F) ∇H_d + ∇_p̃H_dᵀ d at random states, and the
+    bound Ḣ_d ≤ −(λ/2)|∇H_d|² + |d|²/(2λ) ≤ −βH_d + |d|²/(2λ) of marine_pbc.stability."""
+    from marine_pbc.stability import dissipation_constants
+
+    rng = np.random.default_rng(152)
+    plant, gains = CASES[case](rng)
+    controller = IdaPbcController(plant, gains)
+    n = plant.n
+    sym = [0.5 * (S + S.T) for S in (gains.S11, gains.S22, gains.S33)]
+    consts = dissipation_constants(gains, plant.M)
+    for _ in range(50):
+        ref = Reference(rng, n)
+        t = rng.uniform(0, 100)
+        eta, nu, zeta = random_state(rng, n)
+        d_bar, d = rng.normal(scale=50, size=n), rng.normal(scale=50, size=n)
+        alpha = controller.alpha(d_bar)
+        x_dot = closed_loop(controller, plant, ref, d_bar + d, t, eta, nu, zeta)
+        h = COMPLEX_STEP
+        x_c = [x + 1j * h * xd for x, xd in zip((eta, nu, zeta), x_dot, strict=True)]
+        Hd_dot = np.imag(_Hd_c(plant, gains, alpha, ref, t + 1j * h, *x_c)) / h
+        grads = grad_Hd(plant, gains, alpha, ref, t, eta, nu, zeta)
+        quad = sum(g @ S @ g for g, S in zip(grads, sym, strict=True))
+        scale = sum((g @ g) * np.abs(S).max() for g, S in zip(grads, sym, strict=True))
+        scale += np.linalg.norm(grads[1]) * np.linalg.norm(d)
+        assert Hd_dot == pytest.approx(quad + grads[1] @ d, abs=HD_DOT_RTOL * scale)
+        grad_sq = sum(g @ g for g in grads)
+        Hd = controller.Hd(eta, nu, zeta, *ref(t)[:2], alpha)
+        assert grad_sq >= consts.c * Hd * (1 - ROUNDING_RTOL)
+        assert Hd_dot <= consts.rate_bound(grad_sq, d @ d) + HD_DOT_RTOL * scale
+        assert Hd_dot <= -consts.beta * Hd + (d @ d) / (2 * consts.lam) + HD_DOT_RTOL * scale
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_eq52_constants_are_the_largest_valid_ones(case):
+    """λ and c of marine_pbc.stability are attained: each inequality is an equality for
+    some gradient / state, so neither constant could be larger."""
+    from marine_pbc.stability import dissipation_constants
+
+    rng = np.random.default_rng(153)
+    plant, gains = CASES[case](rng)
+    consts = dissipation_constants(gains, plant.M)
+    blocks = [0.5 * (S + S.T) for S in (gains.S11, gains.S22, gains.S33)]
+    # λ: the eigenvector of the least damped block gives ∇H_dᵀ sym(F) ∇H_d = −λ|∇H_d|².
+    worst = min(range(3), key=lambda i: np.linalg.eigvalsh(-blocks[i]).min())
+    w, V = np.linalg.eigh(-blocks[worst])
+    g = V[:, 0]
+    assert g @ blocks[worst] @ g == pytest.approx(-consts.lam, rel=ROUNDING_RTOL)
+    # c: the state that minimises |∇H_d|² / H_d in the limiting block.
+    K_d, K_I, M = gains.K_d, gains.K_I, plant.M
+    ratios = {
+        "K_d": (4 * np.linalg.eigvalsh(K_d).min(), np.linalg.eigh(K_d)[1][:, 0]),
+        "M": (2 / np.linalg.eigvalsh(M).max(), np.linalg.eigh(M)[1][:, -1]),
+        "K_I": (2 * np.linalg.eigvalsh(K_I).min(), np.linalg.eigh(K_I)[1][:, 0]),
+    }
+    name = min(ratios, key=lambda k: ratios[k][0])
+    x = ratios[name][1]
+    if name == "K_d":  # η̃ = x: |2K_d x|² / (xᵀK_d x)
+        ratio = (2 * K_d @ x) @ (2 * K_d @ x) / (x @ K_d @ x)
+    elif name == "M":  # p̃ = x: |M⁻¹x|² / (½ xᵀM⁻¹x)
+        y = np.linalg.solve(M, x)
+        ratio = (y @ y) / (0.5 * x @ y)
+    else:  # ζ − α = x
+        ratio = (K_I @ x) @ (K_I @ x) / (0.5 * x @ K_I @ x)
+    assert ratio == pytest.approx(consts.c, rel=1e3 * ROUNDING_RTOL)
+
+
 def test_paper_closed_loop_converges_to_alpha_with_constant_disturbance():
     """Property 2 on the case study: circular reference (radius 3.5 m, period 75 s),
     τd = d̄ = [100, 200, 20] (eq. 54 after t = 20 s), d(t) = 0: H_d never increases,
