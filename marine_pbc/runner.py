@@ -26,6 +26,7 @@ from marine_pbc.errors import ModelError, ScenarioError, SingularityError
 from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario
+from marine_pbc.vehicle import Plant, scaled
 
 
 @dataclass
@@ -101,11 +102,15 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
                 f"joints: {scenario.model.joints}; the IDA-PBC controller needs a fully "
                 "actuated vehicle (for 6 DOF use open_frame_uuv_6dof.xml)"
             )
-        controller = IdaPbcController(
-            vehicle.plant, ctrl_cfg.gains(), singularity_margin=ctrl_cfg.singularity_margin
-        )
     except ModelError as exc:
         raise ModelError(f"model.file: {exc}") from exc
+    try:
+        controller = IdaPbcController(
+            design_plant(scenario, vehicle), ctrl_cfg.gains(),
+            singularity_margin=ctrl_cfg.singularity_margin,
+        )
+    except ModelError as exc:
+        raise ModelError(f"controller.model: {exc}") from exc
     try:
         controller.check_singularity(scenario.initial.eta)
     except SingularityError as exc:
@@ -140,6 +145,21 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
     return Setup(vehicle, controller, hook, disturbance, simulator, path)
 
 
+def design_plant(scenario: Scenario, vehicle) -> Plant:
+    """The model the controller is designed on (``controller.model``; the plant if omitted).
+
+    Raises :class:`ModelError` if the design-model file does not load with the
+    scenario's joints.
+    """
+    cfg = scenario.controller.model
+    if cfg is None:
+        return vehicle.plant
+    params = vehicle.params
+    if cfg.path is not None:
+        params = load_vehicle(cfg.path, scenario.model.joints, thruster_limits=None).params
+    return Plant(scaled(params, **dict(cfg.scale)), vehicle.plant.dofs)
+
+
 def _simulator(vehicle, hook, disturbance, fast):
     sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
     return sim, "fast" if reason is None else f"clean ({reason})"
@@ -158,6 +178,8 @@ def run_meta(scenario: Scenario) -> dict:
         "model": scenario.model.file,
         "joints": scenario.model.joints,
         "controller_mode": scenario.controller.mode,
+        "controller_model": ("plant" if scenario.controller.model is None
+                             else scenario.controller.model.describe()),
         "marine_pbc_version": __version__,
     }
 

@@ -10,7 +10,7 @@ exposes the interface the IDA-PBC controller needs: ``n``, ``M``, ``C(ν)``,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -81,6 +81,42 @@ class VehicleParams:
         down = hd.rotation(eta[3], eta[4], eta[5])[2, :]
         f_b = -self.B * down
         return np.concatenate([f_b, np.cross(self.r_b, f_b)])
+
+
+SCALE_FACTORS = ("mass", "added_mass", "damping_linear", "damping_quadratic", "buoyancy",
+                 "center_of_buoyancy_z")
+"""Coefficient groups :func:`scaled` multiplies (scenario ``controller.model.scale``)."""
+
+
+def scaled(params: VehicleParams, **factors: float) -> VehicleParams:
+    """``params`` with coefficient groups multiplied by factors (a design model ≠ the plant).
+
+    ``mass`` scales the rigid-body inertia M_RB and the weight W = m g together;
+    ``added_mass`` M_A; ``damping_linear`` D_lin; ``damping_quadratic`` every
+    quadratic damping coefficient; ``buoyancy`` B; ``center_of_buoyancy_z`` the
+    vertical offset z_B of the centre of buoyancy (the metacentric height in roll
+    and pitch).  A factor omitted is 1; with every factor 1 the result equals
+    ``params`` bit for bit.
+    """
+    unknown = sorted(set(factors) - set(SCALE_FACTORS))
+    if unknown:
+        raise ValueError(f"unknown scale factor(s) {unknown}; valid: {', '.join(SCALE_FACTORS)}")
+    f = {name: float(factors.get(name, 1.0)) for name in SCALE_FACTORS}
+    D_quad = np.array(params.D_quad)
+    if D_quad.size:
+        D_quad[:, 3] *= f["damping_quadratic"]
+    r_b = np.array(params.r_b)
+    r_b[2] *= f["center_of_buoyancy_z"]
+    return replace(
+        params,
+        M_RB=params.M_RB * f["mass"],
+        M_A=params.M_A * f["added_mass"],
+        D_lin=params.D_lin * f["damping_linear"],
+        D_quad=D_quad,
+        W=params.W * f["mass"],
+        B=params.B * f["buoyancy"],
+        r_b=r_b,
+    )
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,11 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
     simulation:  duration > 0, dt in (0, duration], integrator RK4|Euler [RK4]
     controller:  mode continuous|sampled [continuous], rate_hz (sampled only; 1/rate
                  an integer multiple of dt), singularity_margin_deg in (0, 90) [5],
-                 gains: S11 S22 S33 K_I K_d, each n numbers (diagonal) or n×n
+                 gains: S11 S22 S33 K_I K_d, each n numbers (diagonal) or n×n,
+                 model (omit: the plant's own coefficients): file (another MJCF, same
+                 joints; relative to the scenario, else models/) and/or scale: {mass,
+                 added_mass, damping_linear, damping_quadratic, buoyancy,
+                 center_of_buoyancy_z} factors [1] (mass > 0, others >= 0, <= 1000)
     reference:   type circle:    radius, period, center [0,0], start_phase_deg [0],
                                  direction ±1 [1], heading tangent | heading_deg,
                                  depth (free only) [0]
@@ -67,6 +71,7 @@ from .config import (
     STEP_COUNT_TOL,
     AllocationConfig,
     ControllerConfig,
+    DesignModelConfig,
     DisturbanceConfig,
     InitialConfig,
     ModelConfig,
@@ -114,6 +119,7 @@ __all__ = [
     "ModelConfig",
     "SimulationConfig",
     "ControllerConfig",
+    "DesignModelConfig",
     "ReferenceConfig",
     "DisturbanceConfig",
     "NoiseConfig",

@@ -111,6 +111,31 @@ class SimulationConfig:
         return int(math.floor(self.duration / self.dt + STEP_COUNT_TOL))
 
 
+MAX_SCALE_FACTOR = 1000.0
+"""Largest factor accepted under ``controller.model.scale`` (a larger one is a typo)."""
+
+
+@dataclass(frozen=True)
+class DesignModelConfig:
+    """``controller.model:``: the model the controller is designed on, when not the plant's.
+
+    The design coefficients are those of ``path`` (another MJCF, same joints) or,
+    when ``path`` is None, the plant's own, with the factors of ``scale`` applied
+    (:func:`marine_pbc.vehicle.scaled`).
+    """
+
+    file: str | None
+    """As written in the scenario (None: the plant's own coefficients)."""
+    path: Path | None
+    """Absolute path of the design-model file, or None."""
+    scale: tuple[tuple[str, float], ...] = ()
+    """(name, factor) pairs, in ``vehicle.SCALE_FACTORS`` order; factors omitted are 1."""
+
+    def describe(self) -> dict:
+        """What the run's metadata records: the file and the factors."""
+        return {"file": self.file, "scale": dict(self.scale)}
+
+
 @dataclass(frozen=True, eq=False)
 class ControllerConfig:
     """``controller:``. Gain matrices are read-only n×n arrays."""
@@ -128,6 +153,8 @@ class ControllerConfig:
     S33: np.ndarray
     K_I: np.ndarray
     K_d: np.ndarray
+    model: DesignModelConfig | None = None
+    """The design model (``controller.model``); None: the plant's own coefficients."""
 
     def gains(self) -> Any:
         """A :class:`marine_pbc.controller.Gains` built from the matrices."""

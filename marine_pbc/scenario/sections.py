@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import GainError, ScenarioError
+from ..vehicle import SCALE_FACTORS
 from .checks import _check_keys, _choice, _integer, _mapping, _number, _required, _string, _vector
 from .config import (
     ALLOCATION_MODES,
@@ -18,6 +19,7 @@ from .config import (
     GAIN_NAMES,
     INTEGRATORS,
     JOINT_DOFS,
+    MAX_SCALE_FACTOR,
     MAX_SINGULARITY_MARGIN_DEG,
     MAX_STEPS,
     MODELS_DIR,
@@ -25,6 +27,7 @@ from .config import (
     STEP_COUNT_TOL,
     AllocationConfig,
     ControllerConfig,
+    DesignModelConfig,
     InitialConfig,
     ModelConfig,
     NoiseConfig,
@@ -51,14 +54,50 @@ def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
     file = _string(_required(d, "file", path, "the path of the MJCF model file"),
                    "model.file", "the path of the MJCF model file (a string)")
     joints = _choice(d.get("joints", "planar"), "model.joints", JOINT_DOFS)
+    return ModelConfig(file=file, path=_model_file(file, "model.file", base_dir), joints=joints)
+
+
+def _model_file(file: str, key: str, base_dir: Path) -> Path:
+    """An MJCF file relative to the scenario's directory, else among the bundled models."""
     candidates = [Path(base_dir) / file]
     if not Path(file).is_absolute():
         candidates.append(MODELS_DIR / file)
     for c in candidates:
         if c.is_file():
-            return ModelConfig(file=file, path=c.resolve(), joints=joints)
+            return c.resolve()
     shown = " or ".join(str(c) for c in dict.fromkeys(candidates))
-    raise ScenarioError("model.file", file, f"an existing model file (looked for {shown})")
+    raise ScenarioError(key, file, f"an existing model file (looked for {shown})")
+
+
+def _parse_design_model(v: Any, base_dir: Path) -> DesignModelConfig | None:
+    """``controller.model``: ``file`` (another MJCF) and/or ``scale`` (factors)."""
+    path = "controller.model"
+    if v is None:
+        return None
+    d = _mapping(v, path, "a mapping with file and/or scale")
+    _check_keys(d, path, ("file", "scale"))
+    file = model_path = None
+    if "file" in d:
+        file = _string(d["file"], f"{path}.file", "the path of an MJCF model file (a string)")
+        model_path = _model_file(file, f"{path}.file", base_dir)
+    scale: list[tuple[str, float]] = []
+    if "scale" in d:
+        spath = f"{path}.scale"
+        sd = _mapping(d["scale"], spath, f"a mapping of factors ({', '.join(SCALE_FACTORS)})")
+        _check_keys(sd, spath, SCALE_FACTORS)
+        for name in SCALE_FACTORS:
+            if name not in sd:
+                continue
+            key = f"{spath}.{name}"
+            what = (f"a factor in (0, {MAX_SCALE_FACTOR:g}]" if name == "mass"
+                    else f"a factor in [0, {MAX_SCALE_FACTOR:g}]")
+            x = _number(sd[name], key, positive=name == "mass", nonnegative=True, what=what)
+            if x > MAX_SCALE_FACTOR:
+                raise ScenarioError(key, sd[name], what)
+            scale.append((name, x))
+    if file is None and not scale:
+        return None  # `model: {}` or only factors of 1 omitted: the plant itself
+    return DesignModelConfig(file=file, path=model_path, scale=tuple(scale))
 
 
 def _parse_simulation(v: Any) -> SimulationConfig:
@@ -104,10 +143,11 @@ def _gain_matrix(v: Any, path: str, n: int) -> np.ndarray:
                      for i, row in enumerate(v)])
 
 
-def _parse_controller(v: Any, n: int, dt: float) -> ControllerConfig:
+def _parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> ControllerConfig:
     path = "controller"
     d = _mapping(v, path, "a mapping with mode and gains")
-    _check_keys(d, path, ("mode", "rate_hz", "singularity_margin_deg", "gains"))
+    _check_keys(d, path, ("mode", "rate_hz", "singularity_margin_deg", "gains", "model"))
+    design = _parse_design_model(d.get("model"), base_dir)
     mode = _choice(d.get("mode", "continuous"), "controller.mode", CONTROLLER_MODES)
     rate_hz: float | None = None
     sample_steps = 1
@@ -153,7 +193,7 @@ def _parse_controller(v: Any, n: int, dt: float) -> ControllerConfig:
         raise ScenarioError(f"{gpath}.{name}", g.get(name), f"{cond} ({detail})") from None
     return ControllerConfig(mode=mode, rate_hz=rate_hz, sample_steps=sample_steps,
                             singularity_margin=math.radians(margin),
-                            **{k: _frozen_array(m) for k, m in mats.items()})
+                            **{k: _frozen_array(m) for k, m in mats.items()}, model=design)
 
 
 def _parse_noise(v: Any, n: int) -> NoiseConfig | None:
@@ -289,7 +329,7 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
     simulation = _parse_simulation(_required(d, "simulation", "",
                                              "a mapping with duration, dt and integrator"))
     controller = _parse_controller(_required(d, "controller", "", "a mapping with gains"),
-                                   n, simulation.dt)
+                                   n, simulation.dt, Path(base_dir))
     reference = _parse_reference(_required(d, "reference", "", "a mapping with a type"), n)
 
     dist_v = d.get("disturbances")
