@@ -35,8 +35,10 @@ from pathlib import Path
 
 import yaml
 
+from marine_pbc import resources
+
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = ROOT / "scenarios"
+SCENARIOS = resources.scenarios_dir()
 CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml"}
 TARGETS = {"planar": 3.0, "6dof": 5.0}
 """Issue 5: closed loop / bare step, per configuration."""

@@ -9,14 +9,14 @@ mass and damping applied through MuJoCo's control callback, no controller.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
+from marine_pbc import resources
 from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
 from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES
 
-MODEL = Path(__file__).resolve().parent.parent / "models" / "open_frame_uuv.xml"
+MODEL = resources.models_dir() / "open_frame_uuv.xml"
 
 
 def main() -> None:

@@ -24,8 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from marine_pbc import resources
+
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = (ROOT / "scenarios" / "paper_circle.yaml", ROOT / "scenarios" / "paper_sinusoid.yaml")
+SCENARIOS = (resources.scenarios_dir() / "paper_circle.yaml",
+             resources.scenarios_dir() / "paper_sinusoid.yaml")
 DEFAULT_OUT = ROOT / "scripts" / "figures" / "paper_paths.png"
 
 KIND_LABEL = {

@@ -31,7 +31,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from marine_pbc import __version__  # noqa: E402
+from marine_pbc import __version__, resources  # noqa: E402
 from marine_pbc.metrics import (  # noqa: E402
     GoldenRunError,
     golden_close,
@@ -39,7 +39,7 @@ from marine_pbc.metrics import (  # noqa: E402
 )
 
 GOLDENS = REPO / "tests" / "goldens.json"
-SCENARIOS = REPO / "scenarios"
+SCENARIOS = resources.scenarios_dir()
 
 ABOUT = (
     "Golden metrics of every scenario in scenarios/, checked by tests/test_regression.py. "

@@ -1,4 +1,4 @@
-"""Shared fixtures: paths to the bundled models and scenarios."""
+"""Shared fixtures: paths to the bundled models and scenarios (as the package finds them)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-MODELS = ROOT / "models"
-SCENARIOS = ROOT / "scenarios"
+from marine_pbc import resources
+
+MODELS = resources.models_dir()
+SCENARIOS = resources.scenarios_dir()
 PAPER_MODEL = MODELS / "open_frame_uuv.xml"
 MODEL_6DOF = MODELS / "open_frame_uuv_6dof.xml"
 

@@ -28,10 +28,11 @@ from pathlib import Path
 
 import mujoco
 
+from marine_pbc import resources
 from marine_pbc.errors import SimulationError
 
-SOURCE = Path(__file__).with_name("_fastpath.c")
-"""The C source of the native callback."""
+SOURCE = resources.fastpath_source()
+"""The C source of the native callback (found through :mod:`marine_pbc.resources`)."""
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")
 """Compiler flags.  ``-ffp-contract=off``: no fused multiply-adds, so the C

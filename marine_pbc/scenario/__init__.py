@@ -62,7 +62,6 @@ from .config import (
     MODELS_DIR,
     RATE_MULTIPLE_TOL,
     REFERENCE_TYPES,
-    REPO_DIR,
     SCENARIOS_DIR,
     STEP_COUNT_TOL,
     AllocationConfig,
@@ -95,7 +94,6 @@ from .sections import (
 )
 
 __all__ = [
-    "REPO_DIR",
     "SCENARIOS_DIR",
     "MODELS_DIR",
     "RATE_MULTIPLE_TOL",

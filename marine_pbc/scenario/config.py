@@ -10,14 +10,13 @@ from typing import Any
 
 import numpy as np
 
-REPO_DIR = Path(__file__).resolve().parents[2]
-"""The checkout holding the package (``scenarios/`` and ``models/`` live here)."""
+from .. import resources
 
-SCENARIOS_DIR = REPO_DIR / "scenarios"
-"""Bundled scenario files."""
+SCENARIOS_DIR = resources.scenarios_dir()
+"""Bundled scenario files (``scenarios/``; see :mod:`marine_pbc.resources`)."""
 
-MODELS_DIR = REPO_DIR / "models"
-"""Bundled MJCF models; a bare ``model.file`` name is also looked up here."""
+MODELS_DIR = resources.models_dir()
+"""Bundled MJCF models (``models/``); a bare ``model.file`` name is also looked up here."""
 
 RATE_MULTIPLE_TOL = 1e-9
 """Relative tolerance on "1/rate_hz is an integer multiple of dt": the ratio
