@@ -39,9 +39,9 @@ SCENARIOS_PACKAGE = "marine_pbc.scenarios"
 STUDIES_SUBDIR = "studies"
 """Sub-directory of the scenarios package holding the bundled study files."""
 
-FASTPATH_PACKAGE = "marine_pbc.adapter"
-FASTPATH_SOURCE = "_fastpath.c"
-"""Package and name of the native fast path's C source."""
+FASTPATH_SOURCE = ("adapter", "_fastpath.c")
+"""Path of the native fast path's C source inside ``marine_pbc`` (looked up from the
+top-level package, so that finding it does not import the adapter, hence mujoco)."""
 
 
 class ResourceError(MarinePbcError):
@@ -53,8 +53,10 @@ def _directory(package: str) -> Path:
     try:
         root = resources.files(package)
     except ModuleNotFoundError as exc:
+        if exc.name is None or not (package == exc.name or package.startswith(exc.name + ".")):
+            raise  # a missing dependency, not the package itself
         raise ResourceError(f"bundled package {package!r} is not installed "
-                            f"(reinstall marine-pbc): {exc}") from None
+                            "(reinstall marine-pbc)") from None
     if not isinstance(root, Path) or not root.is_dir():
         raise ResourceError(f"bundled package {package!r} is at {root}, expected a directory "
                             "on disk (install marine-pbc with pip, not as a zip)")
@@ -78,4 +80,4 @@ def studies_dir() -> Path:
 
 def fastpath_source() -> Path:
     """The C source of the native fast path (``marine_pbc/adapter/_fastpath.c``)."""
-    return _directory(FASTPATH_PACKAGE) / FASTPATH_SOURCE
+    return _directory("marine_pbc").joinpath(*FASTPATH_SOURCE)

@@ -1,4 +1,5 @@
-"""Issue 12: the built wheel is complete and works outside the checkout.
+"""Issue 12: the bundled files are found through marine_pbc.resources, and the built
+wheel is complete and works outside the checkout (tests marked ``wheel``).
 
 The sdist and the wheel are built from a copy of the checkout, offline
 (``python -m build --no-isolation``: the wheel is built from the sdist, so both
@@ -30,7 +31,8 @@ import pytest
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 
-pytestmark = pytest.mark.wheel
+from marine_pbc import resources
+from marine_pbc.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -113,6 +115,53 @@ def _link_dependencies(dists: list[metadata.Distribution], target: Path) -> None
                 link.symlink_to(real)
 
 
+def _snapshot(package: Path) -> list[tuple[str, int, int]]:
+    """(path, size, mtime) of every file of the installed package but Python's bytecode cache
+    (root ignores the read-only bits, so this is what shows that nothing was written)."""
+    return sorted((str(p.relative_to(package)), p.stat().st_size, p.stat().st_mtime_ns)
+                  for p in package.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+
+
+# ---------------------------------------------------------------------------
+# The resources module, as installed for this test run (editable or not)
+# ---------------------------------------------------------------------------
+
+
+def test_resources_hold_the_checkouts_models_scenarios_and_c_source() -> None:
+    assert ({p.name for p in resources.models_dir().glob("*.xml")}
+            == {p.name for p in (ROOT / "models").glob("*.xml")})
+    assert ({p.name for p in resources.scenarios_dir().glob("*.yaml")}
+            == {p.name for p in (ROOT / "scenarios").glob("*.yaml")})
+    assert resources.studies_dir().parent == resources.scenarios_dir()
+    source = resources.fastpath_source()
+    assert source.read_bytes() == (ROOT / "marine_pbc" / "adapter" / "_fastpath.c").read_bytes()
+
+
+def test_bundled_scenarios_find_their_models_among_the_bundled_ones() -> None:
+    scenarios = sorted(resources.scenarios_dir().glob("*.yaml"))
+    assert scenarios
+    for path in scenarios:
+        model = load_scenario(path).model.path
+        assert model.parent == resources.models_dir().resolve(), (path.name, model)
+
+
+def test_a_package_that_is_not_installed_is_a_resource_error(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(resources.ResourceError, match="'marine_pbc.no_such_data' is not installed"):
+        resources._directory("marine_pbc.no_such_data")
+    # A package that is there but misses a dependency: that error is not hidden.
+    (tmp_path / "needs_missing_dep").mkdir()
+    (tmp_path / "needs_missing_dep" / "__init__.py").write_text("import no_such_dependency\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ModuleNotFoundError, match="no_such_dependency"):
+        resources._directory("needs_missing_dep")
+
+
+# ---------------------------------------------------------------------------
+# The built wheel in a fresh virtual environment
+# ---------------------------------------------------------------------------
+
+
 @pytest.fixture(scope="module")
 def wheel_env(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """Build sdist + wheel, install the wheel into a fresh venv; yield paths and env."""
@@ -143,8 +192,7 @@ def wheel_env(tmp_path_factory: pytest.TempPathFactory) -> dict:
     modes = {p: p.stat().st_mode for p in [package, *package.rglob("*")]}
     for p in modes:  # read-only install (as for a lab's shared site-packages)
         p.chmod(p.stat().st_mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
-    before = sorted(str(p.relative_to(site)) for p in package.rglob("*")
-                    if "__pycache__" not in p.parts)
+    before = _snapshot(package)
     work.mkdir()
     try:
         yield {"src": src, "sdist": sdists[0], "wheel": wheels[0], "venv": venv, "site": site,
@@ -155,6 +203,7 @@ def wheel_env(tmp_path_factory: pytest.TempPathFactory) -> dict:
             p.chmod(mode)
 
 
+@pytest.mark.wheel
 def test_wheel_and_sdist_carry_models_scenarios_and_c_source(wheel_env: dict) -> None:
     expected = _expected_wheel_files(wheel_env["src"])
     assert any(f.startswith("marine_pbc/models/") and f.endswith(".xml") for f in expected)
@@ -173,6 +222,7 @@ def test_wheel_and_sdist_carry_models_scenarios_and_c_source(wheel_env: dict) ->
         assert in_repo in sdist, f"{in_repo} missing from the sdist"
 
 
+@pytest.mark.wheel
 def test_package_comes_from_the_wheel_not_the_checkout(wheel_env: dict) -> None:
     probe = ("import json, sys, marine_pbc, marine_pbc.resources as r, marine_pbc.adapter._native"
              " as n; print(json.dumps({'file': marine_pbc.__file__, 'path': sys.path,"
@@ -188,6 +238,7 @@ def test_package_comes_from_the_wheel_not_the_checkout(wheel_env: dict) -> None:
     assert Path(out["cache"]) == wheel_env["cache"] / "marine_pbc"
 
 
+@pytest.mark.wheel
 def test_list_shows_bundled_scenarios_and_models(wheel_env: dict) -> None:
     out = _run([wheel_env["cli"], "list"], wheel_env["work"], wheel_env["env"]).stdout
     site = str(wheel_env["site"] / "marine_pbc")
@@ -198,6 +249,7 @@ def test_list_shows_bundled_scenarios_and_models(wheel_env: dict) -> None:
     assert "open_frame_uuv.xml" in listed and "open_frame_uuv_6dof.xml" in listed
 
 
+@pytest.mark.wheel
 def test_validate_every_bundled_scenario_by_name(wheel_env: dict) -> None:
     names = sorted(p.stem for p in (wheel_env["src"] / "scenarios").glob("*.yaml"))
     out = _run([wheel_env["cli"], "validate", *names], wheel_env["work"],
@@ -209,6 +261,7 @@ def test_validate_every_bundled_scenario_by_name(wheel_env: dict) -> None:
         assert line.startswith(f"ok {scenarios}/{name}.yaml ("), line
 
 
+@pytest.mark.wheel
 def test_short_bundled_run_writes_to_the_working_directory(wheel_env: dict) -> None:
     work, env = wheel_env["work"], wheel_env["env"]
     out = _run([wheel_env["cli"], "run", "paper_circle_clean", "--duration",
@@ -223,7 +276,5 @@ def test_short_bundled_run_writes_to_the_working_directory(wheel_env: dict) -> N
     assert rows == round(RUN_DURATION_S / DT_S) + 1
     assert abs(last - RUN_DURATION_S) <= TIME_TOL_S
 
-    site = wheel_env["site"]
-    after = sorted(str(p.relative_to(site)) for p in (site / "marine_pbc").rglob("*")
-                   if "__pycache__" not in p.parts)
-    assert after == wheel_env["package_before"], "the run wrote into the installed package"
+    after = _snapshot(wheel_env["site"] / "marine_pbc")
+    assert after == wheel_env["package_before"], "the CLI wrote into the installed package"
