@@ -66,7 +66,6 @@ from .config import (
     MODELS_DIR,
     RATE_MULTIPLE_TOL,
     REFERENCE_TYPES,
-    REPO_DIR,
     SCENARIOS_DIR,
     STEP_COUNT_TOL,
     AllocationConfig,
@@ -100,7 +99,6 @@ from .sections import (
 )
 
 __all__ = [
-    "REPO_DIR",
     "SCENARIOS_DIR",
     "MODELS_DIR",
     "RATE_MULTIPLE_TOL",
