@@ -69,6 +69,11 @@ def _error(msg: str, stream: TextIO | None = None) -> None:
     print(f"{PROG}: error: {_one_line(msg)}", file=stream or sys.stderr)
 
 
+def _notice(msg: str) -> None:
+    """A note or ``warning: ...`` line from the run's set-up, on stderr."""
+    print(f"{PROG}: {_one_line(msg)}", file=sys.stderr, flush=True)
+
+
 def _scenario_message(path: str, err: MarinePbcError) -> str:
     """The error with the file name in front (unless it already starts with it)."""
     msg = str(err)
@@ -83,7 +88,8 @@ def _scenario_message(path: str, err: MarinePbcError) -> str:
 class Progress:
     """``progress(sim_time)`` callback: a line on ``stream`` every
     :data:`PROGRESS_INTERVAL_S` of wall time once the run has taken more than
-    :data:`PROGRESS_DELAY_S`; overwritten in place (``\\r``) on a terminal."""
+    :data:`PROGRESS_DELAY_S`; overwritten in place (``\\r``) on a terminal.
+    :meth:`start` restarts the clock once set-up is done, so the ETA counts stepping only."""
 
     def __init__(self, duration: float, stream: TextIO | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
@@ -94,6 +100,11 @@ class Progress:
         self.next_at = self.t0 + PROGRESS_DELAY_S
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.printed = False
+
+    def start(self) -> None:
+        """(Re)start the clock: call when stepping begins (after set-up and any compile)."""
+        self.t0 = self.clock()
+        self.next_at = self.t0 + PROGRESS_DELAY_S
 
     def __call__(self, sim_time: float) -> None:
         now = self.clock()
@@ -203,7 +214,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     progress = Progress(scenario.simulation.duration) if not args.quiet else None
     try:
-        result = run_scenario(scenario, progress=progress or (lambda _t: None))
+        result = run_scenario(scenario, progress=progress or (lambda _t: None),
+                              notify=None if args.quiet else _notice,
+                              started=progress.start if progress is not None else None)
     finally:
         if progress is not None:
             progress.close()

@@ -27,6 +27,18 @@ from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario
 
+Notify = Callable[[str], None]
+"""Receiver of one-line notes and warnings (the CLI prints them on stderr)."""
+
+FAST_STEP_COST = 1.5
+CLEAN_STEP_COST = 120.0
+"""Cost of a closed-loop step in bare ``mj_step`` units, fast path and clean numpy path:
+README "Performance" (``scripts/bench.py``, planar paper vehicle: 1.51x and 123x)."""
+
+CLEAN_SLOWDOWN = 80.0
+"""Clean-path stepping time over fast-path stepping time (801 µs / 9.86 µs in the README
+table, rounded down: the ratio the warning quotes)."""
+
 
 @dataclass
 class RunResult:
@@ -39,6 +51,7 @@ class RunResult:
     geometry : vehicle drawing data for the recording.
     timings : wall-clock split {"setup": s, "stepping": s}.
     path : which simulator ran: ``"fast"``, or ``"clean (<why the fast path was not used>)"``.
+    reason : why the clean path ran, ``None`` for the fast path.
     """
 
     record: RunRecord
@@ -46,6 +59,7 @@ class RunResult:
     geometry: VehicleGeometry
     timings: dict[str, float] = field(default_factory=dict)
     path: str = "fast"
+    reason: str | None = None
 
 
 @dataclass
@@ -58,6 +72,7 @@ class Setup:
     disturbance: DisturbanceSum
     simulator: Simulator
     path: str
+    reason: str | None = None
 
 
 def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
@@ -74,12 +89,14 @@ def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
     return functools.partial(steps.wrench, eta=None)
 
 
-def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
+def build(scenario: Scenario, *, fast: bool | None = None,
+          notify: Notify | None = None) -> Setup:
     """Compile the model and build the closed loop of ``scenario`` (no stepping).
 
     ``fast`` selects the simulator: ``None`` uses the native fast path when it
     supports the configuration, ``False`` forces the clean numpy path, ``True``
-    requires the fast path.
+    requires the fast path.  ``notify`` receives one-line notes while the fast
+    path is obtained (see :func:`run_scenario`).
     """
     n = scenario.n
     ctrl_cfg = scenario.controller
@@ -134,15 +151,25 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
         noise=noise,
         d_bar=constant_part(disturbance),
     )
-    simulator, path = _simulator(vehicle, hook, disturbance, fast)
+    simulator, reason = make_simulator(vehicle, hook, disturbance, fast=fast, notify=notify)
     init = scenario.initial
     simulator.reset(init.eta, init.nu, init.zeta)
-    return Setup(vehicle, controller, hook, disturbance, simulator, path)
+    path = "fast" if reason is None else f"clean ({reason})"
+    return Setup(vehicle, controller, hook, disturbance, simulator, path, reason)
 
 
-def _simulator(vehicle, hook, disturbance, fast):
-    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
-    return sim, "fast" if reason is None else f"clean ({reason})"
+def clean_path_warning(reason: str) -> str:
+    """The one-line warning that the clean numpy path runs, with why and the cost."""
+    return (f"warning: using the clean numpy path, ~{CLEAN_SLOWDOWN:g}x slower than the fast "
+            f"path (~{CLEAN_STEP_COST:g}x a bare mj_step instead of ~{FAST_STEP_COST:g}x): "
+            f"{reason}")
+
+
+def simulator_meta(reason: str | None) -> dict:
+    """Which simulator ran, for the record's meta: ``{"simulator": "fast"}`` or
+    ``{"simulator": "clean", "simulator_reason": reason}``."""
+    return {"simulator": "fast"} if reason is None else {"simulator": "clean",
+                                                          "simulator_reason": reason}
 
 
 def run_meta(scenario: Scenario) -> dict:
@@ -167,8 +194,17 @@ def run_scenario(
     *,
     progress: Callable[[float], None] | None = None,
     fast: bool | None = None,
+    notify: Notify | None = None,
+    started: Callable[[], None] | None = None,
 ) -> RunResult:
     """Run ``scenario`` headless and return its record and timings.
+
+    ``notify`` receives one-line messages during set-up, before any stepping:
+    ``"compiling the fast path once, ~1 s"`` before a compile, ``"warning: ..."``
+    for a rebuilt cache or fallback cache directory, and :func:`clean_path_warning`
+    when the clean path runs (for any reason).  ``started`` is called once when
+    set-up is done, just before stepping (a progress display starts its clock
+    there).  The record's meta holds :func:`run_meta` and :func:`simulator_meta`.
 
     Raises
     ------
@@ -179,11 +215,14 @@ def run_scenario(
     """
     t0 = time.perf_counter()
     with mujoco_warnings_collected():  # no MuJoCo lines on stderr, no MUJOCO_LOG.TXT
-        setup = build(scenario, fast=fast)
+        setup = build(scenario, fast=fast, notify=notify)
+        if setup.reason is not None and notify is not None:
+            notify(clean_path_warning(setup.reason))
+        meta = {**run_meta(scenario), **simulator_meta(setup.reason)}
+        if started is not None:
+            started()
         t1 = time.perf_counter()
-        record = setup.simulator.run(
-            scenario.simulation.duration, progress=progress, meta=run_meta(scenario)
-        )
+        record = setup.simulator.run(scenario.simulation.duration, progress=progress, meta=meta)
     t2 = time.perf_counter()
     veh = setup.vehicle
     geometry = VehicleGeometry(
@@ -197,4 +236,5 @@ def run_scenario(
         geometry=geometry,
         timings={"setup": t1 - t0, "stepping": t2 - t1},
         path=setup.path,
+        reason=setup.reason,
     )

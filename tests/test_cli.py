@@ -214,8 +214,10 @@ def fake_runner(monkeypatch):
     mod.calls = []
     mod.behaviour = "ok"
 
-    def run_scenario(scenario, progress=None):
+    def run_scenario(scenario, progress=None, notify=None, started=None):
         mod.calls.append(scenario)
+        if started is not None:
+            started()
         if progress is not None:
             progress(0.0)
         if mod.behaviour == "diverge":

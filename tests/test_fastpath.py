@@ -495,7 +495,8 @@ def test_cache_hit_on_second_build(monkeypatch, tmp_path):
     assert _native.BUILD_INFO["compiled"] is True and path.is_file()
     assert _native.build() == path
     assert _native.BUILD_INFO["compiled"] is False  # a cache hit: no compiler run
-    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary files left
+    # no temporary files left: the library and its checksum (see test_native_cache.py)
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name, path.name + ".sha256"]
     assert _native.Native(path).installed() is None
 
 

@@ -39,7 +39,12 @@ def test_runaway_controller_output_is_a_simulation_failure(tmp_path, capsys, mon
     path = scenario_variant(tmp_path, CLEAN, ("K_I: [0.5, 0.5, 0.5]", "K_I: [1e9, 1e9, 1e9]"))
     rc, err = run_cli(capsys, "run", str(path), "--duration", "1", "--out", "x.rrd")
     assert rc == cli.EXIT_SIMULATION
-    assert len(err) == 1 and "diverged at t = " in err[0] and "1e+06 N" in err[0]
+    # one error line; before it only the set-up notes (clean-path warning, compile note)
+    notes = ("marine-pbc: warning: using the clean numpy path", "marine-pbc: compiling the fast")
+    assert [ln for ln in err if ln.startswith("marine-pbc: error: ")] == err[-1:]
+    assert all(ln.startswith(notes) for ln in err[:-1])
+    assert any(ln.startswith(notes[0]) for ln in err) == (fast == "0")
+    assert "diverged at t = " in err[-1] and "1e+06 N" in err[-1]
     assert not (tmp_path / "x.rrd").exists() and not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert mujoco.get_mjcb_control() is None
 

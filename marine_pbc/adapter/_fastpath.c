@@ -121,6 +121,8 @@ typedef struct {
   /* ---- diagnostics ---- */
   int status;
   double status_t, status_val;
+  double status_eta[6], status_nu[6], status_u[MPBC_MAXM]; /* state and commands of the failing
+                                                             call (fail_at: the messages name them) */
   long calls;
   long written; /* record rows written so far (row k written -> k + 1) */
   /* ---- clock (as the clean Simulator.step): step k starts at t = time0 + k h exactly ---- */
@@ -419,6 +421,15 @@ static void fail(mpbc_ctx *c, int code, double t, double val) {
   }
 }
 
+/* fail() keeping the (true) state η, ν of the call and its thruster commands u (may be 0). */
+static void fail_at(mpbc_ctx *c, int code, double t, double val, const double *eta,
+                    const double *nu, const double *u) {
+  if (c->status) return;
+  fail(c, code, t, val);
+  for (int i = 0; i < c->n; i++) { c->status_eta[i] = eta[i]; c->status_nu[i] = nu[i]; }
+  for (int k = 0; k < c->m; k++) c->status_u[k] = u ? u[k] : 0.0;
+}
+
 /* ------------------------------------------------------------------ the callback */
 
 void mpbc_callback(const mjModel *m, mjData *d) {
@@ -455,7 +466,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       }
     for (int i = 0; i < n; i++) { em[i] = eta[i] + c->noise_eta[i]; num[i] = nu[i] + c->noise_nu[i]; }
     int st = controller(c, em, num, zeta, ref, tau, zdot);
-    if (st) { fail(c, st, t, n == 6 ? em[4] : 0.0); mju_zero(d->qfrc_applied, nv); return; }
+    if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
     for (int k = 0; k < c->m; k++) {
       double s = 0.0;
       for (int i = 0; i < n; i++) s += c->B_pinv[k * n + i] * tau[i];
@@ -470,7 +481,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
         zeta[i] = c->zeta[i];
       }
       int st = controller(c, em, num, zeta, ref, tau, zdot);
-      if (st) { fail(c, st, t, n == 6 ? em[4] : 0.0); mju_zero(d->qfrc_applied, nv); return; }
+      if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
       for (int k = 0; k < c->m; k++) {
         double s = 0.0;
         for (int i = 0; i < n; i++) s += c->B_pinv[k * n + i] * tau[i];
@@ -489,9 +500,9 @@ void mpbc_callback(const mjModel *m, mjData *d) {
 
   /* 3. commands and this call's actuator force */
   for (int k = 0; k < c->m; k++)
-    if (!(fabs(u[k]) < MPBC_MAX_COMMAND)) { fail(c, ST_COMMAND, t, u[k]); mju_zero(d->qfrc_applied, nv); return; }
+    if (!(fabs(u[k]) < MPBC_MAX_COMMAND)) { fail_at(c, ST_COMMAND, t, u[k], eta, nu, u); mju_zero(d->qfrc_applied, nv); return; }
   for (int i = 0; i < c->n_int; i++)
-    if (!isfinite(zdot[i])) { fail(c, ST_COMMAND, t, zdot[i]); mju_zero(d->qfrc_applied, nv); return; }
+    if (!isfinite(zdot[i])) { fail_at(c, ST_COMMAND, t, zdot[i], eta, nu, u); mju_zero(d->qfrc_applied, nv); return; }
   for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = u[k];
   for (int i = 0; i < c->n_int; i++) d->ctrl[c->int_id[i]] = zdot[i];
   mj_fwdActuation(m, d);
@@ -547,7 +558,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       A[i * nv + k] = Mmj[i * nv + k] + a;
     }
   }
-  if (mju_cholFactor(A, nv, 0.0) != nv) { fail(c, ST_CHOLESKY, t, 0.0); mju_zero(d->qfrc_applied, nv); return; }
+  if (mju_cholFactor(A, nv, 0.0) != nv) { fail_at(c, ST_CHOLESKY, t, 0.0, eta, nu, u); mju_zero(d->qfrc_applied, nv); return; }
   mju_cholSolve(qacc, A, rhs, nv);
   for (int i = 0; i < nv; i++) {
     double s = 0.0;
@@ -598,7 +609,12 @@ long mpbc_run_steps(const mjModel *m, mjData *d, long n) {
     c->stage = 0;
     mj_step(m, d);
     for (int w = 0; w < 4; w++) /* mj_step resets the data on a bad state: report, not continue */
-      if (d->warning[mjWARN_BADQPOS + w].number != bad[w]) fail(c, ST_MJRESET, t0, mjWARN_BADQPOS + w);
+      if (d->warning[mjWARN_BADQPOS + w].number != bad[w]) {
+        /* the reset moved d->time: the stage-time, table and call-count checks that then
+         * failed are its consequence, not the cause */
+        if (c->status == ST_TIME || c->status == ST_TABLE || c->status == ST_STAGES) c->status = ST_OK;
+        fail(c, ST_MJRESET, t0, mjWARN_BADQPOS + w);
+      }
     if (!c->status && c->stage != calls) fail(c, ST_STAGES, d->time, c->stage);
     if (c->status) return s;
     for (int i = 0; i < c->n; i++) c->eta_prev[i] = c->rec_eta[c->row * c->n + i];

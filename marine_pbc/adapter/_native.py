@@ -1,42 +1,34 @@
-"""Build, cache and load the native fast-path callback (``_fastpath.c``).
+"""Load the native fast-path callback (``_fastpath.c``) and mirror its context.
 
 The C source is compiled at run time with the machine's C compiler against the
 headers and the library shipped in the ``mujoco`` wheel, linked with an rpath
 to that library so the loaded code shares MuJoCo's globals (``mjcb_control``)
-with the Python bindings.  The shared object goes into an on-disk cache keyed
-by a hash of the source, the flags, the MuJoCo version and location and the
-platform; it is written to a temporary file and renamed into place, so
-concurrent runs never see a half-written library.
-
-Cache directory: ``$MARINE_PBC_CACHE``, else ``$XDG_CACHE_HOME/marine_pbc``,
-else ``~/.cache/marine_pbc``.  Compiler: ``$CC``, else ``cc``, else ``gcc``.
+with the Python bindings.  Building and the self-healing on-disk cache (checksum
+beside each library, rebuilt when it does not match, fallback directory,
+concurrent first runs) are in :mod:`._build`; this module checks that a library
+is the fast path (its entry points and the context size) and loads it once per
+process.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import platform
-import shutil
-import subprocess
-import sys
-import tempfile
-import time
 from ctypes import POINTER, c_double, c_int, c_long, c_void_p
 from pathlib import Path
 
-import mujoco
-
-from marine_pbc.errors import SimulationError
-
-SOURCE = Path(__file__).with_name("_fastpath.c")
-"""The C source of the native callback."""
-
-CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")
-"""Compiler flags.  ``-ffp-contract=off``: no fused multiply-adds, so the C
-arithmetic rounds like numpy's scalar arithmetic; no ``-march=native``, so a
-cache shared between machines stays valid."""
+from marine_pbc.adapter._build import (  # noqa: F401  (re-exported)
+    BUILD_INFO,
+    CFLAGS,
+    COMPILING_NOTE,
+    SOURCE,
+    FastPathUnavailable,
+    Notify,
+    cache_dir,
+    compiler,
+    compiler_command,
+    library_key,
+    obtain,
+)
 
 MAXM = 16
 MAXQ = 36
@@ -50,9 +42,9 @@ STATUS = {
 }
 """Status codes of the C context (see the enum in ``_fastpath.c``)."""
 
-
-class FastPathUnavailable(SimulationError):
-    """The fast path cannot run here (no compiler, failed build, unsupported setup)."""
+ENTRY_POINTS = ("mpbc_ctx_size", "mpbc_set_ctx", "mpbc_installed", "mpbc_callback_address",
+                "mpbc_run_steps", "mpbc_finish", "mpbc_callback")
+"""Symbols a library must export to be the fast path (checked right after loading)."""
 
 
 _D = POINTER(c_double)
@@ -88,6 +80,7 @@ class Ctx(ctypes.Structure):
         ("zeta", c_double * 6), ("held_zeta", c_double * 6), ("u_held", c_double * MAXM),
         ("tau_held", c_double * 6), ("have_u", c_int), ("divergence", c_double),
         ("status", c_int), ("status_t", c_double), ("status_val", c_double),
+        ("status_eta", c_double * 6), ("status_nu", c_double * 6), ("status_u", c_double * MAXM),
         ("calls", c_long), ("written", c_long), ("time0", c_double), ("h", c_double),
     ]
 
@@ -95,98 +88,32 @@ class Ctx(ctypes.Structure):
 CALLBACK_TYPE = ctypes.CFUNCTYPE(None, c_void_p, c_void_p)
 
 
-def cache_dir() -> Path:
-    """Directory of the compiled libraries (see the module docstring)."""
-    if os.environ.get("MARINE_PBC_CACHE"):
-        return Path(os.environ["MARINE_PBC_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "marine_pbc"
-
-
-def compiler() -> str | None:
-    """The C compiler to use, or ``None`` if there is none."""
-    cc = os.environ.get("CC")
-    if cc:
-        return shutil.which(cc) or (cc if os.path.isfile(cc) else None)
-    return shutil.which("cc") or shutil.which("gcc")
-
-
-def _mujoco_library() -> tuple[Path, Path]:
-    """(include dir, shared library) of the installed mujoco wheel."""
-    root = Path(mujoco.__file__).parent
-    libs = sorted(root.glob("libmujoco.so*")) + sorted(root.glob("libmujoco*.dylib"))
-    if not libs or not (root / "include" / "mujoco" / "mujoco.h").is_file():
-        raise FastPathUnavailable(f"the mujoco wheel at {root} ships no headers/library to link")
-    return root / "include", libs[0]
-
-
-def library_key() -> str:
-    """Hash of everything the compiled library depends on."""
-    include, lib = _mujoco_library()
-    h = hashlib.sha256()
-    for part in (SOURCE.read_bytes(), " ".join(CFLAGS).encode(), mujoco.__version__.encode(),
-                 str(lib.resolve()).encode(), platform.machine().encode(), sys.platform.encode()):
-        h.update(part)
-        h.update(b"\0")
-    return h.hexdigest()[:20]
-
-
-BUILD_INFO: dict = {}
-"""Filled by :func:`build`: ``path``, ``compiled`` (bool), ``seconds``."""
-
-
-def build(force: bool = False) -> Path:
-    """The path of the compiled library, compiling it if it is not cached.
+def build(force: bool = False, notify: Notify | None = None) -> Path:
+    """The path of the verified cached library, compiling it if needed (see :mod:`._build`).
 
     Raises :class:`FastPathUnavailable` if there is no compiler or it fails.
     """
-    t0 = time.perf_counter()
-    include, lib = _mujoco_library()
-    target_dir = cache_dir()
-    path = target_dir / f"marine_pbc_fastpath-{library_key()}.so"
-    if path.is_file() and not force:
-        BUILD_INFO.update(path=str(path), compiled=False, seconds=time.perf_counter() - t0)
-        return path
-    cc = compiler()
-    if cc is None:
-        raise FastPathUnavailable("no C compiler found (install gcc or set CC)")
-    try:
-        target_dir.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=target_dir)
-    except OSError:  # unwritable cache: build in a private temporary directory
-        target_dir = Path(tempfile.mkdtemp(prefix="marine_pbc_"))
-        path = target_dir / path.name
-        fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=target_dir)
-    os.close(fd)
-    cmd = [cc, *CFLAGS, f"-I{include}", str(SOURCE), "-o", tmp, f"-L{lib.parent}",
-           f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}", "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-        if proc.returncode != 0:
-            first = next((ln for ln in proc.stderr.splitlines() if "error" in ln), proc.stderr)
-            raise FastPathUnavailable(f"compiling the fast path failed: {first.strip()[:200]}")
-        os.chmod(tmp, 0o755)  # mkstemp made it private
-        os.replace(tmp, path)  # atomic: concurrent builders each rename a complete file
-    except (OSError, subprocess.SubprocessError) as exc:
-        raise FastPathUnavailable(f"compiling the fast path failed: {exc}") from exc
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    BUILD_INFO.update(path=str(path), compiled=True, seconds=time.perf_counter() - t0)
-    return path
+    obtain(Native, notify, force=force)
+    return Path(BUILD_INFO["path"])
 
 
 class Native:
     """The loaded library: the callback pointer and the entry points."""
 
     def __init__(self, path: Path) -> None:
-        lib = ctypes.CDLL(str(path))
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError as exc:
+            raise FastPathUnavailable(f"cannot load {path}: {exc}") from None
+        missing = [name for name in ENTRY_POINTS if not hasattr(lib, name)]
+        if missing:
+            raise FastPathUnavailable(f"{path} is not the fast-path library (it exports no "
+                                      f"{', '.join(missing)})")
         lib.mpbc_ctx_size.restype = c_long
         if lib.mpbc_ctx_size() != ctypes.sizeof(Ctx):
             raise FastPathUnavailable(
                 f"fast-path context layout mismatch (C {lib.mpbc_ctx_size()} bytes, "
-                f"Python {ctypes.sizeof(Ctx)}): rebuild with "
-                "marine_pbc.adapter._native.build(force=True)"
+                f"Python {ctypes.sizeof(Ctx)}) in {path}"
             )
         lib.mpbc_set_ctx.argtypes = [c_void_p]
         lib.mpbc_set_ctx.restype = None
@@ -209,12 +136,16 @@ class Native:
 _LOADED: Native | None = None
 
 
-def load() -> Native:
-    """Build (or find in the cache) and load the library once per process."""
+def load(notify: Notify | None = None) -> Native:
+    """Find in the cache (or build) and load the library, once per process.
+
+    ``notify`` receives one-line notes and warnings while the library is obtained:
+    :data:`COMPILING_NOTE` before a compile, a rebuilt damaged cache, a fallback
+    cache directory.
+    """
     global _LOADED
     if _LOADED is None:
-        try:
-            _LOADED = Native(build())
-        except OSError as exc:
-            raise FastPathUnavailable(f"cannot load the fast-path library: {exc}") from exc
+        native = obtain(Native, notify)
+        native.path = Path(BUILD_INFO["path"])
+        _LOADED = native
     return _LOADED

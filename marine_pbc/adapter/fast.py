@@ -85,14 +85,16 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | Non
 
 
 def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
-                   fast: bool | None = None) -> tuple[Simulator, str | None]:
+                   fast: bool | None = None,
+                   notify: Callable[[str], None] | None = None) -> tuple[Simulator, str | None]:
     """A :class:`FastSimulator` if this configuration and machine allow it, else the clean one.
 
     Returns ``(simulator, reason)``: ``reason`` is ``None`` for the fast path,
     else one line saying why the clean path runs.  ``fast=True`` raises
     :class:`FastPathUnavailable` instead of falling back; ``fast=False`` (or
     the environment variable ``MARINE_PBC_FAST=0`` when ``fast`` is ``None``)
-    forces the clean path.
+    forces the clean path.  ``notify`` receives the one-line notes of
+    :func:`._native.load` (the compile announcement, cache warnings).
     """
     if fast is False:
         return Simulator(vehicle, hook, disturbance), "fast path disabled (fast=False)"
@@ -102,7 +104,7 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     native = None
     if reason is None:
         try:
-            native = _native.load()
+            native = _native.load(notify)
         except FastPathUnavailable as exc:
             reason = str(exc)
     if reason is None:
@@ -300,7 +302,11 @@ class FastSimulator(Simulator):
             self._raise(int(c.status), float(c.status_t), float(c.status_val))
 
     def _raise(self, code: int, t: float, val: float) -> None:
+        """Raise the error the C code reported, worded as the clean path's (time and state)."""
         self._eta_prev = np.array(self._ctx.eta_prev[: self.n])
+        c, n = self._ctx, self.n
+        at = (f"eta = {np.array2string(np.array(c.status_eta[:n]), precision=4)}, "
+              f"nu = {np.array2string(np.array(c.status_nu[:n]), precision=4)}")
         if code == 1:
             eta, nu = self.state()
             raise SimulationDiverged(
@@ -308,26 +314,43 @@ class FastSimulator(Simulator):
                 f"eta = {np.array2string(eta, precision=4)}, "
                 f"nu = {np.array2string(nu, precision=4)}"
             )
-        if code == 10:
+        if code == 10:  # MuJoCo has reset the data: the last recorded row is the last state
             what = {3: "qpos", 4: "qvel", 5: "qacc", 6: "ctrl"}.get(int(val), "state")
             raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: MuJoCo found a "
-                                     f"non-finite or huge {what} and reset the state")
+                                     f"non-finite or huge {what} and reset the state; "
+                                     f"{self._last_recorded()}")
         if code == 11:
+            u = np.array(c.status_u[: self.vehicle.m])
             raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: controller output "
-                                     f"{val:.4g} (thruster commands must stay below "
-                                     f"{DIVERGENCE_COMMAND:g} N, ζ̇ finite)")
+                                     f"u = {np.array2string(u, precision=4)} (thruster commands "
+                                     f"must stay below {DIVERGENCE_COMMAND:g} N, ζ̇ finite); {at}")
+        if code == 7:
+            raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: the mass matrix "
+                                     f"M_mj + Eᵀ M_A E is not positive definite; {at}")
         if code == 2:  # the controller's own message for the measured pitch
             try:
                 self.hook.controller.check_singularity(np.array([0, 0, 0, 0, val, 0], dtype=float))
             except SingularityError as exc:
                 raise SimulationError(f"at t = {t:.4f} s: {exc}") from exc
         if code == 5:
-            raise SimulationError(f"at t = {t:.4f} s: tau has non-finite entries")
+            raise SimulationError(f"at t = {t:.4f} s: tau has non-finite entries; {at}")
         if code == 9:
             raise SimulationError(f"control callback failed at t = {t:.4f} s: RuntimeError: "
                                   "sampled controller called before its first sample")
         what = _native.STATUS.get(code, code)
-        raise SimulationError(f"fast path failed at t = {t:.6f} s: {what} ({val!r})")
+        raise SimulationError(f"fast path failed at t = {t:.4f} s: {what} ({val!r}), an internal "
+                              "error of the fast path (MARINE_PBC_FAST=0 runs the clean path); "
+                              f"{self._last_recorded()}")
+
+    def _last_recorded(self) -> str:
+        """The state in the last written record row, for messages."""
+        rec = self.record
+        if rec is None or rec.length == 0:
+            return "no state recorded yet"
+        k = rec.length - 1
+        return (f"last recorded state at t = {rec.t[k]:.4f} s: "
+                f"eta = {np.array2string(rec.eta[k], precision=4)}, "
+                f"nu = {np.array2string(rec.nu[k], precision=4)}")
 
     def run(self, duration: float, *, progress: Callable[[float], None] | None = None,
             progress_every: int = 1000, meta: dict | None = None) -> RunRecord:
