@@ -4,7 +4,9 @@ Exit codes: 0 success; 1 the simulation failed (:class:`SimulationError`,
 the message carries the time and state); 2 bad input (any other
 :class:`MarinePbcError`: scenario, model, gains, an output that cannot be
 written; bad options); 130 interrupted. Errors are one line on stderr,
-``marine-pbc: error: ...``, never a traceback.
+``marine-pbc: error: ...``, never a traceback. Before stepping, ``run`` may print
+one-line notes (``marine-pbc: compiling the fast path once, ~1 s``, ``marine-pbc:
+warning: ...`` when the clean numpy path runs or the cache falls back); ``-q`` drops them.
 
 ``run`` stores the scenario file's text as written in the recording; the
 recording's meta holds the seed and duration actually used and, under

@@ -26,7 +26,7 @@ from conftest import PAPER_MODEL, SCENARIOS
 from marine_pbc import cli
 from marine_pbc.adapter import _build, _native
 from marine_pbc.errors import SimulationDiverged
-from marine_pbc.scenario import load_scenario, with_overrides
+from marine_pbc.scenario import Scenario, load_scenario, with_overrides
 
 pytestmark = pytest.mark.skipif(
     _native.compiler() is None,
@@ -389,7 +389,7 @@ class _Sink:
 
 
 # ----------------------------------------------------------------------------- divergence
-def _disturbed(tmp_path: Path, force: float) -> object:
+def _disturbed(tmp_path: Path, force: float) -> Scenario:
     text = (SCENARIOS / "paper_circle.yaml").read_text()
     text = text.replace("../models/open_frame_uuv.xml", str(PAPER_MODEL))
     text = text.replace("value: [100, 200, 20], start: 20", f"value: [{force:g}, 0, 0], start: 1")
@@ -413,3 +413,17 @@ def test_enormous_disturbance_is_divergence_with_time_and_state(tmp_path, force,
     assert msg.startswith("simulation diverged at t = 1.0") and words in msg
     assert "eta = [" in msg and "nu = [" in msg and "stage time" not in msg
 
+
+
+def test_runaway_command_message_is_the_clean_paths(tmp_path):
+    """Both paths stop at the same call with the same u, η, ν (they agree to ~1e-14,
+    far below the 4 printed digits), so the messages are the same text."""
+    from marine_pbc.runner import run_scenario
+
+    scenario = _disturbed(tmp_path, 1e12)
+    messages = []
+    for fast in (True, False):
+        with pytest.raises(SimulationDiverged) as info:
+            run_scenario(scenario, fast=fast)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1]
