@@ -191,7 +191,7 @@ def test_cache_path_that_is_a_file_uses_the_fallback_once(cache, monkeypatch):
     assert str(os.getuid()) in fallback.name
     assert stat.S_IMODE(fallback.stat().st_mode) == 0o700
     assert [n for n in notes if n.startswith("warning")] == [
-        f"warning: the cache directory {cache} cannot be created (File exists); "
+        f"warning: the cache directory {cache} is not a directory; "
         f"caching the fast path in {fallback}"]
     assert_clean_cache(fallback)
     monkeypatch.setattr(_native, "_LOADED", None)

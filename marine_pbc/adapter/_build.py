@@ -187,6 +187,8 @@ def unusable(directory: Path, *, private: bool = False) -> str | None:
     ``private``: it must also be a real directory owned by this user and writable by
     no one else (the fallback lives in the shared temporary directory).
     """
+    if (directory.exists() or directory.is_symlink()) and not directory.is_dir():
+        return "is not a directory"
     try:
         directory.mkdir(parents=True, exist_ok=True, mode=0o700 if private else 0o777)
         st = os.lstat(directory)
