@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -156,6 +157,21 @@ def test_bad_checksum_file_means_rebuild(cache, checksum):
             side.write_bytes(b"\xff\xfe not a checksum")
 
     damage_and_heal(cache, spoil)
+
+
+def test_temporaries_of_killed_builds_are_removed(cache):
+    """A build killed mid-way leaves its temporary file; the next build removes it if it
+    is older than STALE_TEMP_S (a younger one may belong to a build still running)."""
+    cache.mkdir()
+    old, young = cache / ".build-killed.so", cache / ".build-running.so"
+    for p in (old, young):
+        p.write_bytes(b"partial")
+    past = time.time() - 2 * _build.STALE_TEMP_S
+    os.utime(old, (past, past))
+    obtain()
+    assert not old.exists() and young.exists()
+    young.unlink()
+    assert_clean_cache(cache)
 
 
 def test_valid_cache_is_used_without_compiling(cache):

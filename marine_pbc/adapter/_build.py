@@ -59,6 +59,10 @@ COMPILE_TIMEOUT_S = 120.0
 COMPILING_NOTE = "compiling the fast path once, ~1 s"
 """Announced (through ``notify``) before the compiler runs."""
 
+STALE_TEMP_S = 600.0
+"""A build's temporary file older than this is left over from a killed process (a build
+takes ~1 s and is stopped after :data:`COMPILE_TIMEOUT_S`) and is removed by the next build."""
+
 MESSAGE_CHARS = 200
 """Compiler output quoted in an error is cut to this many characters (one line)."""
 
@@ -252,6 +256,15 @@ def _compile(out: Path, notify: Notify) -> None:
                                   "wrote no library")
 
 
+def _remove_stale_temporaries(directory: Path) -> None:
+    """Delete build and checksum temporaries of killed processes (older than STALE_TEMP_S)."""
+    now = time.time()
+    for p in [*directory.glob(".build-*.so"), *directory.glob(".tmp-*")]:
+        with contextlib.suppress(OSError):
+            if now - p.lstat().st_mtime > STALE_TEMP_S:
+                p.unlink()
+
+
 def _build_into(directory: Path, name: str, load: Callable[[Path], T], notify: Notify,
                 *, keep: bool) -> T:
     """Compile into a temporary file of ``directory``, load it from there; if ``keep``,
@@ -345,5 +358,6 @@ def obtain(load: Callable[[Path], T], notify: Notify | None = None, *,
             found = _try_cached(target / name, load, say)
             if found is not None:
                 return done(found, target / name, False, target)
+        _remove_stale_temporaries(target)
         result = _build_into(target, name, load, say, keep=True)
     return done(result, target / name, True, target)
