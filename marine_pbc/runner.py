@@ -31,9 +31,11 @@ Notify = Callable[[str], None]
 """Receiver of one-line notes and warnings (the CLI prints them on stderr)."""
 
 FAST_STEP_COST = 1.5
+"""Cost of a fast-path closed-loop step in bare ``mj_step`` units: README "Performance"
+(``scripts/bench.py``, planar paper vehicle: 1.51x), quoted in the clean-path warning."""
+
 CLEAN_STEP_COST = 120.0
-"""Cost of a closed-loop step in bare ``mj_step`` units, fast path and clean numpy path:
-README "Performance" (``scripts/bench.py``, planar paper vehicle: 1.51x and 123x)."""
+"""The same for the clean numpy path (README table: 123x, rounded)."""
 
 CLEAN_SLOWDOWN = 80.0
 """Clean-path stepping time over fast-path stepping time (801 µs / 9.86 µs in the README

@@ -12,7 +12,6 @@ the time and the state.  Every case checks that no temporary file is left.
 from __future__ import annotations
 
 import os
-import shutil
 import stat
 import subprocess
 import sys
@@ -84,6 +83,19 @@ def fast_run(notes: list[str] | None = None):
     return run_scenario(scenario, notify=(notes if notes is not None else []).append)
 
 
+def replace_file(lib: Path, data: bytes) -> None:
+    """Damage ``lib`` as a bad copy would: a new file renamed over it.
+
+    Never in place: this process has the library mapped (the build loads it), and
+    changing a mapped file's bytes or size kills the process with SIGBUS when the
+    changed pages are touched (at exit at the latest).  The cache itself never writes
+    a library in place either (temporary file, then rename).
+    """
+    tmp = lib.with_name(lib.name + ".damaged")
+    tmp.write_bytes(data)
+    os.replace(tmp, lib)
+
+
 def damage_and_heal(cache: Path, damage) -> list[str]:
     """Build, damage the cached file with ``damage(lib)``, then check a run heals it."""
     obtain()
@@ -102,7 +114,8 @@ def damage_and_heal(cache: Path, damage) -> list[str]:
 # ----------------------------------------------------------------------------- damaged files
 def test_truncated_library_is_rebuilt(cache):
     def truncate(lib: Path) -> None:
-        os.truncate(lib, lib.stat().st_size // TRUNCATED_FRACTION)
+        data = lib.read_bytes()
+        replace_file(lib, data[: len(data) // TRUNCATED_FRACTION])
 
     notes = damage_and_heal(cache, truncate)
     assert any("does not match its checksum" in n for n in notes)
@@ -119,7 +132,7 @@ def _foreign_library() -> Path:
 
 
 def test_foreign_library_is_rebuilt(cache):
-    notes = damage_and_heal(cache, lambda lib: shutil.copyfile(_foreign_library(), lib))
+    notes = damage_and_heal(cache, lambda lib: replace_file(lib, _foreign_library().read_bytes()))
     assert any("does not match its checksum" in n for n in notes)
 
 
@@ -127,7 +140,7 @@ def test_foreign_library_with_forged_checksum_fails_the_symbol_check(cache):
     """The check after loading: a library matching its checksum but not exporting our
     entry points is refused (one line naming them) and rebuilt."""
     def forge(lib: Path) -> None:
-        shutil.copyfile(_foreign_library(), lib)
+        replace_file(lib, _foreign_library().read_bytes())
         digest, size = _build._digest(lib)
         _build.checksum_path(lib).write_text(f"{digest} {size}\n", encoding="ascii")
 
@@ -140,7 +153,7 @@ def test_foreign_library_with_forged_checksum_fails_the_symbol_check(cache):
 
 
 def test_garbage_file_is_rebuilt(cache):
-    notes = damage_and_heal(cache, lambda lib: lib.write_bytes(os.urandom(5000)))
+    notes = damage_and_heal(cache, lambda lib: replace_file(lib, os.urandom(5000)))
     assert any("does not match its checksum" in n for n in notes)
 
 
@@ -186,7 +199,8 @@ def test_truncated_library_in_a_fresh_process(cache, tmp_path):
     """The SIGBUS case end to end: the CLI heals the cache and runs the fast path."""
     obtain()
     lib = lib_path(cache)
-    os.truncate(lib, lib.stat().st_size // TRUNCATED_FRACTION)
+    data = lib.read_bytes()
+    replace_file(lib, data[: len(data) // TRUNCATED_FRACTION])
     proc = run_cli(tmp_path, "--no-rrd")
     assert proc.returncode == 0, proc.stderr
     assert "simulator: fast" in proc.stdout
