@@ -13,9 +13,9 @@ import mujoco
 import numpy as np
 import pytest
 from conftest import MODEL_6DOF, PAPER_MODEL
+from free_vehicle_ode import attitude_error, position_error, solve_free_vehicle
 from scipy.integrate import solve_ivp
 
-from marine_pbc import hydrodynamics as hd
 from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
 from marine_pbc.errors import SimulationError
 from marine_pbc.joints import quat_to_euler
@@ -117,60 +117,9 @@ def test_free_6dof_open_loop_with_full_added_mass_matches_ode():
     sim.reset(eta0, nu0)
     rec = sim.run(DURATION)
 
-    M = params.M
-    B6 = veh.B6
-    W, Bf, r_g, r_b = params.W, params.B, params.r_g, params.r_b
-
-    def quat_R(q):
-        w, x, y, z = q / np.linalg.norm(q)
-        return np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-            ]
-        )
-
-    def rhs(t, s):
-        q, nu = s[3:7], s[7:]
-        R = quat_R(q)
-        h = M @ nu
-        v, w = nu[:3], nu[3:]
-        C_nu = np.concatenate([np.cross(w, h[:3]), np.cross(v, h[:3]) + np.cross(w, h[3:])])
-        D_nu = params.D(nu) @ nu
-        down = R.T @ np.array([0, 0, 1.0])
-        weight, buoy = W * down, -Bf * down
-        G = -np.concatenate([weight + buoy, np.cross(r_g, weight) + np.cross(r_b, buoy)])
-        nu_dot = np.linalg.solve(M, B6 @ sixdof_thrust(t) - C_nu - D_nu - G)
-        qw, qx, qy, qz = q
-        q_dot = 0.5 * np.array(
-            [
-                -qx * w[0] - qy * w[1] - qz * w[2],
-                qw * w[0] + qy * w[2] - qz * w[1],
-                qw * w[1] - qx * w[2] + qz * w[0],
-                qw * w[2] + qx * w[1] - qy * w[0],
-            ]
-        )
-        return np.concatenate([R @ v, q_dot, nu_dot])
-
-    qpos0, _ = veh.joints.qpos_qvel(eta0, nu0)
-    sol = solve_ivp(
-        rhs,
-        (0, DURATION),
-        np.concatenate([qpos0, nu0]),
-        t_eval=rec.t,
-        method="DOP853",
-        rtol=ODE_RTOL,
-        atol=ODE_ATOL,
-    )
-    assert sol.success
-    pos_err = np.max(np.linalg.norm(sol.y[:3].T - rec.eta[:, :3], axis=1))
-    att_err = 0.0
-    for k in range(0, len(rec.t), 50):
-        R_ode = quat_R(sol.y[3:7, k])
-        R_sim = hd.rotation(*rec.eta[k, 3:])
-        cos_angle = np.clip((np.trace(R_sim.T @ R_ode) - 1) / 2, -1, 1)
-        att_err = max(att_err, np.arccos(cos_angle))
+    sol = solve_free_vehicle(veh, params, sixdof_thrust, eta0, nu0, rec.t)
+    pos_err = position_error(sol, rec.eta)
+    att_err = attitude_error(sol, rec.eta)
     euler_end = quat_to_euler(sol.y[3:7, -1] / np.linalg.norm(sol.y[3:7, -1]))
     assert np.ptp(rec.eta[:, 3]) > 0.05 and np.ptp(rec.eta[:, 4]) > 0.05  # it did roll and pitch
     assert pos_err <= POSITION_TOL
