@@ -222,9 +222,10 @@ CLOSED_LOOP_DURATION = 60.0
 """Issue requirement for the fast-vs-clean comparison [s]; also the tracking run."""
 
 FINAL_POSITION_TOL = 1e-9
-"""‖(x̃, ỹ, z̃)‖ at 60 s [m].  The gains put every axis's poles at real parts ≤ −0.88 1/s,
+"""‖(x̃, ỹ, z̃)‖ at 60 s [m].  The gains put every axis's poles at real parts ≤ −0.97 1/s,
 so 55 s after the step the error is e^(−48) ≈ 1e-21 of its size: what remains is RK4's
-error on the diving helix, a floor reached at ≈ 30 s (measured 1.05e-11 m from 30 s on)."""
+error on the turning reference, a floor reached at ≈ 30 s (measured 1.05e-11 m from 30 s
+on, the same in the planar run on the circle)."""
 FINAL_ATTITUDE_TOL = 1e-9
 """max |(φ̃, θ̃, ψ̃)| at 60 s [rad] (measured 1.3e-16 rad)."""
 ALPHA_TOL = 1e-8
@@ -232,7 +233,7 @@ ALPHA_TOL = 1e-8
 (measured 2.1e-10)."""
 MIN_RATE = 0.8
 """Least-squares slope of log ‖η̃‖ on [5, 25] s must be ≤ −MIN_RATE [1/s]; the design's
-slowest poles are at −0.88 (yaw, with the true masses, see the scenario): measured −0.954."""
+slowest pole is at −0.97 (sway, with the true masses, see the scenario): measured −0.954."""
 HD_MONOTONE_RTOL = 1e-9
 """The largest one-step increase of H_d relative to H_d(0), where the disturbance is
 constant (Property 2; the same requirement as the paper vehicle's)."""
@@ -332,16 +333,19 @@ def test_fast_path_equals_clean_with_noise_and_varying_disturbances(gains):
 
 # ----------------------------------------------------------------------------- planar
 PLANAR_DURATION = 40.0
-PLANAR_GAINS = Gains.from_diagonals(S11=[-0.05, -0.05, -1.0], S22=[-40.0, -40.0, -2.0],
-                                    S33=[-20.0, -20.0, -1.0], K_I=[0.025, 0.025, 1.0],
-                                    K_d=[5.0, 5.0, 0.5])
-"""The surge, sway and yaw entries of the scenario's 6-DOF gains."""
 PLANAR_FINAL_TOL = 1e-6
-"""‖(x̃, ỹ)‖ and |ψ̃| at 40 s (poles ≤ −0.88 1/s: e^(−35) of the 0.36 m start, measured
-~1e-13)."""
+"""‖(x̃, ỹ)‖ [m] and |ψ̃| [rad] at 40 s (poles ≤ −0.97 1/s: e^(−38) of the 0.36 m start;
+what remains is RK4's error on the circle: measured 1.05e-11 m and 1.7e-14 rad)."""
 
 
-def test_planar_variant_uses_the_horizontal_thrusters_only():
+def planar_gains(gains: Gains) -> Gains:
+    """The surge, sway and yaw entries of the scenario's (diagonal) 6-DOF gains."""
+    idx = [0, 1, 5]
+    return Gains.from_diagonals(**{k: np.diag(getattr(gains, k))[idx]
+                                   for k in ("S11", "S22", "S33", "K_I", "K_d")})
+
+
+def test_planar_variant_uses_the_horizontal_thrusters_only(gains):
     veh = load_vehicle(MODEL, "planar", n_integrators=3)
     assert veh.n == 3 and veh.m == 8 and veh.model.nv == 3
     np.testing.assert_allclose(veh.plant.M, np.diag([MASS + 6.36, MASS + 7.12, 0.37 + 0.222]),
@@ -351,7 +355,7 @@ def test_planar_variant_uses_the_horizontal_thrusters_only():
     assert np.linalg.matrix_rank(veh.B) == 3
     ref = Circle(radius=2.0, period=40.0)
     limits = np.array(veh.model.actuator_ctrlrange[veh.thruster_ids])
-    hook = ClosedLoop(IdaPbcController(veh.plant, PLANAR_GAINS), ref,
+    hook = ClosedLoop(IdaPbcController(veh.plant, planar_gains(gains)), ref,
                       Allocator(veh.B, limits=limits), dt=0.01,
                       d_bar=lambda t: np.array([4.0, -3.0, 0.5]))
     sim, _ = make_simulator(veh, hook, BodyStep((4.0, -3.0, 0.5)))
