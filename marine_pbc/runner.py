@@ -99,7 +99,7 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
             raise ModelError(
                 f"{vehicle.path}: its thrusters actuate {rank} of the {n} DOF of "
                 f"joints: {scenario.model.joints}; the IDA-PBC controller needs a fully "
-                "actuated vehicle (for 6 DOF use open_frame_uuv_6dof.xml)"
+                "actuated vehicle (for 6 DOF use open_frame_uuv_6dof.xml or bluerov2_heavy.xml)"
             )
         controller = IdaPbcController(
             vehicle.plant, ctrl_cfg.gains(), singularity_margin=ctrl_cfg.singularity_margin
