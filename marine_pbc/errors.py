@@ -64,3 +64,7 @@ class SimulationDiverged(SimulationError):
 
 class RecordingError(MarinePbcError):
     """A recording could not be written or read back."""
+
+
+class ThrusterError(MarinePbcError):
+    """A thruster model cannot be set up (curve table, limits, dead band, rate limit)."""
