@@ -5,7 +5,9 @@ Columns (see :func:`csv_columns`), SI units and radians, heading continuous:
 ``t``, pose (``x,y,psi`` or ``x,y,z,phi,theta,psi``), body velocities
 (``u,v,r`` or ``u,v,w,p,q,r``), reference pose (``x_ref``, ...), pose errors
 (``e_x``, ..., ``e_psi``), controller output τc (``tau_u``, ...), integrator
-state (``zeta_1..zeta_n``), ``Hd``, thruster forces (``thrust_1..thrust_m``)
+state (``zeta_1..zeta_n``), ``Hd``, thruster forces (``thrust_1..thrust_m``: the
+force each thruster applies, after its curve, limits, dead band and rate limit),
+thruster commands (``cmd_1..cmd_m``: curve units, e.g. T200 V; N for ideal thrusters)
 and the disturbance τd (``taud_u``, ...). The saturation flags are not
 exported.
 
@@ -52,6 +54,7 @@ def csv_columns(n: int, m: int) -> list[str]:
         *(f"zeta_{i + 1}" for i in range(n)),
         "Hd",
         *(f"thrust_{j + 1}" for j in range(m)),
+        *(f"cmd_{j + 1}" for j in range(m)),
         *(f"taud_{v}" for v in vel),
     ]
 
@@ -69,7 +72,8 @@ def _table(record: RunRecord) -> np.ndarray:
     N = t.shape[0]
     parts: list[np.ndarray] = [t[:, None]]
     for attr, width in (("eta", n), ("nu", n), ("eta_ref", n), ("error", n), ("tau_c", n),
-                        ("zeta", n), ("Hd", None), ("thrust", m), ("tau_d", n)):
+                        ("zeta", n), ("Hd", None), ("thrust", m), ("command", m),
+                        ("tau_d", n)):
         a = np.asarray(getattr(rec, attr), dtype=np.float64)
         shape = (N,) if width is None else (N, width)
         if a.shape != shape:

@@ -30,7 +30,12 @@ class RunRecord:
     eta_ref : (N, n) reference pose η*.
     error : (N, n) pose error η̃ = η − η* (heading continuous).
     tau_c : (N, n) controller output τc (body frame, generalized force).
-    thrust : (N, m) commanded thruster forces [N].
+    thrust : (N, m) thruster forces [N]: what each thruster applies after its curve, limits,
+        dead band and rate limit (the input of the first-order lag, if any); with ideal
+        thrusters and no thruster model, the allocator's force as commanded.
+    command : (N, m) thruster commands: the curve's units (T200: normalised V; a table:
+        its command column); ideal thrusters: the commanded force [N] (= ``thrust``
+        without a thruster model).
     zeta : (N, n) integrator state ζ.
     Hd : (N,) closed-loop energy H_d (42).
     tau_d : (N, n) disturbance τd (body frame).
@@ -47,6 +52,7 @@ class RunRecord:
     error: np.ndarray
     tau_c: np.ndarray
     thrust: np.ndarray
+    command: np.ndarray
     zeta: np.ndarray
     Hd: np.ndarray
     tau_d: np.ndarray
@@ -74,6 +80,7 @@ class RunRecord:
             error=z(rows, n),
             tau_c=z(rows, n),
             thrust=z(rows, m),
+            command=z(rows, m),
             zeta=z(rows, n),
             Hd=z(rows),
             tau_d=z(rows, n),
@@ -97,6 +104,7 @@ class RunRecord:
         "error",
         "tau_c",
         "thrust",
+        "command",
         "zeta",
         "Hd",
         "tau_d",

@@ -22,10 +22,11 @@ from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.disturbances import BodyStep, DisturbanceSum
-from marine_pbc.errors import ModelError, ScenarioError, SingularityError
+from marine_pbc.errors import ModelError, ScenarioError, SingularityError, ThrusterError
 from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario
+from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
 
 
 @dataclass
@@ -58,6 +59,7 @@ class Setup:
     disturbance: DisturbanceSum
     simulator: Simulator
     path: str
+    thrusters: ThrusterModel | None = None
 
 
 def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
@@ -65,7 +67,43 @@ def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
     thr = scenario.thrusters
     if thr.from_model:
         return "model"
+    if thr.per_thruster:  # set per actuator after compiling (set_thruster_limits)
+        return None
     return None if thr.limits is None else tuple(thr.limits)
+
+
+def set_thruster_limits(vehicle: CompiledVehicle, limits) -> None:
+    """Per-thruster force limits ``[[min, max], ...]`` [N] on the compiled model's thrusters.
+
+    Raises :class:`ScenarioError` (``thrusters.limit``) when the count differs from the model's.
+    """
+    if len(limits) != vehicle.m:
+        raise ScenarioError("thrusters.limit", [list(p) for p in limits],
+                            f"one [min, max] for all thrusters or {vehicle.m} pairs "
+                            f"({vehicle.path.name} has {vehicle.m} thrusters)")
+    ids = vehicle.thruster_ids
+    vehicle.model.actuator_ctrllimited[ids] = 1
+    vehicle.model.actuator_ctrlrange[ids] = np.array(limits, dtype=float)
+
+
+def thruster_model(scenario: Scenario, vehicle: CompiledVehicle) -> ThrusterModel | None:
+    """The scenario's :class:`ThrusterModel` (``None`` for ideal thrusters with no dead band
+    and no rate limit), its force limits those of the compiled model's thrusters."""
+    cfg = scenario.thrusters
+    if not cfg.needs_model:
+        return None
+    model, ids = vehicle.model, vehicle.thruster_ids
+    limited = model.actuator_ctrllimited[ids].astype(bool)[:, None]
+    limits = np.where(limited, model.actuator_ctrlrange[ids], [-np.inf, np.inf])
+    curve = {"ideal": None, "t200": T200}.get(cfg.model)
+    if cfg.model == "table":
+        curve = TableCurve(cfg.curve)
+    try:
+        return ThrusterModel(vehicle.m, curve, limits, cfg.dead_band, cfg.rate_limit)
+    except ThrusterError as exc:
+        raise ScenarioError("thrusters.limit", "model" if cfg.from_model else
+                            (None if cfg.limits is None else list(cfg.limits)),
+                            f"limits that leave each thruster a command range ({exc})") from None
 
 
 def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
@@ -94,6 +132,8 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
             integrator=scenario.simulation.integrator,
             timestep=scenario.simulation.dt,
         )
+        if scenario.thrusters.per_thruster:
+            set_thruster_limits(vehicle, scenario.thrusters.limits)
         rank = int(np.linalg.matrix_rank(vehicle.B))
         if rank < n:
             raise ModelError(
@@ -118,6 +158,9 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
     model = vehicle.model
     if np.any(model.actuator_ctrllimited[vehicle.thruster_ids]):
         limits = np.array(model.actuator_ctrlrange[vehicle.thruster_ids])
+    thrusters = thruster_model(scenario, vehicle)
+    if thrusters is not None and np.any(np.isfinite(thrusters.force_range)):
+        limits = thrusters.force_range  # what the thrusters can give, through their curve
     allocator = Allocator(vehicle.B, limits=limits, mode=scenario.allocation.mode)
     disturbance = DisturbanceSum.of([d.build() for d in scenario.disturbances], n=n)
     rng = np.random.default_rng(scenario.seed)
@@ -134,14 +177,14 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
         noise=noise,
         d_bar=constant_part(disturbance),
     )
-    simulator, path = _simulator(vehicle, hook, disturbance, fast)
+    simulator, path = _simulator(vehicle, hook, disturbance, fast, thrusters)
     init = scenario.initial
     simulator.reset(init.eta, init.nu, init.zeta)
-    return Setup(vehicle, controller, hook, disturbance, simulator, path)
+    return Setup(vehicle, controller, hook, disturbance, simulator, path, thrusters)
 
 
-def _simulator(vehicle, hook, disturbance, fast):
-    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
+def _simulator(vehicle, hook, disturbance, fast, thrusters=None):
+    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast, thrusters=thrusters)
     return sim, "fast" if reason is None else f"clean ({reason})"
 
 

@@ -42,7 +42,8 @@ def test_columns_3dof():
     assert csv_columns(3, 4) == [
         "t", "x", "y", "psi", "u", "v", "r", "x_ref", "y_ref", "psi_ref",
         "e_x", "e_y", "e_psi", "tau_u", "tau_v", "tau_r", "zeta_1", "zeta_2", "zeta_3",
-        "Hd", "thrust_1", "thrust_2", "thrust_3", "thrust_4", "taud_u", "taud_v", "taud_r",
+        "Hd", "thrust_1", "thrust_2", "thrust_3", "thrust_4", "cmd_1", "cmd_2", "cmd_3", "cmd_4",
+        "taud_u", "taud_v", "taud_r",
     ]
 
 
@@ -56,14 +57,15 @@ def test_columns_6dof():
     assert cols[31:37] == [f"zeta_{i}" for i in range(1, 7)]
     assert cols[37] == "Hd"
     assert cols[38:46] == [f"thrust_{j}" for j in range(1, 9)]
-    assert cols[46:] == [f"taud_{v}" for v in ("u", "v", "w", "p", "q", "r")]
+    assert cols[46:54] == [f"cmd_{j}" for j in range(1, 9)]
+    assert cols[54:] == [f"taud_{v}" for v in ("u", "v", "w", "p", "q", "r")]
     assert len(set(cols)) == len(cols)
 
 
 def _expected(rec: RunRecord) -> dict[str, np.ndarray]:
     cols = csv_columns(rec.n, rec.m)
     blocks = [rec.t[:, None], rec.eta, rec.nu, rec.eta_ref, rec.error, rec.tau_c, rec.zeta,
-              rec.Hd[:, None], rec.thrust, rec.tau_d]
+              rec.Hd[:, None], rec.thrust, rec.command, rec.tau_d]
     table = np.hstack(blocks)
     return {c: table[:, i] for i, c in enumerate(cols)}
 

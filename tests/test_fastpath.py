@@ -456,14 +456,18 @@ def test_make_simulator_choices(monkeypatch):
     assert isinstance(make_simulator(veh, hook, dist, fast=True)[0], FastSimulator)
 
 
+class _OwnAllocator(Allocator):
+    """A user's allocator: the fast path cannot know what it does."""
+
+
 @pytest.mark.parametrize("change, words", [
-    ("saturate", "saturate"), ("open_loop", "OpenLoop"), ("custom_disturbance", "_Custom"),
+    ("allocator_type", "_OwnAllocator"), ("open_loop", "OpenLoop"), ("custom_disturbance", "_Custom"),
     ("implicit", "RK4 and Euler"),
 ])
 def test_fallback_reasons(change, words):
     veh, hook, dist, _ = planar_case()
-    if change == "saturate":
-        hook.allocator = Allocator(veh.B, limits=[[-100.0, 100.0]] * 4, mode="saturate")
+    if change == "allocator_type":  # (saturate allocation runs on the fast path: test_fast_actuation)
+        hook.allocator = _OwnAllocator(veh.B, limits=[[-100.0, 100.0]] * 4, mode="saturate")
     elif change == "open_loop":
         veh = load_vehicle(PAPER_MODEL, "planar")
         hook = OpenLoop(lambda t: np.zeros(4))

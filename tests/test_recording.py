@@ -110,6 +110,7 @@ def test_entity_layout(tmp_path, n):
         | {f"error/{p}" for p in pose} | {f"velocity/{v}" for v in vel}
         | {f"tau_c/{v}" for v in vel} | {f"disturbance/{v}" for v in vel}
         | {f"zeta/{i}" for i in range(1, n + 1)} | {f"thrust/{j}" for j in range(1, m + 1)}
+        | {f"command/{j}" for j in range(1, m + 1)}
         | {f"saturated/{j}" for j in range(1, m + 1)} | {"Hd"}
     )
     assert set(data.series) == expected

@@ -155,6 +155,7 @@ def test_csv_equals_simulator_arrays_and_recording(runs):
                      f"zeta_{i + 1}": ("zeta", i)}
     expected |= {"Hd": ("Hd", None)}
     expected |= {f"thrust_{j + 1}": ("thrust", j) for j in range(m)}
+    expected |= {f"cmd_{j + 1}": ("command", j) for j in range(m)}
     assert set(expected) == set(table)
     for column, (attr, col) in expected.items():
         for source in (record, back):

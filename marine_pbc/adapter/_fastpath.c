@@ -37,6 +37,9 @@
 #define MPBC_MAXQ 36 /* quadratic damping terms */
 #define MPBC_PI 3.14159265358979323846 /* rounds to numpy.pi */
 
+#include "_thrusters.c"  /* mpbc_act: thruster model (curves, dead band, rate limit) */
+#include "_allocation.c" /* allocate(): pseudo_inverse and saturate (box least squares) */
+
 enum {
   ST_OK = 0,
   ST_DIVERGED = 1,  /* |q̇| ≥ divergence bound or non-finite after a step */
@@ -125,6 +128,8 @@ typedef struct {
   long written; /* record rows written so far (row k written -> k + 1) */
   /* ---- clock (as the clean Simulator.step): step k starts at t = time0 + k h exactly ---- */
   double time0, h;
+  /* ---- allocation and thrusters (_thrusters.c, _allocation.c; Python-owned) ---- */
+  mpbc_act *act;
 } mpbc_ctx;
 
 static mpbc_ctx *G = 0;
@@ -456,11 +461,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     for (int i = 0; i < n; i++) { em[i] = eta[i] + c->noise_eta[i]; num[i] = nu[i] + c->noise_nu[i]; }
     int st = controller(c, em, num, zeta, ref, tau, zdot);
     if (st) { fail(c, st, t, n == 6 ? em[4] : 0.0); mju_zero(d->qfrc_applied, nv); return; }
-    for (int k = 0; k < c->m; k++) {
-      double s = 0.0;
-      for (int i = 0; i < n; i++) s += c->B_pinv[k * n + i] * tau[i];
-      u[k] = s; /* u = B⁺ τc */
-    }
+    allocate(c->act, n, c->m, tau, u); /* u = B⁺ τc, or the box least squares */
   } else {
     if (first && c->row % c->every == 0) { /* a sample: measure, compute, hold */
       double em[6] = {0.0}, num[6] = {0.0};
@@ -471,11 +472,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       }
       int st = controller(c, em, num, zeta, ref, tau, zdot);
       if (st) { fail(c, st, t, n == 6 ? em[4] : 0.0); mju_zero(d->qfrc_applied, nv); return; }
-      for (int k = 0; k < c->m; k++) {
-        double s = 0.0;
-        for (int i = 0; i < n; i++) s += c->B_pinv[k * n + i] * tau[i];
-        c->u_held[k] = s;
-      }
+      allocate(c->act, n, c->m, tau, c->u_held);
       for (int i = 0; i < n; i++) {
         c->tau_held[i] = tau[i];
         c->held_zeta[i] = zeta[i];
@@ -492,7 +489,16 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     if (!(fabs(u[k]) < MPBC_MAX_COMMAND)) { fail(c, ST_COMMAND, t, u[k]); mju_zero(d->qfrc_applied, nv); return; }
   for (int i = 0; i < c->n_int; i++)
     if (!isfinite(zdot[i])) { fail(c, ST_COMMAND, t, zdot[i]); mju_zero(d->qfrc_applied, nv); return; }
-  for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = u[k];
+  double cmd[MPBC_MAXM];
+  if (first) c->act->step_t = t;
+  if (c->act->model) { /* thruster curve, limits, dead band, rate limit: ctrl = applied force */
+    double force[MPBC_MAXM];
+    thr_apply(c->act, c->m, u, first, t - c->act->step_t, c->h, cmd, force);
+    for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = force[k];
+  } else {
+    memcpy(cmd, u, sizeof(double) * c->m);
+    for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = u[k];
+  }
   for (int i = 0; i < c->n_int; i++) d->ctrl[c->int_id[i]] = zdot[i];
   mj_fwdActuation(m, d);
 
@@ -572,6 +578,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       c->rec_tau_d[k * n + i] = tau_d[i];
     }
     for (int i = 0; i < c->m; i++) c->rec_thrust[k * c->m + i] = d->ctrl[c->thr_id[i]];
+    for (int i = 0; i < c->m; i++) c->act->rec_cmd[k * c->m + i] = cmd[i];
     c->rec_Hd[k] = energy(c, eta, nu, zrow, ref, c->tab_dbar + r * n);
     if (k + 1 > c->written) c->written = k + 1;
   }
@@ -581,6 +588,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
 
 void mpbc_set_ctx(mpbc_ctx *c) { G = c; }
 long mpbc_ctx_size(void) { return (long)sizeof(mpbc_ctx); }
+long mpbc_act_size(void) { return (long)sizeof(mpbc_act); }
 void *mpbc_installed(void) { return (void *)mjcb_control; }
 void *mpbc_callback_address(void) { return (void *)&mpbc_callback; }
 
@@ -618,7 +626,21 @@ int mpbc_finish(const mjModel *m, mjData *d) {
   if (!c || (void *)d != c->data) return -1;
   d->time = c->time0 + (double)c->row * c->h;
   c->stage = 0;
+  c->act->commit = 0; /* the final row does not advance the rate-limit state */
   mj_forward(m, d);
+  c->act->commit = 1;
   if (!c->status && c->stage != 1) fail(c, ST_STAGES, d->time, c->stage);
   return c->status;
+}
+
+/* ------------------------------------------------------------------ test entry points */
+
+/* The allocator and the thruster model alone (tests compare them with the numpy ones). */
+void mpbc_allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {
+  allocate(a, n, m, tau, u);
+}
+
+void mpbc_thrusters_apply(mpbc_act *a, int m, const double *u, int first, double elapsed,
+                          double h, double *cmd, double *force) {
+  thr_apply(a, m, u, first, elapsed, h, cmd, force);
 }

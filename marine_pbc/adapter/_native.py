@@ -31,7 +31,10 @@ import mujoco
 from marine_pbc.errors import SimulationError
 
 SOURCE = Path(__file__).with_name("_fastpath.c")
-"""The C source of the native callback."""
+"""The C source of the native callback (the one file compiled; it #includes the others)."""
+
+SOURCES = (SOURCE, SOURCE.with_name("_thrusters.c"), SOURCE.with_name("_allocation.c"))
+"""Every C source of the library (all of them go into the cache key)."""
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")
 """Compiler flags.  ``-ffp-contract=off``: no fused multiply-adds, so the C
@@ -40,6 +43,8 @@ cache shared between machines stays valid."""
 
 MAXM = 16
 MAXQ = 36
+MAXPTS = 64
+"""Points of a user thrust table (``MPBC_MAXPTS``, ``thrusters.T200_TABLE_POINTS_MAX``)."""
 
 STATUS = {
     0: "ok", 1: "diverged", 2: "singular", 3: "stage time differs from the table",
@@ -89,6 +94,24 @@ class Ctx(ctypes.Structure):
         ("tau_held", c_double * 6), ("have_u", c_int), ("divergence", c_double),
         ("status", c_int), ("status_t", c_double), ("status_val", c_double),
         ("calls", c_long), ("written", c_long), ("time0", c_double), ("h", c_double),
+        ("act", c_void_p),
+    ]
+
+
+class Act(ctypes.Structure):
+    """Mirror of ``mpbc_act`` in ``_thrusters.c``: allocation and thruster model constants."""
+
+    _fields_ = [
+        ("saturate", c_int), ("k_null", c_int), ("B", c_double * (6 * MAXM)),
+        ("B_pinv", c_double * (MAXM * 6)), ("lo", c_double * MAXM), ("hi", c_double * MAXM),
+        ("fixed", c_int * MAXM), ("null_row", c_int * MAXM), ("N", c_double * (MAXM * MAXM)),
+        ("norm_B", c_double), ("bound_tol", c_double), ("bound_tol2", c_double),
+        ("kkt_rtol", c_double), ("pinv_tab", _D),
+        ("model", c_int), ("n_pts", c_int), ("tab_c", c_double * MAXPTS),
+        ("tab_f", c_double * MAXPTS), ("cmd_lo", c_double * MAXM), ("cmd_hi", c_double * MAXM),
+        ("frc_lo", c_double * MAXM), ("frc_hi", c_double * MAXM), ("dead_band", c_double),
+        ("has_rate", c_int), ("rate_limit", c_double), ("rate_state", c_double * MAXM),
+        ("commit", c_int), ("step_t", c_double), ("rec_cmd", _D),
     ]
 
 
@@ -124,7 +147,7 @@ def library_key() -> str:
     """Hash of everything the compiled library depends on."""
     include, lib = _mujoco_library()
     h = hashlib.sha256()
-    for part in (SOURCE.read_bytes(), " ".join(CFLAGS).encode(), mujoco.__version__.encode(),
+    for part in (*(src.read_bytes() for src in SOURCES), " ".join(CFLAGS).encode(), mujoco.__version__.encode(),
                  str(lib.resolve()).encode(), platform.machine().encode(), sys.platform.encode()):
         h.update(part)
         h.update(b"\0")
@@ -188,6 +211,13 @@ class Native:
                 f"Python {ctypes.sizeof(Ctx)}): rebuild with "
                 "marine_pbc.adapter._native.build(force=True)"
             )
+        lib.mpbc_act_size.restype = c_long
+        if lib.mpbc_act_size() != ctypes.sizeof(Act):
+            raise FastPathUnavailable(
+                f"fast-path allocation/thruster layout mismatch (C {lib.mpbc_act_size()} bytes, "
+                f"Python {ctypes.sizeof(Act)}): rebuild with "
+                "marine_pbc.adapter._native.build(force=True)"
+            )
         lib.mpbc_set_ctx.argtypes = [c_void_p]
         lib.mpbc_set_ctx.restype = None
         lib.mpbc_installed.restype = c_void_p
@@ -196,6 +226,10 @@ class Native:
         lib.mpbc_run_steps.restype = c_long
         lib.mpbc_finish.argtypes = [c_void_p, c_void_p]
         lib.mpbc_finish.restype = c_int
+        lib.mpbc_allocate.argtypes = [c_void_p, c_int, c_int, _D, _D]
+        lib.mpbc_allocate.restype = None
+        lib.mpbc_thrusters_apply.argtypes = [c_void_p, c_int, _D, c_int, c_double, c_double, _D, _D]
+        lib.mpbc_thrusters_apply.restype = None
         self.lib = lib
         self.path = path
         self.callback = CALLBACK_TYPE(lib.mpbc_callback_address())

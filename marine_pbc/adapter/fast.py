@@ -13,7 +13,10 @@ oracle: tests check both give the same trajectories.
 Supported: :class:`~marine_pbc.closed_loop.ClosedLoop` (continuous or sampled)
 with :class:`~marine_pbc.controller.IdaPbcController` on a
 :class:`~marine_pbc.vehicle.Plant`, ``pseudo_inverse`` allocation (ideal or
-limited thrusters, first-order thruster dynamics), planar and free joints,
+limited thrusters, first-order thruster dynamics) and ``saturate`` allocation
+(box-constrained least squares, up to :data:`SATURATE_MAXM` thrusters), thruster
+models (:mod:`marine_pbc.thrusters`: ideal, T200, tables, dead band, rate limit;
+C in ``_thrusters.c`` and ``_allocation.c``), planar and free joints,
 RK4 and Euler, :class:`~marine_pbc.noise.MeasurementNoise`, any reference and
 the disturbance types of :mod:`marine_pbc.disturbances`.  Anything else runs
 on the clean path: :func:`make_simulator` picks and says why.
@@ -41,6 +44,7 @@ from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityEr
 from marine_pbc.joints import FreeJoints, PlanarJoints
 from marine_pbc.noise import MeasurementNoise
 from marine_pbc.record import RunRecord
+from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
 from marine_pbc.vehicle import Plant
 
 __all__ = ["FastSimulator", "FastPathUnavailable", "make_simulator", "unsupported_reason"]
@@ -48,13 +52,19 @@ __all__ = ["FastSimulator", "FastPathUnavailable", "make_simulator", "unsupporte
 TABLE_STEPS = 2000
 """Steps per chunk of time tables (bounds their memory; Python runs once per chunk)."""
 
+SATURATE_MAXM = 10
+"""Most thrusters of a ``saturate`` allocation on the fast path: the C code reads numpy's
+pseudo-inverse of every subset of free thrusters from a table of 2^m subsets (m = 10:
+1024 × m × n doubles, 0.5 MB, ~0.1 s to build)."""
+
 _C_SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "Hd", "tau_d")
 """Record series the C code writes (``saturated`` is set in Python after each chunk)."""
 
 _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT_EULER: False}
 
 
-def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | None:
+def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
+                       thrusters: ThrusterModel | None = None) -> str | None:
     """Why the fast path cannot run this configuration, or ``None`` if it can."""
     if type(hook) is not ClosedLoop:
         return f"the control hook is {type(hook).__name__}, the fast path runs ClosedLoop only"
@@ -65,9 +75,15 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | Non
         return "the controller's design model is not a marine_pbc.vehicle.Plant of the same DOFs"
     if vehicle.joints not in (PlanarJoints, FreeJoints):
         return f"joint set {vehicle.joints.__name__} is not supported"
-    if type(alloc) is not Allocator or alloc.mode != "pseudo_inverse":
-        mode = getattr(alloc, "mode", type(alloc).__name__)
-        return f"allocation {mode!r} is not supported (the fast path does pseudo_inverse only)"
+    if type(alloc) is not Allocator:
+        return f"allocation {type(alloc).__name__} is not supported (the fast path runs Allocator)"
+    if alloc.mode == "saturate" and alloc.limits is not None and alloc.m > SATURATE_MAXM:
+        return (f"saturate allocation of {alloc.m} thrusters (the fast path does up to "
+                f"{SATURATE_MAXM})")
+    if thrusters is not None and (type(thrusters) is not ThrusterModel or thrusters.m != vehicle.m
+                                  or not (thrusters.curve is None or thrusters.curve is T200
+                                          or type(thrusters.curve) is TableCurve)):
+        return f"thruster model {thrusters!r} is not supported"
     if alloc.B_pinv.shape != (vehicle.m, vehicle.n) or vehicle.m > _native.MAXM:
         return f"allocation shape {alloc.B_pinv.shape} does not fit {vehicle.m} thrusters"
     if noise is not None and (type(noise) is not MeasurementNoise or noise.n != vehicle.n):
@@ -85,7 +101,8 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | Non
 
 
 def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
-                   fast: bool | None = None) -> tuple[Simulator, str | None]:
+                   fast: bool | None = None,
+                   thrusters: ThrusterModel | None = None) -> tuple[Simulator, str | None]:
     """A :class:`FastSimulator` if this configuration and machine allow it, else the clean one.
 
     Returns ``(simulator, reason)``: ``reason`` is ``None`` for the fast path,
@@ -95,10 +112,11 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     forces the clean path.
     """
     if fast is False:
-        return Simulator(vehicle, hook, disturbance), "fast path disabled (fast=False)"
+        return Simulator(vehicle, hook, disturbance, thrusters), "fast path disabled (fast=False)"
     if fast is None and os.environ.get("MARINE_PBC_FAST", "").strip() == "0":
-        return Simulator(vehicle, hook, disturbance), "fast path disabled (MARINE_PBC_FAST=0)"
-    reason = unsupported_reason(vehicle, hook, disturbance)
+        return (Simulator(vehicle, hook, disturbance, thrusters),
+                "fast path disabled (MARINE_PBC_FAST=0)")
+    reason = unsupported_reason(vehicle, hook, disturbance, thrusters)
     native = None
     if reason is None:
         try:
@@ -106,10 +124,10 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
         except FastPathUnavailable as exc:
             reason = str(exc)
     if reason is None:
-        return FastSimulator(vehicle, hook, disturbance, native=native), None
+        return FastSimulator(vehicle, hook, disturbance, thrusters, native=native), None
     if fast:
         raise FastPathUnavailable(f"fast path unavailable: {reason}")
-    return Simulator(vehicle, hook, disturbance), reason
+    return Simulator(vehicle, hook, disturbance, thrusters), reason
 
 
 def _fill(arr: ctypes.Array, values) -> None:
@@ -129,6 +147,55 @@ def _quad(ctx, prefix: str, terms: np.ndarray) -> None:
     getattr(ctx, prefix + "quad_v")[: len(terms)] = [float(v) for v in terms[:, 3]]
 
 
+def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
+    """The C ``mpbc_act`` of an allocator and a thruster model, and the array it points to.
+
+    Keep the returned array alive as long as the structure is used (the C code reads numpy's
+    pseudo-inverse of every free subset from it).
+    """
+    from marine_pbc.allocation import KKT_RTOL
+
+    a = _native.Act()
+    _fill(a.B_pinv, alloc.B_pinv)
+    a.saturate = int(alloc.mode == "saturate" and alloc.limits is not None)
+    a.commit = 1
+    tab = np.zeros((1, m, n))
+    if a.saturate:
+        _fill(a.B, alloc.B)
+        a.lo[:m] = [float(v) for v in alloc._lo]
+        a.hi[:m] = [float(v) for v in alloc._hi]
+        a.fixed[:m] = [int(v) for v in alloc._fixed]
+        a.null_row[:m] = [int(v) for v in alloc._null_rows]
+        a.k_null = alloc._N.shape[1]
+        _fill(a.N, alloc._N)
+        a.norm_B, a.bound_tol, a.bound_tol2 = alloc._norm_B, alloc._bound_tol, alloc._bound_tol2
+        a.kkt_rtol = KKT_RTOL
+        # numpy's own pseudo-inverse of every free subset (the mask's bits, in column order)
+        tab = np.zeros((1 << m, m, n))
+        for mask in range(1, 1 << m):
+            free = np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
+            P = alloc._pinv_of(free)
+            tab[mask, : P.shape[0]] = P
+    a.pinv_tab = _ptr(tab)
+    if th is None:
+        return a, tab
+    curve = th.curve
+    a.model = 1 if curve is None else (2 if curve is T200 else 3)
+    if type(curve) is TableCurve:
+        a.n_pts = len(curve.c)
+        a.tab_c[: a.n_pts] = curve.c
+        a.tab_f[: a.n_pts] = curve.f
+    a.cmd_lo[:m] = [float(v) for v in th.command_range[:, 0]]
+    a.cmd_hi[:m] = [float(v) for v in th.command_range[:, 1]]
+    a.frc_lo[:m] = [float(v) for v in th.force_range[:, 0]]
+    a.frc_hi[:m] = [float(v) for v in th.force_range[:, 1]]
+    a.dead_band = th.dead_band
+    a.has_rate = int(th.rate_limit is not None)
+    a.rate_limit = th.rate_limit if th.rate_limit is not None else 0.0
+    _fill(a.rate_state, th.state)
+    return a, tab
+
+
 class FastSimulator(Simulator):
     """:class:`Simulator` with the closed loop in native code (same results, same API).
 
@@ -138,10 +205,11 @@ class FastSimulator(Simulator):
     hook keeps it.
     """
 
-    def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None, *,
+    def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None,
+                 thrusters: ThrusterModel | None = None, *,
                  native: _native.Native | None = None) -> None:
-        super().__init__(vehicle, hook, disturbance)
-        reason = unsupported_reason(vehicle, hook, disturbance)
+        super().__init__(vehicle, hook, disturbance, thrusters)
+        reason = unsupported_reason(vehicle, hook, disturbance, thrusters)
         if reason is not None:
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
@@ -206,6 +274,8 @@ class FastSimulator(Simulator):
         _fill(c.B_pinv, hook.allocator.B_pinv)
         c.divergence = DIVERGENCE_SPEED
         c.data = self.data._address
+        self._act, self._pinv_tab = make_act(hook.allocator, self.thrusters, n, v.m)
+        c.act = ctypes.addressof(self._act)
 
     # -- tables --------------------------------------------------------------------------
     def _tables_for(self, k0: int, steps: int, rows: int) -> None:
@@ -242,6 +312,9 @@ class FastSimulator(Simulator):
         c, n, hook = self._ctx, self.n, self.hook
         for name in _C_SERIES:
             setattr(c, "rec_" + name, _ptr(getattr(rec, name)))
+        self._act.rec_cmd = _ptr(rec.command)
+        if self.thrusters is not None:
+            _fill(self._act.rate_state, self.thrusters.state)
         c.rec_rows, c.row, c.stage, c.status, c.calls, c.written = rows, 0, 0, 0, 0, 0
         c.time0, c.h = self._time0(), self.dt
         prev = self._eta_prev if self._eta_prev is not None else self.joints.pose(self.data.qpos)
@@ -258,6 +331,8 @@ class FastSimulator(Simulator):
             finally:
                 self._active = False
                 self._eta_prev = np.array(c.eta_prev[:n])
+                if self.thrusters is not None:  # the clean model keeps its rate-limit state
+                    self.thrusters.state[:] = self._act.rate_state[: self.vehicle.m]
                 if hook.mode == "sampled" and c.have_u:  # the clean hook keeps its ζ
                     hook._zeta = np.array(c.zeta[:n])
                     hook._held_zeta = np.array(c.held_zeta[:n])

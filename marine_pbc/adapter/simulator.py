@@ -28,6 +28,7 @@ from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.joints import E_dot_qdot
 from marine_pbc.record import RunRecord
+from marine_pbc.thrusters import ThrusterModel
 
 DIVERGENCE_SPEED = 1e3
 """|q̇| above this [m/s or rad/s] counts as divergence (the vehicle moves at ~1 m/s)."""
@@ -168,6 +169,9 @@ class Simulator:
     vehicle : from :func:`marine_pbc.adapter.model.load_vehicle`.
     hook : sets the thruster commands (and ζ̇) at every callback call; ``None`` = zero thrust.
     disturbance : body-frame disturbance τd(t, η) (n,), applied in the hydrodynamics step.
+    thrusters : :class:`~marine_pbc.thrusters.ThrusterModel` turning the hook's forces into
+        commands and applied forces (curve, limits, dead band, rate limit) at every call;
+        ``None``: ideal thrusters, ``ctrl`` = the hook's forces (MuJoCo clamps to ctrlrange).
     """
 
     def __init__(
@@ -175,6 +179,7 @@ class Simulator:
         vehicle: CompiledVehicle,
         hook: ControlHook | None = None,
         disturbance: Disturbance | None = None,
+        thrusters: ThrusterModel | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.model = vehicle.model
@@ -199,6 +204,15 @@ class Simulator:
         limited = self.model.actuator_ctrllimited[self._thr].astype(bool)
         self._lo = np.where(limited, self.model.actuator_ctrlrange[self._thr, 0], -np.inf)
         self._hi = np.where(limited, self.model.actuator_ctrlrange[self._thr, 1], np.inf)
+        self.thrusters = thrusters
+        if thrusters is not None:
+            if thrusters.m != vehicle.m:
+                raise SimulationError(f"the thruster model has {thrusters.m} thrusters, the "
+                                      f"vehicle {vehicle.m}")
+            self._lo = thrusters.force_range[:, 0].copy()
+            self._hi = thrusters.force_range[:, 1].copy()
+        self._commit = True  # False while evaluating the final row (rate-limit state kept)
+        self._cmd = np.zeros(vehicle.m)
         self._eta_prev: np.ndarray | None = None
         self._row: int | None = None
         self._steps_done = 0
@@ -216,6 +230,8 @@ class Simulator:
         """
         mujoco.mj_resetData(self.model, self.data)
         self.hook.reset(z)
+        if self.thrusters is not None:
+            self.thrusters.reset()
         qpos, qvel = self.joints.qpos_qvel(np.asarray(eta, float), np.asarray(nu, float))
         self.data.qpos[:] = qpos
         self.data.qvel[:] = qvel
@@ -253,7 +269,16 @@ class Simulator:
                 f"eta = {np.array2string(eta, precision=4)}, "
                 f"nu = {np.array2string(nu, precision=4)}"
             )
-        d.ctrl[self._thr] = u
+        if self.thrusters is not None:  # curve, limits, dead band, rate limit
+            cmd, force = self.thrusters.apply(u, first=self._row is not None,
+                                              elapsed=t - self._t_step, h=self.dt,
+                                              commit=self._commit)
+            d.ctrl[self._thr] = force
+        else:
+            cmd = u
+            d.ctrl[self._thr] = u
+        if self._row is not None:
+            self._cmd = np.array(cmd, dtype=float)
         if len(self._int):
             d.ctrl[self._int] = zdot
         mujoco.mj_fwdActuation(m, d)  # this call's qfrc_actuator
@@ -285,6 +310,7 @@ class Simulator:
         rec.nu[k] = nu
         thrust = self.data.ctrl[self._thr]
         rec.thrust[k] = thrust
+        rec.command[k] = self._cmd
         rec.saturated[k] = (thrust <= self._lo) | (thrust >= self._hi)
         rec.tau_d[k] = tau_d
         self.hook.write_row(rec, k)
@@ -337,7 +363,11 @@ class Simulator:
     def finish(self) -> RunRecord:
         """Record the final state (one more callback via ``mj_forward``); return the record."""
         self.data.time = self._t0 + self._steps_done * self.dt
-        self._guarded(self._steps_done, mujoco.mj_forward)
+        self._commit = False
+        try:
+            self._guarded(self._steps_done, mujoco.mj_forward)
+        finally:
+            self._commit = True
         assert self.record is not None
         return self.record
 

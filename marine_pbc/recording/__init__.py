@@ -22,7 +22,9 @@ Entity layout (``n`` = 3 or 6 DOF, ``m`` thrusters, pose names ``x, y, psi`` or
 ``disturbance/<axis>``      disturbance τd (body frame) [N, N m]
 ``zeta/<1..n>``             integrator state ζ
 ``Hd``                      closed-loop energy H_d (42)
-``thrust/<1..m>``           commanded thruster forces [N]
+``thrust/<1..m>``           thruster forces applied [N] (after curve, limits,
+                            dead band, rate limit; the lag's input)
+``command/<1..m>``          thruster commands (curve units: T200 V; ideal: N)
 ``saturated/<1..m>``        1.0 where a thruster command hit its limit, else 0.0
 ``world``                   3D scene, NED view coordinates (``FRD``: x north,
                             y east, z down)

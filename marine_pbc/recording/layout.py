@@ -48,6 +48,7 @@ _GROUPS: tuple[tuple[str, str, str], ...] = (
     ("tau_d", "disturbance", "velocity"),
     ("zeta", "zeta", "index_n"),
     ("thrust", "thrust", "index_m"),
+    ("command", "command", "index_m"),
     ("saturated", "saturated", "index_m"),
 )
 
@@ -173,6 +174,7 @@ def default_blueprint(n: int, m: int) -> rrb.Blueprint:
         rrb.Horizontal(*[ts(f"tau_c {v}", f"tau_c/{v}") for v in vel]),
         rrb.Horizontal(
             ts("thrust", "thrust/**"),
+            ts("command", "command/**"),
             ts("saturated", "saturated/**"),
             ts("disturbance tau_d", "disturbance/**"),
         ),

@@ -181,6 +181,7 @@ def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
         error=stack("error", n),
         tau_c=stack("tau_c", n),
         thrust=stack("thrust", m),
+        command=stack("command", m),
         zeta=stack("zeta", n),
         Hd=rec.series["Hd"].copy(),
         tau_d=stack("tau_d", n),

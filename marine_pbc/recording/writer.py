@@ -56,7 +56,7 @@ def _checked_arrays(record: RunRecord) -> dict[str, np.ndarray]:
     if N == 0:
         raise RecordingError("record has no rows to write")
     out = {"t": t}
-    expect = {"Hd": (N,), "thrust": (N, m), "saturated": (N, m)}
+    expect = {"Hd": (N,), "thrust": (N, m), "command": (N, m), "saturated": (N, m)}
     for attr in RunRecord.SERIES[1:]:
         a = np.asarray(getattr(record, attr))
         shape = expect.get(attr, (N, n))

@@ -42,6 +42,7 @@ JOINT_DOFS = {"planar": 3, "free": 6}
 INTEGRATORS = ("RK4", "Euler")
 CONTROLLER_MODES = ("continuous", "sampled")
 ALLOCATION_MODES = ("pseudo_inverse", "saturate")
+THRUSTER_MODELS = ("ideal", "t200", "table")
 REFERENCE_TYPES = ("circle", "sinusoid", "constant", "waypoints", "helix")
 DISTURBANCE_TYPES = ("body_step", "body_sine", "ned_constant")
 GAIN_NAMES = ("S11", "S22", "S33", "K_I", "K_d")
@@ -241,13 +242,32 @@ class NoiseConfig:
 class ThrusterConfig:
     """``thrusters:``."""
 
-    limits: tuple[float, float] | None = None
-    """(min, max) force of every thruster [N]; None = unlimited (ideal), or
-    the model's limits when ``from_model``."""
+    limits: tuple | None = None
+    """(min, max) force of every thruster [N], or one (min, max) pair per thruster;
+    None = unlimited (ideal), or the model's limits when ``from_model``."""
     from_model: bool = False
     """``limit: model``: use the model's actuator ``ctrlrange`` as the limits."""
     time_constant: float | None = None
     """First-order lag [s]; None = no thruster dynamics."""
+    model: str = "ideal"
+    """``"ideal"`` (command = force), ``"t200"`` or ``"table"`` (the ``curve`` points)."""
+    curve: tuple[tuple[float, float], ...] | None = None
+    """``model: table``: the (command, force [N]) points, both strictly increasing."""
+    dead_band: float = 0.0
+    """|command| below this gives zero force (command units: N for ideal, V for t200)."""
+    rate_limit: float | None = None
+    """Most rate of change of each thruster's force [N/s]; None = none."""
+
+    @property
+    def per_thruster(self) -> bool:
+        """True when ``limits`` holds one (min, max) pair per thruster."""
+        return self.limits is not None and isinstance(self.limits[0], tuple)
+
+    @property
+    def needs_model(self) -> bool:
+        """True unless the thrusters are ideal with no dead band and no rate limit (then the
+        simulators set ``ctrl`` to the allocator's forces, as before thruster models)."""
+        return self.model != "ideal" or self.dead_band > 0.0 or self.rate_limit is not None
 
 
 @dataclass(frozen=True)

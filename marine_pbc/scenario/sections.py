@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GainError, ScenarioError
+from ..errors import GainError, ScenarioError, ThrusterError
+from ..thrusters import TableCurve
 from .checks import _check_keys, _choice, _integer, _mapping, _number, _required, _string, _vector
 from .config import (
     ALLOCATION_MODES,
@@ -23,6 +24,7 @@ from .config import (
     MODELS_DIR,
     RATE_MULTIPLE_TOL,
     STEP_COUNT_TOL,
+    THRUSTER_MODELS,
     AllocationConfig,
     ControllerConfig,
     InitialConfig,
@@ -178,36 +180,65 @@ def _parse_noise(v: Any, n: int) -> NoiseConfig | None:
                        velocity_angular=math.radians(sigma("velocity_angular_deg", "deg/s")))
 
 
+def _limit_pair(lim: Any, path: str, what: str) -> tuple[float, float]:
+    if not isinstance(lim, list) or len(lim) != 2:
+        raise ScenarioError(path, lim, what)
+    lo = _number(lim[0], f"{path}[0]")
+    hi = _number(lim[1], f"{path}[1]")
+    if not lo < hi:
+        raise ScenarioError(path, lim, "[min, max] with min < max")
+    return lo, hi
+
+
 def _parse_thrusters(v: Any) -> ThrusterConfig:
     if v is None:
         return ThrusterConfig()
     path = "thrusters"
-    d = _mapping(v, path, "a mapping with limit and time_constant")
-    _check_keys(d, path, ("limit", "time_constant"))
-    limits: tuple[float, float] | None = None
+    d = _mapping(v, path, "a mapping with model, limit, time_constant, dead_band, rate_limit")
+    _check_keys(d, path, ("model", "curve", "limit", "time_constant", "dead_band",
+                          "rate_limit"))
+    limits: tuple | None = None
     lim = d.get("limit")
     from_model = False
+    what = ("null (unlimited), model, a positive number L (±L N), [min, max] in N, or one "
+            "[min, max] per thruster")
     if lim == "model":
         from_model = True
+    elif isinstance(lim, list) and lim and all(isinstance(x, list) for x in lim):
+        limits = tuple(_limit_pair(x, f"thrusters.limit[{i}]", "[min, max] in N")
+                       for i, x in enumerate(lim))
+    elif isinstance(lim, list):
+        limits = _limit_pair(lim, "thrusters.limit", what)
     elif lim is not None:
-        what = "null (unlimited), model, a positive number L (±L N) or [min, max] in N"
-        if isinstance(lim, list):
-            if len(lim) != 2:
-                raise ScenarioError("thrusters.limit", lim, what)
-            lo = _number(lim[0], "thrusters.limit[0]")
-            hi = _number(lim[1], "thrusters.limit[1]")
-            if not lo < hi:
-                raise ScenarioError("thrusters.limit", lim, "[min, max] with min < max")
-            limits = (lo, hi)
-        else:
-            L = _number(lim, "thrusters.limit", positive=True, what=what)
-            limits = (-L, L)
+        L = _number(lim, "thrusters.limit", positive=True, what=what)
+        limits = (-L, L)
     tc = d.get("time_constant")
     time_constant = None
     if tc is not None:
         time_constant = _number(tc, "thrusters.time_constant", positive=True,
                                 what="null (no dynamics) or a positive time constant [s]")
-    return ThrusterConfig(limits=limits, from_model=from_model, time_constant=time_constant)
+    model = _choice(d.get("model", "table" if "curve" in d else "ideal"), "thrusters.model",
+                    THRUSTER_MODELS)
+    curve = None
+    if model == "table":
+        raw = _required(d, "curve", path, "[[command, force], ...] points for model: table")
+        try:
+            curve = tuple(map(tuple, TableCurve(raw).points.tolist()))
+        except ThrusterError as exc:
+            raise ScenarioError("thrusters.curve", raw, f"[[command, force], ...] ({exc})") \
+                from None
+    elif "curve" in d:
+        raise ScenarioError("thrusters.curve", d["curve"],
+                            f"no curve with model: {model} (curve points need model: table)")
+    dead_band = _number(d.get("dead_band", 0.0), "thrusters.dead_band", nonnegative=True,
+                        what="a non-negative command half-width (N for ideal, V for t200)")
+    rl = d.get("rate_limit")
+    rate_limit = None
+    if rl is not None:
+        rate_limit = _number(rl, "thrusters.rate_limit", positive=True,
+                             what="null (none) or a positive force rate [N/s]")
+    return ThrusterConfig(limits=limits, from_model=from_model, time_constant=time_constant,
+                          model=model, curve=curve, dead_band=dead_band, rate_limit=rate_limit)
 
 
 def _parse_allocation(v: Any, thrusters: ThrusterConfig) -> AllocationConfig:
@@ -217,10 +248,11 @@ def _parse_allocation(v: Any, thrusters: ThrusterConfig) -> AllocationConfig:
     d = _mapping(v, path, "a mapping with mode")
     _check_keys(d, path, ("mode",))
     mode = _choice(d.get("mode", "pseudo_inverse"), "allocation.mode", ALLOCATION_MODES)
-    if mode == "saturate" and thrusters.limits is None and not thrusters.from_model:
+    if mode == "saturate" and thrusters.limits is None and not thrusters.from_model \
+            and thrusters.model == "ideal":
         raise ScenarioError("allocation.mode", mode,
-                            "pseudo_inverse when thrusters.limit is null "
-                            "(saturate needs thruster limits)")
+                            "pseudo_inverse when thrusters.limit is null with ideal thrusters "
+                            "(saturate needs thruster limits or a thrust curve)")
     return AllocationConfig(mode=mode)
 
 
