@@ -3,7 +3,9 @@
 
 For each configuration (the planar paper vehicle, ``scenarios/paper_circle.yaml``;
 the 6-DOF vehicle, ``scenarios/helix_6dof.yaml``; both continuous control, RK4,
-dt = 0.01 s, ideal thrusters, recording to memory on) it measures in one process,
+dt = 0.01 s, ideal thrusters, recording to memory on; and ``saturate``,
+``scenarios/station_keeping_saturation.yaml``: box-constrained allocation of ±40 N
+thrusters with a 0.2 s lag) it measures in one process,
 interleaved repetition by repetition:
 
 - ``bare``: a Python loop of ``mujoco.mj_step`` on the same compiled model, no callback;
@@ -37,9 +39,11 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
-CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml"}
-TARGETS = {"planar": 3.0, "6dof": 5.0}
-"""Issue 5: closed loop / bare step, per configuration."""
+CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml",
+           "saturate": "station_keeping_saturation.yaml"}
+TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0}
+"""Issue 5: closed loop / bare step, per configuration (issue 9: saturate allocation with
+limited, lagged thrusters on the planar vehicle, planar target)."""
 E2E_TARGET_S = 2.0
 E2E_FINE_FACTOR = 4.0
 
