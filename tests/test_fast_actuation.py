@@ -113,7 +113,7 @@ def test_c_thruster_model_equals_numpy(curve):
     lib = _native.load().lib
     h = 0.01
     cmd_c, f_c = np.zeros(m), np.zeros(m)
-    for k in range(300):
+    for _ in range(300):
         for stage, elapsed in enumerate((0.0, h / 2, h / 2, h)):
             u = rng.normal(0.0, 20.0, m)
             u[rng.random(m) < 0.1] = 0.0  # zero requests (dead band)
@@ -193,3 +193,21 @@ def test_t200_six_dof_helper_runs_fast():
                       dt=float(veh.model.opt.timestep))
     sim, reason = make_simulator(veh, hook, None, thrusters=th)
     assert reason is None and isinstance(sim, FastSimulator)
+
+
+def test_cache_key_covers_every_c_source(monkeypatch, tmp_path):
+    """The library is compiled from _fastpath.c, which #includes the others: every one of them
+    is in the cache key, so editing any C file rebuilds."""
+    import re
+
+    included = re.findall(r'#include "([^"]+)"', _native.SOURCE.read_text())
+    assert sorted(included) == sorted(p.name for p in _native.SOURCES[1:])
+    key = _native.library_key()
+    for src in _native.SOURCES:
+        changed = tmp_path / src.name
+        changed.write_bytes(src.read_bytes() + b"\n/* edited */\n")
+        monkeypatch.setattr(_native, "SOURCES",
+                            tuple(changed if s == src else s for s in _native.SOURCES))
+        assert _native.library_key() != key, src.name
+        monkeypatch.undo()
+    assert _native.library_key() == key

@@ -461,12 +461,13 @@ class _OwnAllocator(Allocator):
 
 
 @pytest.mark.parametrize("change, words", [
-    ("allocator_type", "_OwnAllocator"), ("open_loop", "OpenLoop"), ("custom_disturbance", "_Custom"),
+    ("allocator_type", "_OwnAllocator"), ("open_loop", "OpenLoop"),
+    ("custom_disturbance", "_Custom"),
     ("implicit", "RK4 and Euler"),
 ])
 def test_fallback_reasons(change, words):
     veh, hook, dist, _ = planar_case()
-    if change == "allocator_type":  # (saturate allocation runs on the fast path: test_fast_actuation)
+    if change == "allocator_type":  # (saturate itself runs fast: test_fast_actuation.py)
         hook.allocator = _OwnAllocator(veh.B, limits=[[-100.0, 100.0]] * 4, mode="saturate")
     elif change == "open_loop":
         veh = load_vehicle(PAPER_MODEL, "planar")

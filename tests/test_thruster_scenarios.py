@@ -63,7 +63,7 @@ def test_bad_keys_name_the_path(thr, key):
 def test_build_time_errors_name_the_path():
     with pytest.raises(ScenarioError, match=r"^thrusters\.limit: .*or 4 pairs"):
         build(scenario(limit=[[-1, 1]] * 3))
-    with pytest.raises(ScenarioError, match=r"^thrusters\.limit: .*outside the curve's force range"):
+    with pytest.raises(ScenarioError, match=r"^thrusters\.limit: .*outside the curve's force"):
         build(scenario(model="t200", limit=[35, 40]))
 
 

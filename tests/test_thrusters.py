@@ -138,7 +138,7 @@ def test_rate_limit():
     R, h = 50.0, 0.01
     tm = ThrusterModel(1, None, None, rate_limit=R)
     forces = []
-    for k in range(30):
+    for _ in range(30):
         # RK4-like stages inside the step: bounded by R·elapsed from the step's start value
         _, f_first = tm.apply([10.0], first=True, elapsed=0.0, h=h)
         s = tm.state[0]

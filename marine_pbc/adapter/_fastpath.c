@@ -9,13 +9,15 @@
  *   1. the state: η from qpos (planar: directly; free: quaternion -> ZYX Euler,
  *      φ and ψ unwrapped next to the previous step's pose), ν = E q̇;
  *   2. the controller on the measured state (held measurement-noise offsets):
- *      the IDA-PBC law (39) and the integral action (40); u = B⁺ τc;
- *   3. ctrl (thrusters, and ζ̇ for the integrator actuators), mj_fwdActuation;
+ *      the IDA-PBC law (39) and the integral action (40); u = B⁺ τc, or the
+ *      saturate allocation (_allocation.c);
+ *   3. ctrl (thrusters: u, or the thruster model's applied force (_thrusters.c); ζ̇ for
+ *      the integrator actuators), mj_fwdActuation;
  *   4. the exact added-mass method (DESIGN.md §6):
  *        (M_mj + Eᵀ M_A E) q̈ = f + Eᵀ f_b,  f = qfrc_passive − qfrc_bias + qfrc_actuator,
  *        f_b = −M_A Ė q̇ − C_A(ν)ν − D(ν)ν + buoyancy + τd,
  *        qfrc_applied = M_mj q̈ − f;
- *   5. at the first call of a step, the record row.
+ *   5. at the first call of a step, the record row (thrust = ctrl, and the commands).
  *
  * Everything that depends on time only (η*, η̇*, η̈*, the time-only and the
  * NED-fixed disturbance terms, d̄ for α in H_d, the measurement-noise draws)

@@ -147,7 +147,8 @@ def library_key() -> str:
     """Hash of everything the compiled library depends on."""
     include, lib = _mujoco_library()
     h = hashlib.sha256()
-    for part in (*(src.read_bytes() for src in SOURCES), " ".join(CFLAGS).encode(), mujoco.__version__.encode(),
+    sources = [src.read_bytes() for src in SOURCES]
+    for part in (*sources, " ".join(CFLAGS).encode(), mujoco.__version__.encode(),
                  str(lib.resolve()).encode(), platform.machine().encode(), sys.platform.encode()):
         h.update(part)
         h.update(b"\0")

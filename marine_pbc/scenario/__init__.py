@@ -40,9 +40,15 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
                  ned_constant: force [F_N, F_E(, F_D)], torque (optional)
     noise:       (omit/null: none) position, heading_deg (planar) | attitude_deg
                  (free), velocity_linear, velocity_angular_deg; sigmas >= 0 [0]
-    thrusters:   limit null | model | L > 0 | [min, max] [null],
-                 time_constant null | > 0 [null]
-    allocation:  mode pseudo_inverse | saturate (needs a limit) [pseudo_inverse]
+    thrusters:   limit null | model | L > 0 | [min, max] | one [min, max] per thruster
+                 (force [N]) [null], time_constant null | > 0 [null],
+                 model ideal | t200 | table [ideal; table if curve is given],
+                 curve (table only) [[command, force], ...] both strictly increasing,
+                 dead_band >= 0 (|command| below it: zero force; N ideal, V t200) [0],
+                 rate_limit null | > 0 [N/s] on each thruster's force [null]
+                 (see marine_pbc.thrusters: F⁻¹ exact, command clipped to the range the
+                 limits leave, applied force F(command); t200 commands |V| <= 0.97166)
+    allocation:  mode pseudo_inverse | saturate (needs a limit or a curve) [pseudo_inverse]
     initial:     position (pos), attitude_deg (att), velocity (n), zeta (n) [zeros]
     output:      rrd, csv: default CLI output paths (relative to the cwd) [null]
 """

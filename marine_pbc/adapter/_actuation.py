@@ -1,0 +1,72 @@
+"""The C ``mpbc_act`` (``_thrusters.c``) of an allocator and a thruster model.
+
+Copies the :class:`~marine_pbc.allocation.Allocator`'s constants (B, B⁺, the limits, the
+null-space basis N, the tolerances) and numpy's pseudo-inverse of every subset of free
+thrusters (``saturate`` mode), and the :class:`~marine_pbc.thrusters.ThrusterModel`'s
+curve, ranges, dead band and rate limit into the structure the native callback reads.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from marine_pbc.adapter import _native
+from marine_pbc.allocation import KKT_RTOL, Allocator
+from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
+
+
+def _fill(arr, values) -> None:
+    flat = np.ascontiguousarray(values, dtype=float).ravel()
+    arr[: flat.size] = flat.tolist()
+
+
+def _ptr(a: np.ndarray):
+    assert a.dtype == np.float64 and a.flags.c_contiguous
+    return a.ctypes.data_as(_native._D)
+
+
+def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
+    """The C ``mpbc_act`` of an allocator and a thruster model, and the array it points to.
+
+    Keep the returned array alive as long as the structure is used (the C code reads numpy's
+    pseudo-inverse of every free subset from it).
+    """
+    a = _native.Act()
+    _fill(a.B_pinv, alloc.B_pinv)
+    a.saturate = int(alloc.mode == "saturate" and alloc.limits is not None)
+    a.commit = 1
+    tab = np.zeros((1, m, n))
+    if a.saturate:
+        _fill(a.B, alloc.B)
+        a.lo[:m] = [float(v) for v in alloc._lo]
+        a.hi[:m] = [float(v) for v in alloc._hi]
+        a.fixed[:m] = [int(v) for v in alloc._fixed]
+        a.null_row[:m] = [int(v) for v in alloc._null_rows]
+        a.k_null = alloc._N.shape[1]
+        _fill(a.N, alloc._N)
+        a.norm_B, a.bound_tol, a.bound_tol2 = alloc._norm_B, alloc._bound_tol, alloc._bound_tol2
+        a.kkt_rtol = KKT_RTOL
+        # numpy's own pseudo-inverse of every free subset (the mask's bits, in column order)
+        tab = np.zeros((1 << m, m, n))
+        for mask in range(1, 1 << m):
+            free = np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
+            P = alloc._pinv_of(free)
+            tab[mask, : P.shape[0]] = P
+    a.pinv_tab = _ptr(tab)
+    if th is None:
+        return a, tab
+    curve = th.curve
+    a.model = 1 if curve is None else (2 if curve is T200 else 3)
+    if type(curve) is TableCurve:
+        a.n_pts = len(curve.c)
+        a.tab_c[: a.n_pts] = curve.c
+        a.tab_f[: a.n_pts] = curve.f
+    a.cmd_lo[:m] = [float(v) for v in th.command_range[:, 0]]
+    a.cmd_hi[:m] = [float(v) for v in th.command_range[:, 1]]
+    a.frc_lo[:m] = [float(v) for v in th.force_range[:, 0]]
+    a.frc_hi[:m] = [float(v) for v in th.force_range[:, 1]]
+    a.dead_band = th.dead_band
+    a.has_rate = int(th.rate_limit is not None)
+    a.rate_limit = th.rate_limit if th.rate_limit is not None else 0.0
+    _fill(a.rate_state, th.state)
+    return a, tab
