@@ -312,7 +312,7 @@ class ThrusterModel:
             force[k] = f
         return cmd, force
 
-    def describe(self) -> str:
+    def __repr__(self) -> str:
         name = "ideal" if self.curve is None else ("t200" if self.curve is T200 else "table")
         return (f"ThrusterModel({name}, m={self.m}, dead_band={self.dead_band:g}, "
                 f"rate_limit={self.rate_limit})")

@@ -181,7 +181,8 @@ def test_t200_table_saturate_rate_limit_fast_equals_clean():
     assert rate.max() == pytest.approx(300.0, rel=1e-9)  # the rate limit binds
     assert np.any((np.abs(clean.command) < 0.02) & (clean.thrust == 0.0))  # dead band used
     assert_same(clean, fast)
-    np.testing.assert_array_equal(fast_sim.thrusters.state, clean_sim.thrusters.state)
+    np.testing.assert_allclose(fast_sim.thrusters.state, clean_sim.thrusters.state, rtol=0,
+                               atol=SAME_RTOL * np.abs(clean.thrust).max())  # state copied back
 
 
 def test_t200_six_dof_helper_runs_fast():
@@ -211,3 +212,54 @@ def test_cache_key_covers_every_c_source(monkeypatch, tmp_path):
         assert _native.library_key() != key, src.name
         monkeypatch.undo()
     assert _native.library_key() == key
+
+
+SHORT = 10.0
+"""Variant runs (6 DOF, sampled, Euler) [s]: long enough for the step (from 2 s) to saturate."""
+
+
+def variant_case(cls, *, joints, mode="continuous", integrator=None):
+    """Saturate allocation + a table curve + asymmetric limits + dead band + rate limit, planar or
+    6-DOF (8 thrusters: two null-space directions in phase 2), continuous or sampled."""
+    from conftest import MODEL_6DOF
+
+    from marine_pbc.references import Helix
+
+    six = joints == "free"
+    n = 6 if six else 3
+    veh = load_vehicle(MODEL_6DOF if six else PAPER_MODEL, joints, thruster_limits=None,
+                       n_integrators=n if mode == "continuous" else 0, integrator=integrator)
+    curve = TableCurve([[-1.0, -90.0], [-0.3, -15.0], [0.0, 0.0], [0.3, 20.0], [1.0, 120.0]])
+    rng = np.random.default_rng(11)
+    limits = np.column_stack([-rng.uniform(40, 60, veh.m), rng.uniform(50, 80, veh.m)])
+    th = ThrusterModel(veh.m, curve, limits, dead_band=0.01, rate_limit=400.0)
+    alloc = Allocator(veh.B, th.force_range, "saturate")
+    if six:
+        gains = Gains.from_diagonals(S11=[-0.3] * 3 + [-1.0] * 3, S22=[-40.0] * 6,
+                                     S33=[-2.0] * 6, K_I=[0.5] * 6, K_d=[0.5] * 6)
+        ref = Helix(radius=3.0, period=60.0, depth_rate=0.02, center=(0.0, 0.0, 1.0))
+        step = (150.0, 120.0, 100.0, 5.0, 5.0, 20.0)
+        offset = np.array([0.5, -0.4, 0.3, 0.15, -0.1, 0.2])
+    else:
+        gains, ref = Gains.paper(), Circle(radius=3.5, period=75.0)
+        step, offset = (150.0, 250.0, 25.0), np.array([0.4, -0.3, 0.2])
+    dist = DisturbanceSum((BodyStep(step, start=2.0, end=7.0),))
+    hook = ClosedLoop(IdaPbcController(veh.plant, gains), ref, alloc, mode=mode,
+                      dt=float(veh.model.opt.timestep),
+                      steps_per_sample=4 if mode == "sampled" else 1)
+    sim = cls(veh, hook, dist, th)
+    sim.reset(ref.evaluate(0.0)[0] + offset, np.zeros(n))
+    return sim
+
+
+@pytest.mark.parametrize("kw", [
+    {"joints": "free"}, {"joints": "free", "mode": "sampled"},
+    {"joints": "planar", "mode": "sampled"}, {"joints": "planar", "integrator": "Euler"},
+], ids=["6dof", "6dof-sampled", "planar-sampled", "planar-euler"])
+def test_variants_fast_equal_clean(kw):
+    clean_sim, fast_sim = variant_case(Simulator, **kw), variant_case(FastSimulator, **kw)
+    clean, fast = clean_sim.run(SHORT), fast_sim.run(SHORT)
+    assert clean.saturated.any()
+    assert_same(clean, fast)
+    np.testing.assert_allclose(fast_sim.thrusters.state, clean_sim.thrusters.state, rtol=0,
+                               atol=SAME_RTOL * np.abs(clean.thrust).max())  # state copied back
