@@ -308,3 +308,18 @@ def test_reading_missing_or_corrupt_files(tmp_path):
     no_footer.write_bytes(data[:-10])
     with pytest.raises(RecordingError, match="incomplete"):
         read_recording(no_footer)
+
+
+def test_recording_without_commands_reads_thrust_as_command(tmp_path, monkeypatch):
+    """A recording written before thruster commands were logged (ideal thrusters) reads back
+    with command = thrust."""
+    from marine_pbc.recording import layout
+
+    monkeypatch.setattr(layout, "_GROUPS", tuple(g for g in layout._GROUPS if g[0] != "command"))
+    rec = synthetic_record(n=3, m=4, rows=20)
+    path = write_recording(rec, tmp_path / "old.rrd", scenario_text=SCENARIO, vehicle=geometry(4))
+    monkeypatch.undo()
+    assert not any(k.startswith("command/") for k in read_recording(path).series)
+    back = record_from_recording(path)
+    np.testing.assert_array_equal(back.command, rec.thrust)
+    np.testing.assert_array_equal(back.thrust, rec.thrust)

@@ -4,8 +4,8 @@
 (same ``reset``, ``run``, ``session``/``step``/``finish``, ``state``, ``z``,
 ``record``, same :class:`~marine_pbc.record.RunRecord`) whose callback is C
 code (``_fastpath.c``, built and cached by :mod:`._native`) computing exactly
-what the clean path computes in Python: state, IDA-PBC (39)–(40), u = B⁺τc,
-the exact added-mass hydrodynamics and the record row.  ``mj_step`` is looped
+what the clean path computes in Python: state, IDA-PBC (39)–(40), the allocation,
+the thruster model, the exact added-mass hydrodynamics and the record row.  ``mj_step`` is looped
 in C (``mpbc_run_steps``), so no Python runs per step; Python fills the time
 tables (:mod:`._tables`) once per chunk of steps.  The clean path stays the
 oracle: tests check both give the same trajectories.

@@ -158,6 +158,8 @@ def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
     for entity, attr, col in series_layout(n, m):
         if entity == TIME_ENTITY:
             continue
+        if attr == "command" and not any(k.startswith("command/") for k in keys):
+            continue  # written before thruster commands were logged: ideal, command = thrust
         if entity not in rec.series:
             raise RecordingError(f"recording {path}: series {entity} is missing")
         cols.setdefault(attr, []).append((col if col is not None else 0, rec.series[entity]))
@@ -181,7 +183,7 @@ def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
         error=stack("error", n),
         tau_c=stack("tau_c", n),
         thrust=stack("thrust", m),
-        command=stack("command", m),
+        command=stack("command", m) if "command" in cols else stack("thrust", m),
         zeta=stack("zeta", n),
         Hd=rec.series["Hd"].copy(),
         tau_d=stack("tau_d", n),
