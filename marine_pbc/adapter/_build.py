@@ -44,7 +44,10 @@ from marine_pbc import resources
 from marine_pbc.errors import SimulationError
 
 SOURCE = resources.fastpath_source()
-"""The C source of the native callback."""
+"""The C source of the native callback (the one file compiled; it #includes the others)."""
+
+SOURCES = (SOURCE, SOURCE.with_name("_thrusters.c"), SOURCE.with_name("_allocation.c"))
+"""Every C source of the library (all of them go into the cache key)."""
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")
 """Compiler flags.  ``-ffp-contract=off``: no fused multiply-adds, so the C
@@ -138,7 +141,8 @@ def library_key() -> str:
     """Hash of everything the compiled library depends on."""
     _, lib = mujoco_library()
     h = hashlib.sha256()
-    for part in (SOURCE.read_bytes(), " ".join(CFLAGS).encode(), mujoco.__version__.encode(),
+    for part in (*(src.read_bytes() for src in SOURCES), " ".join(CFLAGS).encode(),
+                 mujoco.__version__.encode(),
                  str(lib.resolve()).encode(), platform.machine().encode(), sys.platform.encode()):
         h.update(part)
         h.update(b"\0")

@@ -21,6 +21,7 @@ from marine_pbc.adapter._build import (  # noqa: F401  (re-exported)
     CFLAGS,
     COMPILING_NOTE,
     SOURCE,
+    SOURCES,
     FastPathUnavailable,
     Notify,
     cache_dir,
@@ -32,6 +33,8 @@ from marine_pbc.adapter._build import (  # noqa: F401  (re-exported)
 
 MAXM = 16
 MAXQ = 36
+MAXPTS = 64
+"""Points of a user thrust table (``MPBC_MAXPTS``, ``thrusters.T200_TABLE_POINTS_MAX``)."""
 
 STATUS = {
     0: "ok", 1: "diverged", 2: "singular", 3: "stage time differs from the table",
@@ -82,6 +85,24 @@ class Ctx(ctypes.Structure):
         ("status", c_int), ("status_t", c_double), ("status_val", c_double),
         ("status_eta", c_double * 6), ("status_nu", c_double * 6), ("status_u", c_double * MAXM),
         ("calls", c_long), ("written", c_long), ("time0", c_double), ("h", c_double),
+        ("act", c_void_p),
+    ]
+
+
+class Act(ctypes.Structure):
+    """Mirror of ``mpbc_act`` in ``_thrusters.c``: allocation and thruster model constants."""
+
+    _fields_ = [
+        ("saturate", c_int), ("k_null", c_int), ("B", c_double * (6 * MAXM)),
+        ("B_pinv", c_double * (MAXM * 6)), ("lo", c_double * MAXM), ("hi", c_double * MAXM),
+        ("fixed", c_int * MAXM), ("null_row", c_int * MAXM), ("N", c_double * (MAXM * MAXM)),
+        ("norm_B", c_double), ("bound_tol", c_double), ("bound_tol2", c_double),
+        ("kkt_rtol", c_double), ("pinv_tab", _D),
+        ("model", c_int), ("n_pts", c_int), ("tab_c", c_double * MAXPTS),
+        ("tab_f", c_double * MAXPTS), ("cmd_lo", c_double * MAXM), ("cmd_hi", c_double * MAXM),
+        ("frc_lo", c_double * MAXM), ("frc_hi", c_double * MAXM), ("dead_band", c_double),
+        ("has_rate", c_int), ("rate_limit", c_double), ("rate_state", c_double * MAXM),
+        ("commit", c_int), ("step_t", c_double), ("rec_cmd", _D),
     ]
 
 
@@ -115,6 +136,13 @@ class Native:
                 f"fast-path context layout mismatch (C {lib.mpbc_ctx_size()} bytes, "
                 f"Python {ctypes.sizeof(Ctx)}) in {path}"
             )
+        lib.mpbc_act_size.restype = c_long
+        if lib.mpbc_act_size() != ctypes.sizeof(Act):
+            raise FastPathUnavailable(
+                f"fast-path allocation/thruster layout mismatch (C {lib.mpbc_act_size()} bytes, "
+                f"Python {ctypes.sizeof(Act)}): rebuild with "
+                "marine_pbc.adapter._native.build(force=True)"
+            )
         lib.mpbc_set_ctx.argtypes = [c_void_p]
         lib.mpbc_set_ctx.restype = None
         lib.mpbc_installed.restype = c_void_p
@@ -123,6 +151,10 @@ class Native:
         lib.mpbc_run_steps.restype = c_long
         lib.mpbc_finish.argtypes = [c_void_p, c_void_p]
         lib.mpbc_finish.restype = c_int
+        lib.mpbc_allocate.argtypes = [c_void_p, c_int, c_int, _D, _D]
+        lib.mpbc_allocate.restype = None
+        lib.mpbc_thrusters_apply.argtypes = [c_void_p, c_int, _D, c_int, c_double, c_double, _D, _D]
+        lib.mpbc_thrusters_apply.restype = None
         self.lib = lib
         self.path = path
         self.callback = CALLBACK_TYPE(lib.mpbc_callback_address())

@@ -4,8 +4,8 @@
 (same ``reset``, ``run``, ``session``/``step``/``finish``, ``state``, ``z``,
 ``record``, same :class:`~marine_pbc.record.RunRecord`) whose callback is C
 code (``_fastpath.c``, built and cached by :mod:`._native`) computing exactly
-what the clean path computes in Python: state, IDA-PBC (39)–(40), u = B⁺τc,
-the exact added-mass hydrodynamics and the record row.  ``mj_step`` is looped
+what the clean path computes in Python: state, IDA-PBC (39)–(40), the allocation,
+the thruster model, the exact added-mass hydrodynamics and the record row.  ``mj_step`` is looped
 in C (``mpbc_run_steps``), so no Python runs per step; Python fills the time
 tables (:mod:`._tables`) once per chunk of steps.  The clean path stays the
 oracle: tests check both give the same trajectories.
@@ -13,7 +13,10 @@ oracle: tests check both give the same trajectories.
 Supported: :class:`~marine_pbc.closed_loop.ClosedLoop` (continuous or sampled)
 with :class:`~marine_pbc.controller.IdaPbcController` on a
 :class:`~marine_pbc.vehicle.Plant`, ``pseudo_inverse`` allocation (ideal or
-limited thrusters, first-order thruster dynamics), planar and free joints,
+limited thrusters, first-order thruster dynamics) and ``saturate`` allocation
+(box-constrained least squares, up to :data:`SATURATE_MAXM` thrusters), thruster
+models (:mod:`marine_pbc.thrusters`: ideal, T200, tables, dead band, rate limit;
+C in ``_thrusters.c`` and ``_allocation.c``), planar and free joints,
 RK4 and Euler, :class:`~marine_pbc.noise.MeasurementNoise`, any reference and
 the disturbance types of :mod:`marine_pbc.disturbances`.  Anything else runs
 on the clean path: :func:`make_simulator` picks and says why.
@@ -31,6 +34,7 @@ import mujoco
 import numpy as np
 
 from marine_pbc.adapter import _native, _tables
+from marine_pbc.adapter._actuation import make_act
 from marine_pbc.adapter._native import FastPathUnavailable
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
@@ -41,6 +45,7 @@ from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityEr
 from marine_pbc.joints import FreeJoints, PlanarJoints
 from marine_pbc.noise import MeasurementNoise
 from marine_pbc.record import RunRecord
+from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
 from marine_pbc.vehicle import Plant
 
 __all__ = ["FastSimulator", "FastPathUnavailable", "make_simulator", "unsupported_reason"]
@@ -48,13 +53,19 @@ __all__ = ["FastSimulator", "FastPathUnavailable", "make_simulator", "unsupporte
 TABLE_STEPS = 2000
 """Steps per chunk of time tables (bounds their memory; Python runs once per chunk)."""
 
+SATURATE_MAXM = 10
+"""Most thrusters of a ``saturate`` allocation on the fast path: the C code reads numpy's
+pseudo-inverse of every subset of free thrusters from a table of 2^m subsets (m = 10:
+1024 × m × n doubles, 0.5 MB, ~0.1 s to build)."""
+
 _C_SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "Hd", "tau_d")
 """Record series the C code writes (``saturated`` is set in Python after each chunk)."""
 
 _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT_EULER: False}
 
 
-def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | None:
+def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
+                       thrusters: ThrusterModel | None = None) -> str | None:
     """Why the fast path cannot run this configuration, or ``None`` if it can."""
     if type(hook) is not ClosedLoop:
         return f"the control hook is {type(hook).__name__}, the fast path runs ClosedLoop only"
@@ -65,9 +76,15 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | Non
         return "the controller's design model is not a marine_pbc.vehicle.Plant of the same DOFs"
     if vehicle.joints not in (PlanarJoints, FreeJoints):
         return f"joint set {vehicle.joints.__name__} is not supported"
-    if type(alloc) is not Allocator or alloc.mode != "pseudo_inverse":
-        mode = getattr(alloc, "mode", type(alloc).__name__)
-        return f"allocation {mode!r} is not supported (the fast path does pseudo_inverse only)"
+    if type(alloc) is not Allocator:
+        return f"allocation {type(alloc).__name__} is not supported (the fast path runs Allocator)"
+    if alloc.mode == "saturate" and alloc.limits is not None and alloc.m > SATURATE_MAXM:
+        return (f"saturate allocation of {alloc.m} thrusters (the fast path does up to "
+                f"{SATURATE_MAXM})")
+    if thrusters is not None and (type(thrusters) is not ThrusterModel or thrusters.m != vehicle.m
+                                  or not (thrusters.curve is None or thrusters.curve is T200
+                                          or type(thrusters.curve) is TableCurve)):
+        return f"thruster model {thrusters!r} is not supported"
     if alloc.B_pinv.shape != (vehicle.m, vehicle.n) or vehicle.m > _native.MAXM:
         return f"allocation shape {alloc.B_pinv.shape} does not fit {vehicle.m} thrusters"
     if noise is not None and (type(noise) is not MeasurementNoise or noise.n != vehicle.n):
@@ -86,7 +103,8 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | Non
 
 def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
                    fast: bool | None = None,
-                   notify: Callable[[str], None] | None = None) -> tuple[Simulator, str | None]:
+                   notify: Callable[[str], None] | None = None,
+                   thrusters: ThrusterModel | None = None) -> tuple[Simulator, str | None]:
     """A :class:`FastSimulator` if this configuration and machine allow it, else the clean one.
 
     Returns ``(simulator, reason)``: ``reason`` is ``None`` for the fast path,
@@ -97,10 +115,11 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     :func:`._native.load` (the compile announcement, cache warnings).
     """
     if fast is False:
-        return Simulator(vehicle, hook, disturbance), "fast path disabled (fast=False)"
+        return Simulator(vehicle, hook, disturbance, thrusters), "fast path disabled (fast=False)"
     if fast is None and os.environ.get("MARINE_PBC_FAST", "").strip() == "0":
-        return Simulator(vehicle, hook, disturbance), "fast path disabled (MARINE_PBC_FAST=0)"
-    reason = unsupported_reason(vehicle, hook, disturbance)
+        return (Simulator(vehicle, hook, disturbance, thrusters),
+                "fast path disabled (MARINE_PBC_FAST=0)")
+    reason = unsupported_reason(vehicle, hook, disturbance, thrusters)
     native = None
     if reason is None:
         try:
@@ -108,10 +127,10 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
         except FastPathUnavailable as exc:
             reason = str(exc)
     if reason is None:
-        return FastSimulator(vehicle, hook, disturbance, native=native), None
+        return FastSimulator(vehicle, hook, disturbance, thrusters, native=native), None
     if fast:
         raise FastPathUnavailable(f"fast path unavailable: {reason}")
-    return Simulator(vehicle, hook, disturbance), reason
+    return Simulator(vehicle, hook, disturbance, thrusters), reason
 
 
 def _fill(arr: ctypes.Array, values) -> None:
@@ -140,10 +159,11 @@ class FastSimulator(Simulator):
     hook keeps it.
     """
 
-    def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None, *,
+    def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None,
+                 thrusters: ThrusterModel | None = None, *,
                  native: _native.Native | None = None) -> None:
-        super().__init__(vehicle, hook, disturbance)
-        reason = unsupported_reason(vehicle, hook, disturbance)
+        super().__init__(vehicle, hook, disturbance, thrusters)
+        reason = unsupported_reason(vehicle, hook, disturbance, thrusters)
         if reason is not None:
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
@@ -208,6 +228,8 @@ class FastSimulator(Simulator):
         _fill(c.B_pinv, hook.allocator.B_pinv)
         c.divergence = DIVERGENCE_SPEED
         c.data = self.data._address
+        self._act, self._pinv_tab = make_act(hook.allocator, self.thrusters, n, v.m)
+        c.act = ctypes.addressof(self._act)
 
     # -- tables --------------------------------------------------------------------------
     def _tables_for(self, k0: int, steps: int, rows: int) -> None:
@@ -244,6 +266,9 @@ class FastSimulator(Simulator):
         c, n, hook = self._ctx, self.n, self.hook
         for name in _C_SERIES:
             setattr(c, "rec_" + name, _ptr(getattr(rec, name)))
+        self._act.rec_cmd = _ptr(rec.command)
+        if self.thrusters is not None:
+            _fill(self._act.rate_state, self.thrusters.state)
         c.rec_rows, c.row, c.stage, c.status, c.calls, c.written = rows, 0, 0, 0, 0, 0
         c.time0, c.h = self._time0(), self.dt
         prev = self._eta_prev if self._eta_prev is not None else self.joints.pose(self.data.qpos)
@@ -260,6 +285,8 @@ class FastSimulator(Simulator):
             finally:
                 self._active = False
                 self._eta_prev = np.array(c.eta_prev[:n])
+                if self.thrusters is not None:  # the clean model keeps its rate-limit state
+                    self.thrusters.state[:] = self._act.rate_state[: self.vehicle.m]
                 if hook.mode == "sampled" and c.have_u:  # the clean hook keeps its ζ
                     hook._zeta = np.array(c.zeta[:n])
                     hook._held_zeta = np.array(c.held_zeta[:n])
