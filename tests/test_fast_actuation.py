@@ -201,13 +201,15 @@ def test_cache_key_covers_every_c_source(monkeypatch, tmp_path):
     is in the cache key, so editing any C file rebuilds."""
     import re
 
+    from marine_pbc.adapter import _build  # where the key is computed
+
     included = re.findall(r'#include "([^"]+)"', _native.SOURCE.read_text())
     assert sorted(included) == sorted(p.name for p in _native.SOURCES[1:])
     key = _native.library_key()
     for src in _native.SOURCES:
         changed = tmp_path / src.name
         changed.write_bytes(src.read_bytes() + b"\n/* edited */\n")
-        monkeypatch.setattr(_native, "SOURCES",
+        monkeypatch.setattr(_build, "SOURCES",
                             tuple(changed if s == src else s for s in _native.SOURCES))
         assert _native.library_key() != key, src.name
         monkeypatch.undo()
