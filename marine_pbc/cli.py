@@ -2,35 +2,41 @@
 
 Exit codes: 0 success; 1 the simulation failed (:class:`SimulationError`,
 the message carries the time and state); 2 bad input (any other
-:class:`MarinePbcError`: scenario, model, gains, an output that cannot be
-written; bad options); 130 interrupted. Errors are one line on stderr,
-``marine-pbc: error: ...``, never a traceback.
+:class:`MarinePbcError`: scenario, model, gains, an output that is refused or
+cannot be written; bad options); 130 interrupted (SIGINT, Ctrl-C); 143
+terminated (SIGTERM). Errors are one line on stderr, ``marine-pbc: error: ...``,
+never a traceback; an interrupted or failed run leaves every existing file as it
+was and no temporary file (:mod:`marine_pbc.output_safety`).
 
 ``run`` stores the scenario file's text as written in the recording; the
 recording's meta holds the seed and duration actually used and, under
 ``overrides``, those set by ``--seed`` / ``--duration`` (``{}`` when none).
+
+This module imports only the standard library at import time: the signal
+handlers are installed first thing in :func:`main`, before numpy, yaml or MuJoCo
+are imported, so that an interrupt during start-up also exits 130 quietly.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import os
-import re
-import shutil
+import signal
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import TextIO
-
-import yaml
+from typing import TYPE_CHECKING, Any, TextIO
 
 from . import __version__
-from .errors import MarinePbcError, ScenarioError, SimulationError
-from .scenario import MODELS_DIR, SCENARIOS_DIR, Scenario, load_scenario, with_overrides
+from .errors import MarinePbcError, OutputError, ScenarioError, SimulationError, short_repr
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 PROG = "marine-pbc"
 
@@ -38,6 +44,9 @@ EXIT_OK = 0
 EXIT_SIMULATION = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+"""128 + SIGINT."""
+EXIT_TERMINATED = 143
+"""128 + SIGTERM."""
 
 PROGRESS_DELAY_S = 2.0
 """Wall time before the first progress line (short runs print none)."""
@@ -45,20 +54,24 @@ PROGRESS_DELAY_S = 2.0
 PROGRESS_INTERVAL_S = 1.0
 """Wall time between progress lines."""
 
+CSV_TEMP_NAME = "out.csv"
+"""Name of the CSV inside its temporary directory (short, whatever the output's length)."""
+
 
 class _UsageError(Exception):
     """Bad command-line usage found after parsing (exit 2)."""
 
 
-class _WriteError(Exception):
-    """An output file could not be written (exit 2, like a bad --out path)."""
+class Terminated(KeyboardInterrupt):
+    """Raised by the SIGTERM handler: unwinds (and cleans up) like Ctrl-C, exit 143."""
 
 
 class _ArgumentParser(argparse.ArgumentParser):
     """argparse with our one-line error format and exit code 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(EXIT_BAD_INPUT, f"{PROG}: error: {message} (see {self.prog} --help)\n")
+        self.exit(EXIT_BAD_INPUT, f"{PROG}: error: {_one_line(message)} "
+                                  f"(see {self.prog} --help)\n")
 
 
 def _one_line(text: str) -> str:
@@ -124,39 +137,54 @@ class Progress:
 # ---------------------------------------------------------------------------
 
 
-def _output_path(value: str | None, option: str, protected: tuple[Path, ...] = ()) -> Path | None:
-    """A checked output file path, or None.  ``protected``: inputs it must not replace."""
-    if value is None:
-        return None
-    p = Path(value)
-    if not p.name or value.endswith(("/", os.sep)):
-        raise _UsageError(f"{option}: {value!r} is not a file path")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise _UsageError(f"{option}: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise _UsageError(f"{option}: directory {str(parent)!r} is not writable")
-    if p.is_dir():
-        raise _UsageError(f"{option}: {value!r} is a directory")
-    if p.exists() and not p.is_file():
-        raise _UsageError(f"{option}: {value!r} exists and is not a regular file")
-    if any(p.resolve() == q.resolve() for q in protected):
-        raise _UsageError(f"{option}: {value!r} is an input of the run (scenario or model "
-                          "file); choose another output path")
-    return p
+def _scenario_path(arg: str) -> str:
+    """The scenario argument as a path (bundled names allowed), or ScenarioError with
+    the closest bundled name."""
+    from .catalog import resolve_scenario, suggestion
+
+    path = resolve_scenario(arg)
+    if not Path(path).is_file():
+        hint = suggestion(arg)
+        extra = f"; did you mean {hint!r}?" if hint else " (see marine-pbc list)"
+        raise ScenarioError(path if len(path) <= 200 else short_repr(path), arg,
+                            f"an existing scenario file or a bundled scenario name{extra}")
+    return path
 
 
-def resolve_scenario(arg: str) -> str:
-    """A scenario argument as a path: a bundled scenario may be named without its
-    directory and ``.yaml`` (``marine-pbc run paper_circle``)."""
-    if not Path(arg).exists() and os.sep not in arg and "/" not in arg:
-        bundled = SCENARIOS_DIR / (arg if arg.endswith((".yaml", ".yml")) else f"{arg}.yaml")
-        if bundled.is_file():
-            return str(bundled)
-    return arg
+def _default_output_name(name: str, suffix: str) -> str:
+    """``NAME.rrd`` from the scenario's ``name``, kept in the working directory: path
+    separators become ``_`` and leading dots are dropped (``../x`` → ``_x.rrd``)."""
+    stem = name.replace("/", "_").replace("\\", "_").replace(os.sep, "_").lstrip(".")
+    return f"{stem or 'scenario'}{suffix}"
+
+
+def _outputs(args: argparse.Namespace, scenario: Scenario) -> tuple[Path | None, Path | None]:
+    """The checked recording and CSV paths (None: not written)."""
+    from .output_safety import check_output_path, run_inputs, same_file
+
+    inputs = run_inputs(scenario.source_path or Path(args.scenario), scenario.model.path)
+    rrd = csv = None
+    if not args.no_rrd:
+        if args.out is not None:
+            value, option = args.out, "--out"
+        elif scenario.output.rrd is not None:
+            value, option = scenario.output.rrd, "output.rrd"
+        else:
+            value = _default_output_name(scenario.name, ".rrd")
+            option = "--out (default from the scenario's name)"
+        rrd = check_output_path(value, option, inputs=inputs, force=args.force)
+    if args.csv is not None or scenario.output.csv is not None:
+        option = "--csv" if args.csv is not None else "output.csv"
+        value = args.csv if args.csv is not None else scenario.output.csv
+        csv = check_output_path(value, option, inputs=inputs, force=args.force)
+    if rrd is not None and csv is not None and same_file(rrd, csv):
+        raise _UsageError("--out and --csv name the same file")
+    return rrd, csv
 
 
 def _rerun_executable() -> str | None:
+    import shutil
+
     found = shutil.which("rerun")
     if found:
         return found
@@ -172,7 +200,8 @@ def _spawn_viewer(path: Path, out: TextIO) -> None:
         return
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
-        print(f"note: no display to open the viewer on; view the recording with `rerun {path}`",
+        print(f"note: no display to open the viewer on; view the recording with "
+              f"`rerun --web-viewer {path}` (in a browser) or copy it to a machine with one",
               file=out)
         return
     subprocess.Popen([exe, str(path)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
@@ -180,30 +209,87 @@ def _spawn_viewer(path: Path, out: TextIO) -> None:
     print(f"opened the rerun viewer on {path}", file=out)
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    args.scenario = resolve_scenario(args.scenario)
-    scenario = load_scenario(args.scenario)
-    scenario = with_overrides(scenario, seed=args.seed, duration=args.duration)
+@contextmanager
+def _quiet_numerics() -> Iterator[None]:
+    """No numpy RuntimeWarning lines on stderr (a divergent run overflows on purpose;
+    divergence is detected and reported as one error line)."""
+    import warnings
 
-    inputs = (Path(args.scenario), scenario.model.path)
-    if args.no_rrd:
-        rrd = None
-    else:
-        rrd = _output_path(args.out or scenario.output.rrd or f"{scenario.name}.rrd",
-                           "--out" if args.out else "output.rrd" if scenario.output.rrd
-                           else "--out", inputs)
-    csv = _output_path(args.csv or scenario.output.csv,
-                       "--csv" if args.csv or not scenario.output.csv else "output.csv", inputs)
-    if rrd is not None and csv is not None and rrd.resolve() == csv.resolve():
-        raise _UsageError("--out and --csv name the same file")
+    import numpy as np
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+def _with_flag_overrides(args: argparse.Namespace, scenario: Scenario) -> Scenario:
+    """The scenario with --seed/--duration applied; an error names the flag."""
+    from .scenario import with_overrides
+
+    try:
+        scenario = with_overrides(scenario, seed=args.seed)
+    except ScenarioError as e:
+        raise _UsageError(f"--seed: got {args.seed}, expected {e.expected}") from None
+    try:
+        return with_overrides(scenario, duration=args.duration)
+    except ScenarioError as e:
+        raise _UsageError(f"--duration: got {args.duration:g}, expected {e.expected}") from None
+
+
+def _write_outputs(record: Any, result: Any, scenario: Scenario, rrd: Path | None,
+                   csv: Path | None, force: bool) -> list[Path]:
+    """Write the outputs to temporaries, then commit them together (or none)."""
+    from .errors import RecordingError
+    from .output_safety import PendingOutputs
+
+    pending = PendingOutputs()
+    written = [p for p in (rrd, csv) if p is not None]
+    current = None
+    try:
+        if rrd is not None:
+            from .recording import write_recording
+
+            current, tmp = rrd, pending.temp_path(rrd)
+            write_recording(record, tmp, scenario_text=scenario.text, vehicle=result.geometry)
+        if csv is not None:
+            from .export import write_csv
+
+            current, tmp = csv, pending.temp_path(csv, CSV_TEMP_NAME)
+            write_csv(record, tmp)
+        for p in written:  # an output that appeared while the run was going
+            if not force and os.path.lexists(p):
+                raise OutputError(f"{short_repr(str(p))} was created while the run was going; "
+                                  "pass --force to replace it")
+        current = None
+        pending.commit()
+    except (OSError, RecordingError) as e:
+        what = f"{current}" if current is not None else " and ".join(map(str, written))
+        reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        raise OutputError(f"cannot write {what} ({_one_line(reason)}); "
+                          "existing files are unchanged") from None
+    finally:
+        pending.discard()
+    return written
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario
+
+    args.scenario = _scenario_path(args.scenario)
+    scenario = load_scenario(args.scenario)
+    scenario = _with_flag_overrides(args, scenario)
+    rrd, csv = _outputs(args, scenario)
     if args.spawn and rrd is None:
         raise _UsageError("--spawn needs a recording (drop --no-rrd)")
+
+    import dataclasses
 
     from .runner import run_scenario  # only now: bad input never needs the simulator
 
     progress = Progress(scenario.simulation.duration) if not args.quiet else None
     try:
-        result = run_scenario(scenario, progress=progress or (lambda _t: None))
+        with _quiet_numerics():
+            result = run_scenario(scenario, progress=progress or (lambda _t: None))
     finally:
         if progress is not None:
             progress.close()
@@ -217,33 +303,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["duration"] = scenario.simulation.duration
     record = dataclasses.replace(result.record, meta={**result.record.meta,
                                                       "overrides": overrides})
-
-    written = []
-    if rrd is not None:
-        from .recording import write_recording
-
-        try:
-            write_recording(record, rrd, scenario_text=scenario.text,
-                            vehicle=result.geometry)
-        except OSError as e:
-            raise _WriteError(f"cannot write {rrd}: {e}") from None
-        written.append(rrd)
-    if csv is not None:
-        from .errors import RecordingError
-        from .export import write_csv
-
-        try:
-            write_csv(record, csv)
-        except (OSError, RecordingError) as e:
-            for p in written:  # all or nothing: no recording without its CSV
-                p.unlink(missing_ok=True)
-            raise _WriteError(f"cannot write {csv}: {e}") from None
-        written.append(csv)
+    written = _write_outputs(record, result, scenario, rrd, csv, args.force)
 
     if not args.quiet:
         from .metrics import disturbance_windows, format_summary, summarize
 
-        summary = summarize(record, disturbance_windows(scenario))
+        with _quiet_numerics():
+            summary = summarize(record, disturbance_windows(scenario))
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
               f"{scenario.reference.kind} reference, seed {scenario.seed}")
         print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))
@@ -261,14 +327,17 @@ def _describe(s: Scenario) -> str:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario
+
     failed = 0
     for path in args.scenarios:
-        path = resolve_scenario(path)
         try:
+            path = _scenario_path(path)
             s = load_scenario(path)
             from .runner import build  # compiles the model, builds the controller: no stepping
 
-            build(s, fast=False)
+            with _quiet_numerics():
+                build(s, fast=False)
         except MarinePbcError as e:
             _error(_scenario_message(path, e))
             failed += 1
@@ -277,62 +346,19 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
-def _description_line(path: Path) -> str:
-    """The ``description`` of a scenario file without validating it."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return "(unreadable)"
-    if isinstance(data, dict) and isinstance(data.get("description"), str):
-        text = data["description"].strip().splitlines()
-        return text[0] if text else ""
-    return ""
-
-
 def cmd_list(args: argparse.Namespace) -> int:
-    scenarios = sorted(SCENARIOS_DIR.glob("*.yaml")) if SCENARIOS_DIR.is_dir() else []
+    from .catalog import (bundled_scenarios, description_line, listing_lines, model_comment,
+                          model_files)
+    from .scenario import MODELS_DIR, SCENARIOS_DIR
+
+    scenarios = bundled_scenarios()
     print(f"scenarios ({SCENARIOS_DIR}):")
-    if not scenarios:
-        print("  (none)")
-    width = max((len(p.stem) for p in scenarios), default=0)
-    for p in scenarios:
-        print(f"  {p.stem:<{width}}  {_description_line(p)}")
-    models = _model_files()
+    for line in listing_lines([(p.stem, description_line(p)) for p in scenarios]) or ["  (none)"]:
+        print(line)
     print(f"models ({MODELS_DIR}):")
-    if not models:
-        print("  (none)")
-    width = max((len(p.name) for p in models), default=0)
-    for p in models:
-        print(f"  {p.name:<{width}}  {_model_comment(p)}")
+    for line in listing_lines([(p.name, model_comment(p)) for p in model_files()]) or ["  (none)"]:
+        print(line)
     return EXIT_OK
-
-
-_INCLUDE_RE = re.compile(r"""<include\s+file\s*=\s*["']([^"']+)["']""")
-
-
-def _model_files() -> list[Path]:
-    """Bundled MJCF models, without the fragments that other models include."""
-    files = sorted(MODELS_DIR.glob("*.xml")) if MODELS_DIR.is_dir() else []
-    included: set[str] = set()
-    for p in files:
-        try:
-            included.update(Path(m).name for m in _INCLUDE_RE.findall(p.read_text("utf-8")))
-        except (OSError, UnicodeDecodeError):
-            pass
-    return [p for p in files if p.name not in included]
-
-
-def _model_comment(path: Path) -> str:
-    """First line of the model's leading XML comment, if any."""
-    try:
-        text = path.read_text(encoding="utf-8").lstrip()
-    except (OSError, UnicodeDecodeError):
-        return "(unreadable)"
-    if not text.startswith("<!--"):
-        return ""
-    body = text[4:text.find("-->")] if "-->" in text else text[4:]
-    lines = [ln.strip() for ln in body.splitlines() if ln.strip()]
-    return lines[0] if lines else ""
 
 
 # ---------------------------------------------------------------------------
@@ -354,22 +380,33 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run", help="run a scenario and write a recording",
         description="Run SCENARIO headless, write a rerun recording (and optionally a CSV) and "
-                    "print a summary of the tracking errors. Outputs are written atomically; "
-                    "nothing is written if the scenario is invalid or the simulation fails.")
-    run.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file")
+                    "print a summary of the tracking errors. Outputs are written to temporary "
+                    "files and renamed into place together at the end: nothing is written "
+                    "if the scenario is invalid, the simulation fails or the run is "
+                    "interrupted; an existing file is replaced only with --force, an input "
+                    "of the run (scenario, model and its files) never. Exit status: 0 ok, "
+                    "1 simulation failed, 2 bad input, 130 interrupted (SIGINT), "
+                    "143 terminated (SIGTERM).")
+    run.add_argument("scenario", metavar="SCENARIO",
+                     help="scenario YAML file, or the name of a bundled scenario "
+                          "(see `marine-pbc list`)")
     out = run.add_mutually_exclusive_group()
     out.add_argument("--out", metavar="PATH",
                      help="rerun recording to write (default: the scenario's output.rrd, "
-                          "else SCENARIO-NAME.rrd in the current directory)")
+                          "else NAME.rrd in the current directory, NAME the scenario's name "
+                          "with / replaced by _)")
     out.add_argument("--no-rrd", action="store_true",
                      help="do not write a rerun recording")
     run.add_argument("--csv", metavar="PATH",
                      help="also write the run as CSV (default: the scenario's output.csv, "
                           "else none)")
+    run.add_argument("--force", action="store_true",
+                     help="replace existing output files (never an input of the run)")
     run.add_argument("--seed", type=_nonnegative_int, metavar="N",
                      help="measurement-noise seed, overriding the scenario's seed")
     run.add_argument("--duration", type=_positive_float, metavar="S",
-                     help="simulated time in seconds, overriding simulation.duration")
+                     help="simulated time in seconds, overriding simulation.duration "
+                          "(a whole number of steps of simulation.dt)")
     run.add_argument("--spawn", action="store_true",
                      help="open the rerun viewer on the written recording (if the `rerun` "
                           "executable is available)")
@@ -412,8 +449,47 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
+def _install_signal_handlers() -> dict[int, Any] | None:
+    """SIGINT raises KeyboardInterrupt, SIGTERM raises :class:`Terminated` (both unwind
+    and clean up); a signal the parent set to be ignored stays ignored. Returns the
+    previous handlers (None when not on the main thread, where Python cannot set them)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = {}
+    for signum, handler in ((signal.SIGINT, signal.default_int_handler),
+                            (signal.SIGTERM, _on_sigterm)):
+        old = signal.getsignal(signum)
+        previous[signum] = old
+        if old is not signal.SIG_IGN:
+            signal.signal(signum, handler)
+    return previous
+
+
+def _restore_signal_handlers(previous: dict[int, Any] | None) -> None:
+    for signum, handler in (previous or {}).items():
+        signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``marine-pbc``; returns the exit status."""
+    previous = _install_signal_handlers()
+    try:
+        return _main(argv)
+    except Terminated:  # the progress line, if any, was already ended
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        _restore_signal_handlers(previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -422,9 +498,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                              else EXIT_BAD_INPUT)
     try:
         return args.func(args)
-    except KeyboardInterrupt:  # the progress line, if any, was already ended
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
     except SimulationError as e:
         _error(str(e))
         return EXIT_SIMULATION
@@ -436,9 +509,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(str(e))
         return EXIT_BAD_INPUT
     except _UsageError as e:
-        _error(str(e))
-        return EXIT_BAD_INPUT
-    except _WriteError as e:
         _error(str(e))
         return EXIT_BAD_INPUT
     except MemoryError:

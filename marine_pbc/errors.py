@@ -6,7 +6,29 @@ it into one line on stderr and a non-zero exit code, never a traceback.
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
+
+MAX_SHOWN_CHARS = 80
+"""Longest value text put into an error message (longer values end in ``...``)."""
+
+_REPR = reprlib.Repr()
+"""Bounded repr: nested or shared structures (a YAML alias bomb) are shown in O(1)."""
+_REPR.maxlevel = 3
+_REPR.maxtuple = _REPR.maxlist = _REPR.maxarray = _REPR.maxset = _REPR.maxfrozenset = 6
+_REPR.maxdict = 4
+_REPR.maxstring = _REPR.maxother = MAX_SHOWN_CHARS
+_REPR.maxlong = 40
+
+
+def short_repr(value: Any, limit: int = MAX_SHOWN_CHARS) -> str:
+    """``repr(value)`` cut to at most ``limit`` characters, computed in bounded time
+    and memory whatever the size of ``value``."""
+    try:
+        shown = _REPR.repr(value)
+    except Exception:  # noqa: BLE001 - a broken __repr__ must not hide the real error
+        shown = f"<{type(value).__name__}>"
+    return shown if len(shown) <= limit else shown[: limit - 3] + "..."
 
 
 class MarinePbcError(Exception):
@@ -24,9 +46,7 @@ class ScenarioError(MarinePbcError):
         self.key_path = key_path
         self.value = value
         self.expected = expected
-        shown = repr(value)
-        if len(shown) > 80:
-            shown = shown[:77] + "..."
+        shown = short_repr(value)
         super().__init__(f"{key_path}: got {shown}, expected {expected}")
 
 
@@ -60,6 +80,11 @@ class SimulationError(MarinePbcError):
 
 class SimulationDiverged(SimulationError):
     """The state became non-finite or exceeded the divergence bound."""
+
+
+class OutputError(MarinePbcError):
+    """An output path is refused (an input of the run, existing without ``--force``,
+    not a file path) or the outputs could not be written; nothing was replaced."""
 
 
 class RecordingError(MarinePbcError):

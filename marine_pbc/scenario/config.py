@@ -33,6 +33,12 @@ STEP_COUNT_TOL = 1e-9
 """Slack when counting the steps that fit in the duration, so that a duration
 that is a multiple of dt in decimal (150 / 0.01) gives the exact count."""
 
+MAX_GAIN_ABS = 1e100
+"""Largest magnitude of a gain entry. Far above any useful gain (the paper's are below
+50; 1e9 is accepted and simply diverges), low enough that S + Sᵀ, the eigenvalues of the
+design conditions and the products of gains in (39)–(40) cannot overflow a double
+(1e100² = 1e200 < 1.8e308); 1e308 made the eigenvalue solver fail."""
+
 MAX_SINGULARITY_MARGIN_DEG = 90.0
 """The singularity margin is measured from theta = +-90 deg; it must be below this."""
 

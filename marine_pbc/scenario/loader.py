@@ -12,14 +12,79 @@ from ..errors import ScenarioError
 from .config import Scenario
 from .sections import parse_scenario
 
+MAX_SCENARIO_BYTES = 1 << 20
+"""Largest scenario file read (1 MiB; the bundled ones are ~2 KB)."""
+
+MAX_YAML_DEPTH = 32
+"""Deepest nesting of YAML collections (the schema needs 4: gains rows in a mapping in a
+mapping in the document); PyYAML composes recursively, so a bound also keeps a deeply
+nested file from exhausting Python's stack."""
+
+MAX_YAML_NODES = 100_000
+"""Most YAML nodes in the document *with aliases expanded*: a scenario has a few hundred;
+a "billion laughs" alias bomb of 1 KB expands to ~10⁹ and is refused before it is built."""
+
 # ---------------------------------------------------------------------------
 # YAML loading
 # ---------------------------------------------------------------------------
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys and reads ``1e-3`` as a float
-    (YAML 1.2 style; PyYAML's YAML 1.1 rules would make it a string)."""
+    """SafeLoader that rejects duplicate and unhashable keys, bounds the nesting depth
+    (:data:`MAX_YAML_DEPTH`) and the alias-expanded size (:data:`MAX_YAML_NODES`), and
+    reads ``1e-3`` as a float (YAML 1.2 style; PyYAML's YAML 1.1 rules would make it a
+    string)."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"collections nested deeper than {MAX_YAML_DEPTH} levels",
+                    self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_node(self) -> Any:
+        node = super().get_single_node()
+        if node is not None:
+            _check_expanded_size(node)
+        return node
+
+
+def _check_expanded_size(root: yaml.Node) -> None:
+    """Refuse a document whose alias-expanded node count exceeds MAX_YAML_NODES.
+
+    Sizes are memoised per node object (an alias is the same object as its anchor), so
+    this costs one visit per distinct node however large the expansion.
+    """
+    size: dict[int, int] = {}
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        if id(node) in size:
+            continue
+        if isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            children = [c for pair in node.value for c in pair]
+        else:
+            size[id(node)] = 1
+            continue
+        if children_done:
+            size[id(node)] = 1 + sum(size[id(c)] for c in children)
+            if size[id(node)] > MAX_YAML_NODES:
+                raise yaml.composer.ComposerError(
+                    None, None, f"more than {MAX_YAML_NODES:,} values once aliases are "
+                    "expanded (an alias bomb?)", node.start_mark)
+        else:
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in size)
 
 
 _FLOAT_RE = re.compile(
@@ -44,8 +109,10 @@ def _construct_mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = Fal
         key = loader.construct_object(key_node, deep=deep)
         try:
             duplicate = key in seen
-        except TypeError:  # unhashable key; construct_mapping reports it
-            duplicate = False
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"found a {type(key).__name__} as a mapping key (keys must be "
+                "plain names)", key_node.start_mark) from None
         if duplicate:
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(
@@ -60,12 +127,28 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _constru
 def _yaml_error(err: yaml.YAMLError, source: str, text: str) -> ScenarioError:
     mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
     problem = getattr(err, "problem", None) or str(err)
+    problem = _one_line(problem)
     if mark is None:
         return ScenarioError(source, "", f"valid YAML ({problem})")
     lines = text.splitlines()
     line = lines[mark.line].strip() if 0 <= mark.line < len(lines) else ""
     return ScenarioError(f"{source}:{mark.line + 1}:{mark.column + 1}", line,
                          f"valid YAML ({problem})")
+
+
+def _one_line(text: str, limit: int = 200) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _load_yaml(text: str, source: str) -> Any:
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as e:
+        raise _yaml_error(e, source, text) from None
+    except RecursionError:  # a bound above should prevent it; never a traceback
+        raise ScenarioError(source, "", f"YAML nested at most {MAX_YAML_DEPTH} levels "
+                            "deep") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -80,23 +163,24 @@ def load_scenario(path: str | Path) -> Scenario:
     if not path.is_file():
         raise ScenarioError(source, str(path), "an existing scenario file")
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            raw = f.read(MAX_SCENARIO_BYTES + 1)
+        if len(raw) > MAX_SCENARIO_BYTES:
+            raise ScenarioError(source, f"{path} (over {MAX_SCENARIO_BYTES:,} bytes)",
+                                f"a scenario file of at most {MAX_SCENARIO_BYTES:,} bytes")
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError(source, str(path), f"a readable UTF-8 text file ({e})") from None
-    try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as e:
-        raise _yaml_error(e, source, text) from None
+    if "\0" in text:
+        raise ScenarioError(source, str(path), "a text file (it contains NUL characters)")
+    data = _load_yaml(text, source)
     return parse_scenario(data, base_dir=path.resolve().parent, text=text, source=source,
                           source_path=path.resolve())
 
 
 def parse_scenario_text(text: str, *, base_dir: str | Path, source: str = "<string>") -> Scenario:
     """Parse scenario YAML given as a string (model paths relative to base_dir)."""
-    try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as e:
-        raise _yaml_error(e, source, text) from None
+    data = _load_yaml(text, source)
     return parse_scenario(data, base_dir=base_dir, text=text, source=source)
 
 

@@ -18,6 +18,7 @@ from .config import (
     GAIN_NAMES,
     INTEGRATORS,
     JOINT_DOFS,
+    MAX_GAIN_ABS,
     MAX_SINGULARITY_MARGIN_DEG,
     MAX_STEPS,
     MODELS_DIR,
@@ -81,6 +82,10 @@ def _parse_simulation(v: Any) -> SimulationConfig:
 def _check_step_count(duration: float, dt: float, value: Any) -> None:
     """The duration must be a whole number of steps, and not more than MAX_STEPS."""
     ratio = duration / dt
+    if not ratio <= MAX_STEPS * (1.0 + STEP_COUNT_TOL):  # also inf (1e308 / 0.01)
+        raise ScenarioError("simulation.duration", value,
+                            f"at most {MAX_STEPS:,} steps of dt = {dt:g} s "
+                            f"({MAX_STEPS * dt:g} s): the run record is kept in memory")
     steps = round(ratio)
     if abs(ratio - steps) > STEP_COUNT_TOL * max(1.0, ratio):
         raise ScenarioError("simulation.duration", value,
@@ -97,11 +102,18 @@ def _gain_matrix(v: Any, path: str, n: int) -> np.ndarray:
     if not isinstance(v, list) or len(v) != n:
         raise ScenarioError(path, v, expected)
     if all(not isinstance(x, list) for x in v):
-        return np.diag([_number(x, f"{path}[{i}]") for i, x in enumerate(v)])
+        return np.diag([_gain(x, f"{path}[{i}]") for i, x in enumerate(v)])
     if not all(isinstance(row, list) and len(row) == n for row in v):
         raise ScenarioError(path, v, expected)
-    return np.array([[_number(x, f"{path}[{i}][{j}]") for j, x in enumerate(row)]
+    return np.array([[_gain(x, f"{path}[{i}][{j}]") for j, x in enumerate(row)]
                      for i, row in enumerate(v)])
+
+
+def _gain(v: Any, path: str) -> float:
+    x = _number(v, path)
+    if abs(x) > MAX_GAIN_ABS:
+        raise ScenarioError(path, v, f"a gain entry of magnitude at most {MAX_GAIN_ABS:g}")
+    return x
 
 
 def _parse_controller(v: Any, n: int, dt: float) -> ControllerConfig:
@@ -144,6 +156,9 @@ def _parse_controller(v: Any, n: int, dt: float) -> ControllerConfig:
 
     try:
         Gains(**{k: m.copy() for k, m in mats.items()})
+    except np.linalg.LinAlgError as e:  # MAX_GAIN_ABS should prevent it; never a traceback
+        raise ScenarioError(gpath, "(the gain matrices)",
+                            f"gains whose eigenvalues can be computed ({e})") from None
     except GainError as e:
         name = e.matrix if e.matrix in GAIN_NAMES else "S11"
         cond = GAIN_CONDITIONS.get(e.matrix, "gains satisfying the IDA-PBC conditions")
@@ -252,6 +267,8 @@ def _parse_output(v: Any) -> OutputConfig:
             val = _string(val, f"output.{key}", "null or a file path")
             if not val.strip():
                 raise ScenarioError(f"output.{key}", val, "null or a non-empty file path")
+            if "\0" in val:
+                raise ScenarioError(f"output.{key}", val, "a file path without NUL characters")
         out[key] = val
     return OutputConfig(**out)
 
@@ -277,6 +294,8 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
     name = _string(d.get("name", default_name), "name", "a string")
     if not name.strip():
         raise ScenarioError("name", name, "a non-empty string")
+    if "\0" in name:
+        raise ScenarioError("name", name, "a string without NUL characters")
     description = d.get("description", "")
     description = _string("" if description is None else description, "description")
     seed = _integer(d.get("seed", 0), "seed", "a non-negative integer")

@@ -1,0 +1,3 @@
+# expect: mapping
+- a
+- b

@@ -1,0 +1,2 @@
+# expect: mapping
+42
