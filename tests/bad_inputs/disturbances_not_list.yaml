@@ -1,4 +1,4 @@
-# expect: disturbances
+# expect: disturbances: got 3
 name: paper_circle_clean
 description: "Paper scenario 1 without noise: circle r = 3.5 m, T = 75 s, eq. (54) disturbance"
 seed: 1
@@ -26,10 +26,6 @@ reference:
   direction: 1
   heading: tangent
 disturbances: 3
-x_ignored:
-  - {type: body_step, value: [100, 200, 20], start: 20}
-  - {type: body_sine, amplitude: [50, 100, 10], omega: 1.5707963267948966, phase: 0,
-     start: 70, end: 120}
 noise: null          # noise-free
 thrusters:
   limit: null

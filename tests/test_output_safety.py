@@ -1,0 +1,347 @@
+"""Outputs never destroy data: inputs are protected, existing files need --force, the
+recording and the CSV are committed together, and failures or signals at any moment
+leave the old files byte for byte and no temporary file.
+
+Failures are injected (a writer raising, a rename failing); signals are sent to a real
+``marine-pbc`` process paused at a chosen moment (``cli_child.py``).
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from types import ModuleType, SimpleNamespace
+
+import numpy as np
+import pytest
+
+from marine_pbc import cli, export, output_safety, recording
+from marine_pbc.errors import OutputError
+from marine_pbc.output_safety import PendingOutputs, model_files, run_inputs
+from marine_pbc.record import RunRecord
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+MODELS = REPO / "models"
+GOOD = REPO / "scenarios" / "paper_circle_clean.yaml"
+
+CHILD_TIMEOUT_S = 120
+"""Bound on one child process (it pauses until signalled, then exits in < 1 s)."""
+
+OLD_RRD = b"old recording bytes"
+OLD_CSV = b"old,csv\n1,2\n"
+
+
+def fake_result(scenario, rows: int = 11) -> SimpleNamespace:
+    rec = RunRecord.allocate(rows, scenario.n, 4, meta={"seed": scenario.seed})
+    rec.t[:] = np.arange(rows) * scenario.simulation.dt
+    rec.length = rows
+    return SimpleNamespace(record=rec, wall_time_s=0.1, geometry=None, path="fake")
+
+
+@pytest.fixture
+def work(tmp_path, monkeypatch):
+    """cwd with models/, good.yaml (1 s), old outputs old.rrd/old.csv, a stand-in runner."""
+    shutil.copytree(MODELS, tmp_path / "models")
+    text = GOOD.read_text().replace("../models/", "models/").replace("150.0", "1.0")
+    (tmp_path / "good.yaml").write_text(text)
+    (tmp_path / "old.rrd").write_bytes(OLD_RRD)
+    (tmp_path / "old.csv").write_bytes(OLD_CSV)
+    monkeypatch.chdir(tmp_path)
+    mod = ModuleType("marine_pbc.runner")
+    mod.run_scenario = lambda scenario, progress=None: fake_result(scenario)
+    monkeypatch.setitem(sys.modules, "marine_pbc.runner", mod)
+    return tmp_path
+
+
+def names(directory: Path) -> list[str]:
+    return sorted(p.name for p in directory.iterdir())
+
+
+def assert_old_outputs_intact(work: Path) -> None:
+    assert (work / "old.rrd").read_bytes() == OLD_RRD
+    assert (work / "old.csv").read_bytes() == OLD_CSV
+    assert not [n for n in names(work) if n.startswith(output_safety.TEMP_PREFIX)]
+
+
+RUN_OLD = ["run", "good.yaml", "--out", "old.rrd", "--csv", "old.csv", "--force", "-q"]
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def test_model_files_follow_includes_and_asset_dirs(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "tex").mkdir()
+    (tmp_path / "meshes" / "hull.stl").write_bytes(b"solid")
+    (tmp_path / "tex" / "sky.png").write_bytes(b"png")
+    (tmp_path / "terrain.png").write_bytes(b"png")
+    (tmp_path / "sub" / "deep.xml").write_text('<mujoco><asset><mesh file="hull.stl"/>'
+                                               '</asset></mujoco>')
+    (tmp_path / "part.xml").write_text('<mujoco><include file="sub/deep.xml"/></mujoco>')
+    (tmp_path / "m.xml").write_text(
+        '<mujoco><compiler meshdir="meshes" texturedir="tex"/><include file="part.xml"/>'
+        '<asset><texture name="s" type="skybox" file="sky.png"/>'
+        '<hfield name="h" file="terrain.png" size="1 1 1 1"/></asset></mujoco>')
+    found = {p.resolve() for p in model_files(tmp_path / "m.xml")}
+    assert found == {(tmp_path / n).resolve() for n in (
+        "m.xml", "part.xml", "sub/deep.xml", "meshes/hull.stl", "tex/sky.png", "terrain.png")}
+
+
+def test_include_cycles_end(tmp_path):
+    (tmp_path / "a.xml").write_text('<mujoco><include file="b.xml"/></mujoco>')
+    (tmp_path / "b.xml").write_text('<mujoco><include file="a.xml"/></mujoco>')
+    assert len(model_files(tmp_path / "a.xml")) == 2
+
+
+def test_bundled_model_and_its_includes_are_inputs():
+    inputs = run_inputs(GOOD, MODELS / "open_frame_uuv.xml")
+    ids = {output_safety.file_id(MODELS / n) for n in (
+        "open_frame_uuv.xml", "open_frame_uuv_hull.xml", "open_frame_uuv_hydrodynamics.xml")}
+    assert ids | {output_safety.file_id(GOOD)} == set(inputs)
+
+
+def test_the_reported_overwrite_of_the_bundled_model_is_refused(work, capsys):
+    """The issue's reproduction, on a copy: --out pointing at an included model part."""
+    hull = work / "models" / "open_frame_uuv_hull.xml"
+    before = hull.read_bytes()
+    for flags in ([], ["--force"]):
+        rc = cli.main(["run", "good.yaml", "--out", str(hull), *flags])
+        err = capsys.readouterr().err
+        assert rc == 2 and "is an input of the run" in err and err.count("\n") == 1
+    assert hull.read_bytes() == before
+
+
+# --------------------------------------------------------------------------- --force
+
+
+def test_existing_outputs_need_force(work, capsys):
+    rc = cli.main(["run", "good.yaml", "--out", "old.rrd", "--csv", "old.csv"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "'old.rrd' exists; pass --force" in err
+    assert_old_outputs_intact(work)
+    assert cli.main(RUN_OLD) == 0
+    assert (work / "old.rrd").read_bytes() != OLD_RRD
+    assert (work / "old.csv").read_bytes().startswith(b"t,")
+    assert names(work) == ["good.yaml", "models", "old.csv", "old.rrd"]
+
+
+def test_force_replaces_a_symlink_not_its_target(work):
+    (work / "target.rrd").write_bytes(b"target")
+    os.symlink("target.rrd", work / "link.rrd")
+    assert cli.main(["run", "good.yaml", "--out", "link.rrd", "--force", "-q"]) == 0
+    assert (work / "target.rrd").read_bytes() == b"target"
+    assert not (work / "link.rrd").is_symlink() and (work / "link.rrd").stat().st_size > 100
+
+
+def test_name_with_path_separators_stays_in_the_working_directory(work, capsys):
+    text = (work / "good.yaml").read_text().replace("name: paper_circle_clean", "name: ../x")
+    (work / "sub").mkdir()
+    (work / "sub" / "s.yaml").write_text(text.replace("models/", "../models/"))
+    os.chdir(work / "sub")
+    assert cli.main(["run", "s.yaml", "-q"]) == 0
+    assert names(work / "sub") == ["_x.rrd", "s.yaml"]
+    assert not (work / "x.rrd").exists()
+
+
+# --------------------------------------------------------------------------- failures
+
+
+@pytest.mark.parametrize("failure", [
+    OSError(errno.ENOSPC, "No space left on device"),
+    RuntimeError("writer bug"),
+    KeyboardInterrupt(),
+    cli.Terminated(),
+], ids=["disk_full", "writer_exception", "sigint", "sigterm"])
+def test_csv_failure_after_recording_keeps_old_files(work, capsys, monkeypatch, failure):
+    seen = []
+
+    def failing_csv(record, path):
+        rrd_temps = [p for p in work.glob(f"{output_safety.TEMP_PREFIX}*/old.rrd")]
+        seen.append(rrd_temps)  # the new recording is complete in its temporary file
+        assert rrd_temps and rrd_temps[0].stat().st_size > 100
+        Path(path).write_bytes(b"half a csv")
+        raise failure
+
+    monkeypatch.setattr(export, "write_csv", failing_csv)
+    if isinstance(failure, RuntimeError):
+        with pytest.raises(RuntimeError):  # a bug is not hidden, but still cleaned up
+            cli.main(RUN_OLD)
+        rc = None
+    else:
+        rc = cli.main(RUN_OLD)
+    err = capsys.readouterr().err
+    assert seen
+    assert_old_outputs_intact(work)
+    assert names(work) == ["good.yaml", "models", "old.csv", "old.rrd"]
+    if isinstance(failure, OSError):
+        assert rc == 2 and err.count("\n") == 1 and "No space left" in err
+        assert "old.csv" in err and "unchanged" in err
+    elif isinstance(failure, cli.Terminated):
+        assert rc == 143 and err == "marine-pbc: terminated\n"
+    elif isinstance(failure, KeyboardInterrupt):
+        assert rc == 130 and err == "marine-pbc: interrupted\n"
+
+
+def test_recording_failure_keeps_old_files(work, capsys, monkeypatch):
+    def failing_rrd(record, path, **kw):
+        Path(path).write_bytes(b"partial")
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr(recording, "write_recording", failing_rrd)
+    assert cli.main(RUN_OLD) == 2
+    assert "Input/output error" in capsys.readouterr().err
+    assert_old_outputs_intact(work)
+
+
+def test_second_rename_failing_restores_the_first(tmp_path, monkeypatch):
+    a, b = tmp_path / "a.rrd", tmp_path / "sub" / "b.csv"
+    b.parent.mkdir()
+    a.write_bytes(b"old a")
+    b.write_bytes(b"old b")
+    pending = PendingOutputs()
+    pending.temp_path(a).write_bytes(b"new a")
+    pending.temp_path(b, "out.csv").write_bytes(b"new b")
+    real_replace = os.replace
+
+    def replace(src, dst):
+        if Path(dst) == b:
+            raise OSError(errno.EXDEV, "Invalid cross-device link")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(output_safety.os, "replace", replace)
+    with pytest.raises(OSError):
+        pending.commit()
+    assert a.read_bytes() == b"old a" and b.read_bytes() == b"old b"
+    assert names(tmp_path) == ["a.rrd", "sub"] and names(tmp_path / "sub") == ["b.csv"]
+
+
+def test_second_rename_failing_without_hard_links(tmp_path, monkeypatch):
+    """Where hard links are not supported the old file is moved aside, then moved back."""
+    a, b = tmp_path / "a.rrd", tmp_path / "b.csv"
+    a.write_bytes(b"old a")
+    pending = PendingOutputs()
+    pending.temp_path(a).write_bytes(b"new a")
+    pending.temp_path(b).write_bytes(b"new b")
+    real_replace = os.replace
+
+    def no_link(*a, **k):
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    def replace(src, dst):
+        if Path(dst) == b:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(output_safety.os, "link", no_link)
+    monkeypatch.setattr(output_safety.os, "replace", replace)
+    with pytest.raises(OSError):
+        pending.commit()
+    assert a.read_bytes() == b"old a" and names(tmp_path) == ["a.rrd"]
+
+
+def test_signal_during_commit_is_held_until_both_are_renamed(tmp_path, monkeypatch):
+    a, b = tmp_path / "a.rrd", tmp_path / "b.csv"
+    pending = PendingOutputs()
+    pending.temp_path(a).write_bytes(b"new a")
+    pending.temp_path(b).write_bytes(b"new b")
+    real_replace = os.replace
+    calls = []
+
+    def replace(src, dst):
+        real_replace(src, dst)
+        calls.append(dst)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # blocked: delivered after the pair
+
+    monkeypatch.setattr(output_safety.os, "replace", replace)
+    with pytest.raises(KeyboardInterrupt):
+        pending.commit()
+    assert a.read_bytes() == b"new a" and b.read_bytes() == b"new b"
+    assert names(tmp_path) == ["a.rrd", "b.csv"]
+
+
+def test_output_created_during_the_run_is_not_replaced(work, capsys, monkeypatch):
+    def run_and_race(scenario, progress=None):
+        (work / "new.rrd").write_bytes(b"someone else's")
+        return fake_result(scenario)
+
+    monkeypatch.setattr(sys.modules["marine_pbc.runner"], "run_scenario", run_and_race)
+    assert cli.main(["run", "good.yaml", "--out", "new.rrd", "-q"]) == 2
+    assert "created while the run was going" in capsys.readouterr().err
+    assert (work / "new.rrd").read_bytes() == b"someone else's"
+    assert names(work) == ["good.yaml", "models", "new.rrd", "old.csv", "old.rrd"]
+
+
+def test_numpy_warnings_are_not_printed(work, capsys, monkeypatch):
+    def noisy(scenario, progress=None):
+        np.float64(1e308) * 10  # overflow RuntimeWarning
+        np.log(np.zeros(1))  # divide-by-zero RuntimeWarning
+        return fake_result(scenario)
+
+    monkeypatch.setattr(sys.modules["marine_pbc.runner"], "run_scenario", noisy)
+    assert cli.main(["run", "good.yaml", "--no-rrd"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_long_csv_name_works(work):
+    """A 255-byte output name: the temporary name is short whatever the output's length."""
+    name = "c" * 251 + ".csv"
+    assert cli.main(["run", "good.yaml", "--no-rrd", "--csv", name, "-q"]) == 0
+    assert (work / name).read_bytes().startswith(b"t,")
+    assert not [n for n in names(work) if n.startswith(output_safety.TEMP_PREFIX)]
+
+
+@pytest.mark.xfail(reason="needs the recording writer's short temporary names (another "
+                          "branch); the CLI's own temporaries are short", strict=False)
+def test_long_rrd_name_works(work):
+    name = "r" * 251 + ".rrd"
+    assert cli.main(["run", "good.yaml", "--out", name, "-q"]) == 0
+    assert (work / name).stat().st_size > 100
+
+
+def test_pending_outputs_refuse_an_unwritable_directory(tmp_path):
+    if os.geteuid() == 0:
+        pytest.skip("root can write anywhere")
+    (tmp_path / "ro").mkdir(mode=0o500)
+    with pytest.raises(OutputError):
+        PendingOutputs().temp_path(tmp_path / "ro" / "x.rrd")
+
+
+# --------------------------------------------------------------------------- signals
+
+
+def child(moment: str, *argv: str, cwd: Path, sig: int) -> subprocess.CompletedProcess:
+    """Run cli_child.py paused at ``moment``, send ``sig`` once it says READY."""
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, str(HERE / "cli_child.py"), moment, *argv],
+                            cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        first = proc.stdout.readline()
+        assert first == "READY\n", first + proc.stderr.read()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=CHILD_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"),
+                                           (signal.SIGTERM, 143, "terminated")],
+                         ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("moment", ["import", "run", "rrd", "csv"])
+def test_signal_at_any_moment_keeps_old_files(work, moment, sig, code, word):
+    r = child(moment, *RUN_OLD, cwd=work, sig=sig)
+    assert r.returncode == code, r.stderr
+    assert r.stderr == f"marine-pbc: {word}\n"
+    assert_old_outputs_intact(work)
+    assert names(work) == ["good.yaml", "models", "old.csv", "old.rrd"]
