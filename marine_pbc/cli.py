@@ -22,21 +22,24 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import subprocess
 import sys
-import threading
-import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from . import __version__
-from .errors import MarinePbcError, OutputError, ScenarioError, SimulationError, short_repr
+from .errors import MarinePbcError, ScenarioError, SimulationError, short_repr
+from .progress import PROGRESS_DELAY_S, PROGRESS_INTERVAL_S, Progress
+from .signals import Terminated, install_signal_handlers, restore_signal_handlers
 
 if TYPE_CHECKING:
     from .scenario import Scenario
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_SIMULATION",
+           "EXIT_TERMINATED", "PROGRESS_DELAY_S", "PROGRESS_INTERVAL_S", "Progress",
+           "Terminated", "build_parser", "main"]
 
 PROG = "marine-pbc"
 
@@ -48,22 +51,9 @@ EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
 """128 + SIGTERM."""
 
-PROGRESS_DELAY_S = 2.0
-"""Wall time before the first progress line (short runs print none)."""
-
-PROGRESS_INTERVAL_S = 1.0
-"""Wall time between progress lines."""
-
-CSV_TEMP_NAME = "out.csv"
-"""Name of the CSV inside its temporary directory (short, whatever the output's length)."""
-
 
 class _UsageError(Exception):
     """Bad command-line usage found after parsing (exit 2)."""
-
-
-class Terminated(KeyboardInterrupt):
-    """Raised by the SIGTERM handler: unwinds (and cleans up) like Ctrl-C, exit 143."""
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -89,50 +79,6 @@ def _scenario_message(path: str, err: MarinePbcError) -> str:
 
 
 # ---------------------------------------------------------------------------
-# Progress
-# ---------------------------------------------------------------------------
-
-
-class Progress:
-    """``progress(sim_time)`` callback: a line on ``stream`` every
-    :data:`PROGRESS_INTERVAL_S` of wall time once the run has taken more than
-    :data:`PROGRESS_DELAY_S`; overwritten in place (``\\r``) on a terminal."""
-
-    def __init__(self, duration: float, stream: TextIO | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        self.duration = duration
-        self.stream = stream or sys.stderr
-        self.clock = clock
-        self.t0 = clock()
-        self.next_at = self.t0 + PROGRESS_DELAY_S
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.printed = False
-
-    def __call__(self, sim_time: float) -> None:
-        now = self.clock()
-        if now < self.next_at:
-            return
-        self.next_at = now + PROGRESS_INTERVAL_S
-        elapsed = now - self.t0
-        frac = min(max(sim_time / self.duration, 0.0), 1.0) if self.duration > 0 else 1.0
-        left = elapsed * (1 - frac) / frac if frac > 0 else math.nan
-        line = (f"t = {sim_time:.1f} / {self.duration:g} s ({100 * frac:.0f}%), "
-                f"{elapsed:.0f} s elapsed, ~{left:.0f} s left")
-        if self.tty:
-            self.stream.write("\r" + line + "\033[K")
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-        self.printed = True
-
-    def close(self) -> None:
-        """End the in-place line (if any)."""
-        if self.printed and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-# ---------------------------------------------------------------------------
 # Commands
 # ---------------------------------------------------------------------------
 
@@ -149,37 +95,6 @@ def _scenario_path(arg: str) -> str:
         raise ScenarioError(path if len(path) <= 200 else short_repr(path), arg,
                             f"an existing scenario file or a bundled scenario name{extra}")
     return path
-
-
-def _default_output_name(name: str, suffix: str) -> str:
-    """``NAME.rrd`` from the scenario's ``name``, kept in the working directory: path
-    separators become ``_`` and leading dots are dropped (``../x`` → ``_x.rrd``)."""
-    stem = name.replace("/", "_").replace("\\", "_").replace(os.sep, "_").lstrip(".")
-    return f"{stem or 'scenario'}{suffix}"
-
-
-def _outputs(args: argparse.Namespace, scenario: Scenario) -> tuple[Path | None, Path | None]:
-    """The checked recording and CSV paths (None: not written)."""
-    from .output_safety import check_output_path, run_inputs, same_file
-
-    inputs = run_inputs(scenario.source_path or Path(args.scenario), scenario.model.path)
-    rrd = csv = None
-    if not args.no_rrd:
-        if args.out is not None:
-            value, option = args.out, "--out"
-        elif scenario.output.rrd is not None:
-            value, option = scenario.output.rrd, "output.rrd"
-        else:
-            value = _default_output_name(scenario.name, ".rrd")
-            option = "--out (default from the scenario's name)"
-        rrd = check_output_path(value, option, inputs=inputs, force=args.force)
-    if args.csv is not None or scenario.output.csv is not None:
-        option = "--csv" if args.csv is not None else "output.csv"
-        value = args.csv if args.csv is not None else scenario.output.csv
-        csv = check_output_path(value, option, inputs=inputs, force=args.force)
-    if rrd is not None and csv is not None and same_file(rrd, csv):
-        raise _UsageError("--out and --csv name the same file")
-    return rrd, csv
 
 
 def _rerun_executable() -> str | None:
@@ -235,54 +150,21 @@ def _with_flag_overrides(args: argparse.Namespace, scenario: Scenario) -> Scenar
         raise _UsageError(f"--duration: got {args.duration:g}, expected {e.expected}") from None
 
 
-def _write_outputs(record: Any, result: Any, scenario: Scenario, rrd: Path | None,
-                   csv: Path | None, force: bool) -> list[Path]:
-    """Write the outputs to temporaries, then commit them together (or none)."""
-    from .errors import RecordingError
-    from .output_safety import PendingOutputs
-
-    pending = PendingOutputs()
-    written = [p for p in (rrd, csv) if p is not None]
-    current = None
-    try:
-        if rrd is not None:
-            from .recording import write_recording
-
-            current, tmp = rrd, pending.temp_path(rrd)
-            write_recording(record, tmp, scenario_text=scenario.text, vehicle=result.geometry)
-        if csv is not None:
-            from .export import write_csv
-
-            current, tmp = csv, pending.temp_path(csv, CSV_TEMP_NAME)
-            write_csv(record, tmp)
-        for p in written:  # an output that appeared while the run was going
-            if not force and os.path.lexists(p):
-                raise OutputError(f"{short_repr(str(p))} was created while the run was going; "
-                                  "pass --force to replace it")
-        current = None
-        pending.commit()
-    except (OSError, RecordingError) as e:
-        what = f"{current}" if current is not None else " and ".join(map(str, written))
-        reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
-        raise OutputError(f"cannot write {what} ({_one_line(reason)}); "
-                          "existing files are unchanged") from None
-    finally:
-        pending.discard()
-    return written
-
-
 def cmd_run(args: argparse.Namespace) -> int:
+    from .run_outputs import output_paths
     from .scenario import load_scenario
 
     args.scenario = _scenario_path(args.scenario)
     scenario = load_scenario(args.scenario)
     scenario = _with_flag_overrides(args, scenario)
-    rrd, csv = _outputs(args, scenario)
+    rrd, csv = output_paths(scenario, scenario_path=Path(args.scenario), out=args.out,
+                            no_rrd=args.no_rrd, csv=args.csv, force=args.force)
     if args.spawn and rrd is None:
         raise _UsageError("--spawn needs a recording (drop --no-rrd)")
 
     import dataclasses
 
+    from .run_outputs import write_outputs
     from .runner import run_scenario  # only now: bad input never needs the simulator
 
     progress = Progress(scenario.simulation.duration) if not args.quiet else None
@@ -302,7 +184,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["duration"] = scenario.simulation.duration
     record = dataclasses.replace(result.record, meta={**result.record.meta,
                                                       "overrides": overrides})
-    written = _write_outputs(record, result, scenario, rrd, csv, args.force)
+    written = write_outputs(record, scenario_text=scenario.text, geometry=result.geometry,
+                            rrd=rrd, csv=csv, force=args.force)
 
     if not args.quiet:
         from .metrics import disturbance_windows, format_summary, summarize
@@ -346,8 +229,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from .catalog import (bundled_scenarios, description_line, listing_lines, model_comment,
-                          model_files)
+    from .catalog import (
+        bundled_scenarios,
+        description_line,
+        listing_lines,
+        model_comment,
+        model_files,
+    )
     from .scenario import MODELS_DIR, SCENARIOS_DIR
 
     scenarios = bundled_scenarios()
@@ -448,34 +336,9 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def _on_sigterm(signum: int, frame: Any) -> None:
-    raise Terminated
-
-
-def _install_signal_handlers() -> dict[int, Any] | None:
-    """SIGINT raises KeyboardInterrupt, SIGTERM raises :class:`Terminated` (both unwind
-    and clean up); a signal the parent set to be ignored stays ignored. Returns the
-    previous handlers (None when not on the main thread, where Python cannot set them)."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-    previous = {}
-    for signum, handler in ((signal.SIGINT, signal.default_int_handler),
-                            (signal.SIGTERM, _on_sigterm)):
-        old = signal.getsignal(signum)
-        previous[signum] = old
-        if old is not signal.SIG_IGN:
-            signal.signal(signum, handler)
-    return previous
-
-
-def _restore_signal_handlers(previous: dict[int, Any] | None) -> None:
-    for signum, handler in (previous or {}).items():
-        signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``marine-pbc``; returns the exit status."""
-    previous = _install_signal_handlers()
+    previous = install_signal_handlers()
     try:
         return _main(argv)
     except Terminated:  # the progress line, if any, was already ended
@@ -485,7 +348,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        _restore_signal_handlers(previous)
+        restore_signal_handlers(previous)
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -21,15 +21,12 @@ from __future__ import annotations
 
 import os
 import secrets
-import signal
 import stat
-import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import OutputError, short_repr
+from .signals import signals_blocked
 
 TEMP_PREFIX = ".mpbc-"
 """Start of every temporary name (a directory, or a backup of a replaced file)."""
@@ -206,35 +203,6 @@ def same_file(a: Path, b: Path) -> bool:
 # ---------------------------------------------------------------------------
 # All or nothing
 # ---------------------------------------------------------------------------
-
-
-@contextmanager
-def signals_blocked(signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
-    """Hold ``signals`` until the block ends; they take effect afterwards.
-
-    ``pthread_sigmask`` blocks them for this thread; a signal the kernel hands to
-    another thread (rerun runs threads) still reaches Python's handler, so the Python
-    handlers are also replaced by one that only notes the signal, and the noted
-    signals are passed to the previous handlers when the block ends.
-    """
-    signals = tuple(signals)
-    noted: list[int] = []
-    previous: dict[int, object] = {}
-    if threading.current_thread() is threading.main_thread():
-        for signum in signals:
-            old = signal.getsignal(signum)
-            if callable(old):
-                previous[signum] = old
-                signal.signal(signum, lambda n, _frame: noted.append(n))
-    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(signals))
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)  # type: ignore[arg-type]
-        for signum in dict.fromkeys(noted):
-            previous[signum](signum, None)  # type: ignore[operator]
 
 
 def _fresh(directory: Path, suffix: str) -> Path:

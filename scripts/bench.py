@@ -174,7 +174,7 @@ def _wall(cmd: list[str], env: dict) -> float:
 
 def bench_end_to_end(reps: int) -> dict:
     py = sys.executable
-    cli = [py, "-m", "marine_pbc", "run"]
+    cli = [py, "-m", "marine_pbc", "run", "--force"]  # the same run.rrd each repetition
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)

@@ -386,3 +386,26 @@ def test_run_real_6dof_short(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "h.rrd").is_file()
     assert not math.isnan(float(r.stdout.split("final error: position ")[1].split()[0]))
+
+
+def test_list_wraps_descriptions_at_word_boundaries(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "80")
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert all(len(line) <= 80 for line in out.splitlines())
+    joined = " ".join(out.split())
+    # The whole first sentence of each model's comment, not its first source line.
+    assert ("the same rigid body and hydrodynamics (included files) plus four vertical "
+            "thrusters (ASSUMPTION: at (+-0.3, +-0.25, 0) m, thrust along +z, i.e. down) "
+            "that actuate heave, roll and pitch.") in joined
+    assert ("NED force from 70 s, measurement noise paper_sinusoid_clean") in joined
+
+
+def test_cli_module_imports_only_the_standard_library(tmp_path):
+    """Signal handlers are installed in main() before numpy/yaml/MuJoCo are imported."""
+    code = ("import sys, marine_pbc.cli; "
+            "print(sorted(m for m in ('numpy', 'yaml', 'mujoco', 'rerun') if m in sys.modules))")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S)
+    assert r.stdout.strip() == "[]", r.stdout + r.stderr
