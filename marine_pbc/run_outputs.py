@@ -17,6 +17,23 @@ if TYPE_CHECKING:
 CSV_TEMP_NAME = "out.csv"
 """Name of the CSV inside its temporary directory (short, whatever the output's length)."""
 
+WRITER_TEMP_OVERHEAD = 64
+"""Bytes a writer may add to a file name for its own temporary (``.NAME.<pid>.<32 hex>.tmp``
+is 46 more); a recording whose name leaves less room than this under NAME_MAX is
+written under a shortened name inside its temporary directory."""
+
+
+def recording_temp_name(rrd: Path, name_max: int = 255) -> str:
+    """The recording's name inside its temporary directory: its own (the writer stores
+    the stem as the recording name), shortened at a character boundary when a writer's
+    temporary name beside it would exceed ``name_max``."""
+    room = name_max - WRITER_TEMP_OVERHEAD
+    if len(os.fsencode(rrd.name)) <= room:
+        return rrd.name
+    suffix = rrd.suffix if len(rrd.suffix) < 16 else ""
+    stem = os.fsencode(rrd.name[: len(rrd.name) - len(suffix)])[: room - len(suffix)]
+    return stem.decode("utf-8", errors="ignore") + suffix
+
 
 def default_output_name(name: str, suffix: str) -> str:
     """``NAME.rrd`` from the scenario's ``name``, kept in the working directory: path
@@ -65,7 +82,7 @@ def write_outputs(record: Any, *, scenario_text: str, geometry: Any, rrd: Path |
         if rrd is not None:
             from .recording import write_recording
 
-            current, tmp = rrd, pending.temp_path(rrd)
+            current, tmp = rrd, pending.temp_path(rrd, recording_temp_name(rrd))
             write_recording(record, tmp, scenario_text=scenario_text, vehicle=geometry)
         if csv is not None:
             from .export import write_csv

@@ -298,12 +298,13 @@ def test_long_csv_name_works(work):
     assert not [n for n in names(work) if n.startswith(output_safety.TEMP_PREFIX)]
 
 
-@pytest.mark.xfail(reason="needs the recording writer's short temporary names (another "
-                          "branch); the CLI's own temporaries are short", strict=False)
 def test_long_rrd_name_works(work):
+    """255 bytes: the recording is written under a shortened name in its temporary
+    directory (whatever the writer's own temporary names), then renamed to the full one."""
     name = "r" * 251 + ".rrd"
     assert cli.main(["run", "good.yaml", "--out", name, "-q"]) == 0
-    assert (work / name).stat().st_size > 100
+    assert recording.read_recording(work / name).t.shape == (11,)
+    assert names(work) == sorted(["good.yaml", "models", "old.csv", "old.rrd", name])
 
 
 def test_pending_outputs_refuse_an_unwritable_directory(tmp_path):
@@ -345,3 +346,12 @@ def test_signal_at_any_moment_keeps_old_files(work, moment, sig, code, word):
     assert r.stderr == f"marine-pbc: {word}\n"
     assert_old_outputs_intact(work)
     assert names(work) == ["good.yaml", "models", "old.csv", "old.rrd"]
+
+
+def test_recording_temp_name_is_short_and_valid_utf8():
+    from marine_pbc.run_outputs import WRITER_TEMP_OVERHEAD, recording_temp_name
+
+    assert recording_temp_name(Path("paper_circle.rrd")) == "paper_circle.rrd"
+    short = recording_temp_name(Path("é" * 120 + ".rrd"))  # 244 bytes
+    assert len(short.encode()) <= 255 - WRITER_TEMP_OVERHEAD
+    assert short.endswith(".rrd") and set(short[:-4]) == {"é"}
