@@ -25,12 +25,27 @@ def bundled_scenarios() -> list[Path]:
     return sorted(SCENARIOS_DIR.glob("*.yaml")) if SCENARIOS_DIR.is_dir() else []
 
 
+def is_file(path: str | Path) -> bool:
+    """``Path.is_file`` that is False (not an error) for over-long or NUL-bearing paths."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def _exists(path: str) -> bool:
+    try:
+        return Path(path).exists()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve_scenario(arg: str) -> str:
     """A scenario argument as a path: a bundled scenario may be named without its
     directory and ``.yaml`` (``marine-pbc run paper_circle``)."""
-    if not Path(arg).exists() and "/" not in arg and "\\" not in arg and "\0" not in arg:
+    if not _exists(arg) and "/" not in arg and "\\" not in arg and "\0" not in arg:
         bundled = SCENARIOS_DIR / (arg if arg.endswith((".yaml", ".yml")) else f"{arg}.yaml")
-        if bundled.is_file():
+        if is_file(bundled):
             return str(bundled)
     return arg
 

@@ -72,10 +72,16 @@ def _error(msg: str, stream: TextIO | None = None) -> None:
     print(f"{PROG}: error: {_one_line(msg)}", file=stream or sys.stderr)
 
 
+def _shown_path(path: str) -> str:
+    """A path as put in a message: as is, or quoted and shortened when it is long or has
+    unprintable characters."""
+    return path if path.isprintable() and len(path) <= 200 else short_repr(path)
+
+
 def _scenario_message(path: str, err: MarinePbcError) -> str:
     """The error with the file name in front (unless it already starts with it)."""
-    msg = str(err)
-    return msg if msg.startswith(path) else f"{path}: {msg}"
+    msg, shown = str(err), _shown_path(path)
+    return msg if msg.startswith(shown) else f"{shown}: {msg}"
 
 
 # ---------------------------------------------------------------------------
@@ -86,13 +92,13 @@ def _scenario_message(path: str, err: MarinePbcError) -> str:
 def _scenario_path(arg: str) -> str:
     """The scenario argument as a path (bundled names allowed), or ScenarioError with
     the closest bundled name."""
-    from .catalog import resolve_scenario, suggestion
+    from .catalog import is_file, resolve_scenario, suggestion
 
     path = resolve_scenario(arg)
-    if not Path(path).is_file():
+    if not is_file(path):
         hint = suggestion(arg)
         extra = f"; did you mean {hint!r}?" if hint else " (see marine-pbc list)"
-        raise ScenarioError(path if len(path) <= 200 else short_repr(path), arg,
+        raise ScenarioError(_shown_path(path), arg,
                             f"an existing scenario file or a bundled scenario name{extra}")
     return path
 

@@ -97,6 +97,7 @@ def assert_refused(work: Path, argv: list[str], fragment: str, capsys) -> None:
     assert "Traceback" not in err
     assert fragment in lines[0], (fragment, lines[0])
     assert len(lines[0]) < 1000  # never a huge value formatted into the message
+    assert lines[0].isprintable()  # no NUL or control characters from the input
     assert out == ""
     assert snapshot(work) == before
     assert elapsed < FAST_FAILURE_S
@@ -181,7 +182,9 @@ def test_bad_flag(work, argv, fragment, capsys):
     (["run", "sub"], "sub"),
     (["validate", "paper_sinusoid_clen"], "did you mean 'paper_sinusoid_clean'"),
     (["run"], "SCENARIO"),
-], ids=["typo", "missing", "directory", "validate_typo", "no_scenario"])
+    (["run", "bad\0name.yaml"], "'bad\\x00name.yaml'"),
+    (["run", "s" * 300 + ".yaml"], "sss..."),
+], ids=["typo", "missing", "directory", "validate_typo", "no_scenario", "nul", "long"])
 def test_bad_scenario_argument(work, argv, fragment, capsys):
     assert_refused(work, argv, fragment, capsys)
 

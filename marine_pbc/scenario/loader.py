@@ -160,7 +160,11 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     source = str(path)
-    if not path.is_file():
+    try:
+        exists = path.is_file()
+    except (OSError, ValueError):  # e.g. a name longer than NAME_MAX
+        exists = False
+    if not exists:
         raise ScenarioError(source, str(path), "an existing scenario file")
     try:
         with path.open("rb") as f:

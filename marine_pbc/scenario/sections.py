@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GainError, ScenarioError
+from ..errors import GainError, ScenarioError, short_repr
 from .checks import _check_keys, _choice, _integer, _mapping, _number, _required, _string, _vector
 from .config import (
     ALLOCATION_MODES,
@@ -56,9 +56,14 @@ def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
     if not Path(file).is_absolute():
         candidates.append(MODELS_DIR / file)
     for c in candidates:
-        if c.is_file():
+        try:
+            found = c.is_file()
+        except (OSError, ValueError):  # a name longer than NAME_MAX, a NUL
+            found = False
+        if found:
             return ModelConfig(file=file, path=c.resolve(), joints=joints)
-    shown = " or ".join(str(c) for c in dict.fromkeys(candidates))
+    shown = " or ".join(str(c) if str(c).isprintable() and len(str(c)) <= 300
+                        else short_repr(str(c)) for c in dict.fromkeys(candidates))
     raise ScenarioError("model.file", file, f"an existing model file (looked for {shown})")
 
 
