@@ -2,8 +2,9 @@
 
 A scenario YAML file describes one run (model, integration, controller gains,
 reference, disturbances, measurement noise, thruster limits, initial state and
-default outputs). :func:`load_scenario` reads it with ``yaml.safe_load`` and
-turns it into frozen dataclasses; every problem is reported as one
+default outputs). :func:`load_scenario` reads it with a safe loader (bounded: at
+most 1 MiB, 32 levels of nesting, 100,000 values with aliases expanded; no
+duplicate or unhashable keys) and turns it into frozen dataclasses; every problem is reported as one
 :class:`~marine_pbc.errors.ScenarioError` naming the full key path
 (``disturbances[1].start``), the offending value and what was expected.
 
@@ -44,7 +45,12 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
                  time_constant null | > 0 [null]
     allocation:  mode pseudo_inverse | saturate (needs a limit) [pseudo_inverse]
     initial:     position (pos), attitude_deg (att), velocity (n), zeta (n) [zeros]
-    output:      rrd, csv: default CLI output paths (relative to the cwd) [null]
+    output:      rrd, csv: default CLI output paths (relative to the cwd, no NUL) [null]
+
+``name`` must not contain NUL; the CLI's default recording ``NAME.rrd`` replaces path
+separators by ``_`` and drops leading dots, so it stays in the working directory.
+Gain entries are bounded by ``MAX_GAIN_ABS`` (1e100) so the design checks cannot
+overflow.
 """
 
 
