@@ -4,8 +4,10 @@ import sys
 
 try:
     from marine_pbc.cli import main
-except KeyboardInterrupt:  # Ctrl-C before main() could install its handlers
-    sys.stderr.write("marine-pbc: interrupted\n")
-    raise SystemExit(130) from None
 
-raise SystemExit(main())
+    status = main()
+except KeyboardInterrupt:  # Ctrl-C before main() installed its handlers, or after it
+    sys.stderr.write("marine-pbc: interrupted\n")
+    status = 130
+
+raise SystemExit(status)

@@ -346,7 +346,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``marine-pbc``; returns the exit status."""
     previous = install_signal_handlers()
     try:
-        return _main(argv)
+        try:
+            return _main(argv)
+        except Exception as e:  # noqa: BLE001 - re-raised unless a signal caused it
+            # A signal during a C extension's import surfaces as "ImportError:
+            # initialization failed" caused by the KeyboardInterrupt / Terminated.
+            cause = _interrupt_cause(e)
+            if cause is None:
+                raise
+            raise cause from None
     except Terminated:  # the progress line, if any, was already ended
         print(f"{PROG}: terminated", file=sys.stderr)
         return EXIT_TERMINATED
@@ -355,6 +363,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         restore_signal_handlers(previous)
+
+
+def _interrupt_cause(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (or Terminated) ``exc`` was raised from, if any."""
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
 
 
 def _main(argv: Sequence[str] | None) -> int:

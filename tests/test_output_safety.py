@@ -355,3 +355,29 @@ def test_recording_temp_name_is_short_and_valid_utf8():
     short = recording_temp_name(Path("é" * 120 + ".rrd"))  # 244 bytes
     assert len(short.encode()) <= 255 - WRITER_TEMP_OVERHEAD
     assert short.endswith(".rrd") and set(short[:-4]) == {"é"}
+
+
+@pytest.mark.parametrize("interrupt,code", [(KeyboardInterrupt(), 130),
+                                            (cli.Terminated(), 143)], ids=["SIGINT", "SIGTERM"])
+def test_signal_inside_an_extension_import_is_an_interrupt(work, capsys, monkeypatch,
+                                                           interrupt, code):
+    """A signal while a C extension initialises surfaces as ImportError caused by it."""
+    def failing_import(scenario, progress=None):
+        try:
+            raise interrupt
+        except KeyboardInterrupt as e:
+            raise ImportError("initialization failed") from e
+
+    monkeypatch.setattr(sys.modules["marine_pbc.runner"], "run_scenario", failing_import)
+    assert cli.main(RUN_OLD) == code
+    assert capsys.readouterr().err.count("\n") == 1
+    assert_old_outputs_intact(work)
+
+
+def test_other_errors_are_not_taken_for_interrupts(work, monkeypatch):
+    def bug(scenario, progress=None):
+        raise ImportError("a real missing module")
+
+    monkeypatch.setattr(sys.modules["marine_pbc.runner"], "run_scenario", bug)
+    with pytest.raises(ImportError, match="real missing"):
+        cli.main(RUN_OLD)
