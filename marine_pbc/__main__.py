@@ -1,5 +1,13 @@
 """``python -m marine_pbc``: the same as the ``marine-pbc`` command."""
 
-from marine_pbc.cli import main
+import sys
 
-raise SystemExit(main())
+try:
+    from marine_pbc.cli import main
+
+    status = main()
+except KeyboardInterrupt:  # Ctrl-C before main() installed its handlers, or after it
+    sys.stderr.write("marine-pbc: interrupted\n")
+    status = 130
+
+raise SystemExit(status)

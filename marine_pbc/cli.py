@@ -2,37 +2,46 @@
 
 Exit codes: 0 success; 1 the simulation failed (:class:`SimulationError`,
 the message carries the time and state); 2 bad input (any other
-:class:`MarinePbcError`: scenario, model, gains, an output that cannot be
-written; bad options); 130 interrupted. Errors are one line on stderr,
-``marine-pbc: error: ...``, never a traceback. Before stepping, ``run`` may print
+:class:`MarinePbcError`: scenario, model, gains, an output that is refused or
+cannot be written; bad options); 130 interrupted (SIGINT, Ctrl-C); 143
+terminated (SIGTERM). Errors are one line on stderr, ``marine-pbc: error: ...``,
+never a traceback; an interrupted or failed run leaves every existing file as it
+was and no temporary file (:mod:`marine_pbc.output_safety`). Before stepping, ``run`` may print
 one-line notes (``marine-pbc: compiling the fast path once, ~1 s``, ``marine-pbc:
 warning: ...`` when the clean numpy path runs or the cache falls back); ``-q`` drops them.
 
 ``run`` stores the scenario file's text as written in the recording; the
 recording's meta holds the seed and duration actually used and, under
 ``overrides``, those set by ``--seed`` / ``--duration`` (``{}`` when none).
+
+This module imports only the standard library at import time: the signal
+handlers are installed first thing in :func:`main`, before numpy, yaml or MuJoCo
+are imported, so that an interrupt during start-up also exits 130 quietly.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import os
-import re
-import shutil
 import subprocess
 import sys
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import TextIO
-
-import yaml
+from typing import TYPE_CHECKING, TextIO
 
 from . import __version__
-from .errors import MarinePbcError, ScenarioError, SimulationError
-from .scenario import MODELS_DIR, SCENARIOS_DIR, Scenario, load_scenario, with_overrides
+from .errors import MarinePbcError, ScenarioError, SimulationError, short_repr
+from .progress import PROGRESS_DELAY_S, PROGRESS_INTERVAL_S, Progress
+from .signals import Terminated, install_signal_handlers, restore_signal_handlers
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_SIMULATION",
+           "EXIT_TERMINATED", "PROGRESS_DELAY_S", "PROGRESS_INTERVAL_S", "Progress",
+           "Terminated", "build_parser", "main"]
 
 PROG = "marine-pbc"
 
@@ -40,27 +49,21 @@ EXIT_OK = 0
 EXIT_SIMULATION = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-
-PROGRESS_DELAY_S = 2.0
-"""Wall time before the first progress line (short runs print none)."""
-
-PROGRESS_INTERVAL_S = 1.0
-"""Wall time between progress lines."""
+"""128 + SIGINT."""
+EXIT_TERMINATED = 143
+"""128 + SIGTERM."""
 
 
 class _UsageError(Exception):
     """Bad command-line usage found after parsing (exit 2)."""
 
 
-class _WriteError(Exception):
-    """An output file could not be written (exit 2, like a bad --out path)."""
-
-
 class _ArgumentParser(argparse.ArgumentParser):
     """argparse with our one-line error format and exit code 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(EXIT_BAD_INPUT, f"{PROG}: error: {message} (see {self.prog} --help)\n")
+        self.exit(EXIT_BAD_INPUT, f"{PROG}: error: {_one_line(message)} "
+                                  f"(see {self.prog} --help)\n")
 
 
 def _one_line(text: str) -> str:
@@ -76,60 +79,16 @@ def _notice(msg: str) -> None:
     print(f"{PROG}: {_one_line(msg)}", file=sys.stderr, flush=True)
 
 
+def _shown_path(path: str) -> str:
+    """A path as put in a message: as is, or quoted and shortened when it is long or has
+    unprintable characters."""
+    return path if path.isprintable() and len(path) <= 200 else short_repr(path)
+
+
 def _scenario_message(path: str, err: MarinePbcError) -> str:
     """The error with the file name in front (unless it already starts with it)."""
-    msg = str(err)
-    return msg if msg.startswith(path) else f"{path}: {msg}"
-
-
-# ---------------------------------------------------------------------------
-# Progress
-# ---------------------------------------------------------------------------
-
-
-class Progress:
-    """``progress(sim_time)`` callback: a line on ``stream`` every
-    :data:`PROGRESS_INTERVAL_S` of wall time once the run has taken more than
-    :data:`PROGRESS_DELAY_S`; overwritten in place (``\\r``) on a terminal.
-    :meth:`start` restarts the clock once set-up is done, so the ETA counts stepping only."""
-
-    def __init__(self, duration: float, stream: TextIO | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        self.duration = duration
-        self.stream = stream or sys.stderr
-        self.clock = clock
-        self.t0 = clock()
-        self.next_at = self.t0 + PROGRESS_DELAY_S
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.printed = False
-
-    def start(self) -> None:
-        """(Re)start the clock: call when stepping begins (after set-up and any compile)."""
-        self.t0 = self.clock()
-        self.next_at = self.t0 + PROGRESS_DELAY_S
-
-    def __call__(self, sim_time: float) -> None:
-        now = self.clock()
-        if now < self.next_at:
-            return
-        self.next_at = now + PROGRESS_INTERVAL_S
-        elapsed = now - self.t0
-        frac = min(max(sim_time / self.duration, 0.0), 1.0) if self.duration > 0 else 1.0
-        left = elapsed * (1 - frac) / frac if frac > 0 else math.nan
-        line = (f"t = {sim_time:.1f} / {self.duration:g} s ({100 * frac:.0f}%), "
-                f"{elapsed:.0f} s elapsed, ~{left:.0f} s left")
-        if self.tty:
-            self.stream.write("\r" + line + "\033[K")
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-        self.printed = True
-
-    def close(self) -> None:
-        """End the in-place line (if any)."""
-        if self.printed and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+    msg, shown = str(err), _shown_path(path)
+    return msg if msg.startswith(shown) else f"{shown}: {msg}"
 
 
 # ---------------------------------------------------------------------------
@@ -137,39 +96,23 @@ class Progress:
 # ---------------------------------------------------------------------------
 
 
-def _output_path(value: str | None, option: str, protected: tuple[Path, ...] = ()) -> Path | None:
-    """A checked output file path, or None.  ``protected``: inputs it must not replace."""
-    if value is None:
-        return None
-    p = Path(value)
-    if not p.name or value.endswith(("/", os.sep)):
-        raise _UsageError(f"{option}: {value!r} is not a file path")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise _UsageError(f"{option}: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise _UsageError(f"{option}: directory {str(parent)!r} is not writable")
-    if p.is_dir():
-        raise _UsageError(f"{option}: {value!r} is a directory")
-    if p.exists() and not p.is_file():
-        raise _UsageError(f"{option}: {value!r} exists and is not a regular file")
-    if any(p.resolve() == q.resolve() for q in protected):
-        raise _UsageError(f"{option}: {value!r} is an input of the run (scenario or model "
-                          "file); choose another output path")
-    return p
+def _scenario_path(arg: str) -> str:
+    """The scenario argument as a path (bundled names allowed), or ScenarioError with
+    the closest bundled name."""
+    from .catalog import is_file, resolve_scenario, suggestion
 
-
-def resolve_scenario(arg: str) -> str:
-    """A scenario argument as a path: a bundled scenario may be named without its
-    directory and ``.yaml`` (``marine-pbc run paper_circle``)."""
-    if not Path(arg).exists() and os.sep not in arg and "/" not in arg:
-        bundled = SCENARIOS_DIR / (arg if arg.endswith((".yaml", ".yml")) else f"{arg}.yaml")
-        if bundled.is_file():
-            return str(bundled)
-    return arg
+    path = resolve_scenario(arg)
+    if not is_file(path):
+        hint = suggestion(arg)
+        extra = f"; did you mean {hint!r}?" if hint else " (see marine-pbc list)"
+        raise ScenarioError(_shown_path(path), arg,
+                            f"an existing scenario file or a bundled scenario name{extra}")
+    return path
 
 
 def _rerun_executable() -> str | None:
+    import shutil
+
     found = shutil.which("rerun")
     if found:
         return found
@@ -185,40 +128,64 @@ def _spawn_viewer(path: Path, out: TextIO) -> None:
         return
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
-        print(f"note: no display to open the viewer on; view the recording with `rerun {path}`",
-              file=out)
+        print(f"note: no display to open the viewer on; `rerun --web-viewer {path}` serves "
+              "it to a browser at http://127.0.0.1:9090 (see the README)", file=out)
         return
     subprocess.Popen([exe, str(path)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, start_new_session=True)
     print(f"opened the rerun viewer on {path}", file=out)
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    args.scenario = resolve_scenario(args.scenario)
-    scenario = load_scenario(args.scenario)
-    scenario = with_overrides(scenario, seed=args.seed, duration=args.duration)
+@contextmanager
+def _quiet_numerics() -> Iterator[None]:
+    """No numpy RuntimeWarning lines on stderr (a divergent run overflows on purpose;
+    divergence is detected and reported as one error line)."""
+    import warnings
 
-    inputs = (Path(args.scenario), scenario.model.path)
-    if args.no_rrd:
-        rrd = None
-    else:
-        rrd = _output_path(args.out or scenario.output.rrd or f"{scenario.name}.rrd",
-                           "--out" if args.out else "output.rrd" if scenario.output.rrd
-                           else "--out", inputs)
-    csv = _output_path(args.csv or scenario.output.csv,
-                       "--csv" if args.csv or not scenario.output.csv else "output.csv", inputs)
-    if rrd is not None and csv is not None and rrd.resolve() == csv.resolve():
-        raise _UsageError("--out and --csv name the same file")
+    import numpy as np
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+def _with_flag_overrides(args: argparse.Namespace, scenario: Scenario) -> Scenario:
+    """The scenario with --seed/--duration applied; an error names the flag."""
+    from .scenario import with_overrides
+
+    try:
+        scenario = with_overrides(scenario, seed=args.seed)
+    except ScenarioError as e:
+        raise _UsageError(f"--seed: got {args.seed}, expected {e.expected}") from None
+    try:
+        return with_overrides(scenario, duration=args.duration)
+    except ScenarioError as e:
+        raise _UsageError(f"--duration: got {args.duration:g}, expected {e.expected}") from None
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .run_outputs import output_paths
+    from .scenario import load_scenario
+
+    args.scenario = _scenario_path(args.scenario)
+    scenario = load_scenario(args.scenario)
+    scenario = _with_flag_overrides(args, scenario)
+    rrd, csv = output_paths(scenario, scenario_path=Path(args.scenario), out=args.out,
+                            no_rrd=args.no_rrd, csv=args.csv, force=args.force)
     if args.spawn and rrd is None:
         raise _UsageError("--spawn needs a recording (drop --no-rrd)")
 
+    import dataclasses
+
+    from .run_outputs import write_outputs
     from .runner import run_scenario  # only now: bad input never needs the simulator
 
     progress = Progress(scenario.simulation.duration) if not args.quiet else None
     try:
-        result = run_scenario(scenario, progress=progress or (lambda _t: None),
-                              notify=None if args.quiet else _notice,
-                              started=progress.start if progress is not None else None)
+        with _quiet_numerics():
+            result = run_scenario(scenario, progress=progress or (lambda _t: None),
+                                  notify=None if args.quiet else _notice,
+                                  started=progress.start if progress is not None else None)
     finally:
         if progress is not None:
             progress.close()
@@ -232,33 +199,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["duration"] = scenario.simulation.duration
     record = dataclasses.replace(result.record, meta={**result.record.meta,
                                                       "overrides": overrides})
-
-    written = []
-    if rrd is not None:
-        from .recording import write_recording
-
-        try:
-            write_recording(record, rrd, scenario_text=scenario.text,
-                            vehicle=result.geometry)
-        except OSError as e:
-            raise _WriteError(f"cannot write {rrd}: {e}") from None
-        written.append(rrd)
-    if csv is not None:
-        from .errors import RecordingError
-        from .export import write_csv
-
-        try:
-            write_csv(record, csv)
-        except (OSError, RecordingError) as e:
-            for p in written:  # all or nothing: no recording without its CSV
-                p.unlink(missing_ok=True)
-            raise _WriteError(f"cannot write {csv}: {e}") from None
-        written.append(csv)
+    written = write_outputs(record, scenario_text=scenario.text, geometry=result.geometry,
+                            rrd=rrd, csv=csv, force=args.force)
 
     if not args.quiet:
         from .metrics import disturbance_windows, format_summary, summarize
 
-        summary = summarize(record, disturbance_windows(scenario))
+        with _quiet_numerics():
+            summary = summarize(record, disturbance_windows(scenario))
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
               f"{scenario.reference.kind} reference, seed {scenario.seed}")
         print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))
@@ -276,14 +224,17 @@ def _describe(s: Scenario) -> str:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario
+
     failed = 0
     for path in args.scenarios:
-        path = resolve_scenario(path)
         try:
+            path = _scenario_path(path)
             s = load_scenario(path)
             from .runner import build  # compiles the model, builds the controller: no stepping
 
-            build(s, fast=False)
+            with _quiet_numerics():
+                build(s, fast=False)
         except MarinePbcError as e:
             _error(_scenario_message(path, e))
             failed += 1
@@ -292,62 +243,24 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
-def _description_line(path: Path) -> str:
-    """The ``description`` of a scenario file without validating it."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return "(unreadable)"
-    if isinstance(data, dict) and isinstance(data.get("description"), str):
-        text = data["description"].strip().splitlines()
-        return text[0] if text else ""
-    return ""
-
-
 def cmd_list(args: argparse.Namespace) -> int:
-    scenarios = sorted(SCENARIOS_DIR.glob("*.yaml")) if SCENARIOS_DIR.is_dir() else []
+    from .catalog import (
+        bundled_scenarios,
+        description_line,
+        listing_lines,
+        model_comment,
+        model_files,
+    )
+    from .scenario import MODELS_DIR, SCENARIOS_DIR
+
+    scenarios = bundled_scenarios()
     print(f"scenarios ({SCENARIOS_DIR}):")
-    if not scenarios:
-        print("  (none)")
-    width = max((len(p.stem) for p in scenarios), default=0)
-    for p in scenarios:
-        print(f"  {p.stem:<{width}}  {_description_line(p)}")
-    models = _model_files()
+    for line in listing_lines([(p.stem, description_line(p)) for p in scenarios]) or ["  (none)"]:
+        print(line)
     print(f"models ({MODELS_DIR}):")
-    if not models:
-        print("  (none)")
-    width = max((len(p.name) for p in models), default=0)
-    for p in models:
-        print(f"  {p.name:<{width}}  {_model_comment(p)}")
+    for line in listing_lines([(p.name, model_comment(p)) for p in model_files()]) or ["  (none)"]:
+        print(line)
     return EXIT_OK
-
-
-_INCLUDE_RE = re.compile(r"""<include\s+file\s*=\s*["']([^"']+)["']""")
-
-
-def _model_files() -> list[Path]:
-    """Bundled MJCF models, without the fragments that other models include."""
-    files = sorted(MODELS_DIR.glob("*.xml")) if MODELS_DIR.is_dir() else []
-    included: set[str] = set()
-    for p in files:
-        try:
-            included.update(Path(m).name for m in _INCLUDE_RE.findall(p.read_text("utf-8")))
-        except (OSError, UnicodeDecodeError):
-            pass
-    return [p for p in files if p.name not in included]
-
-
-def _model_comment(path: Path) -> str:
-    """First line of the model's leading XML comment, if any."""
-    try:
-        text = path.read_text(encoding="utf-8").lstrip()
-    except (OSError, UnicodeDecodeError):
-        return "(unreadable)"
-    if not text.startswith("<!--"):
-        return ""
-    body = text[4:text.find("-->")] if "-->" in text else text[4:]
-    lines = [ln.strip() for ln in body.splitlines() if ln.strip()]
-    return lines[0] if lines else ""
 
 
 # ---------------------------------------------------------------------------
@@ -369,22 +282,33 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run", help="run a scenario and write a recording",
         description="Run SCENARIO headless, write a rerun recording (and optionally a CSV) and "
-                    "print a summary of the tracking errors. Outputs are written atomically; "
-                    "nothing is written if the scenario is invalid or the simulation fails.")
-    run.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file")
+                    "print a summary of the tracking errors. Outputs are written to temporary "
+                    "files and renamed into place together at the end: nothing is written "
+                    "if the scenario is invalid, the simulation fails or the run is "
+                    "interrupted; an existing file is replaced only with --force, an input "
+                    "of the run (scenario, model and its files) never. Exit status: 0 ok, "
+                    "1 simulation failed, 2 bad input, 130 interrupted (SIGINT), "
+                    "143 terminated (SIGTERM).")
+    run.add_argument("scenario", metavar="SCENARIO",
+                     help="scenario YAML file, or the name of a bundled scenario "
+                          "(see `marine-pbc list`)")
     out = run.add_mutually_exclusive_group()
     out.add_argument("--out", metavar="PATH",
                      help="rerun recording to write (default: the scenario's output.rrd, "
-                          "else SCENARIO-NAME.rrd in the current directory)")
+                          "else NAME.rrd in the current directory, NAME the scenario's name "
+                          "with / replaced by _)")
     out.add_argument("--no-rrd", action="store_true",
                      help="do not write a rerun recording")
     run.add_argument("--csv", metavar="PATH",
                      help="also write the run as CSV (default: the scenario's output.csv, "
                           "else none)")
+    run.add_argument("--force", action="store_true",
+                     help="replace existing output files (never an input of the run)")
     run.add_argument("--seed", type=_nonnegative_int, metavar="N",
                      help="measurement-noise seed, overriding the scenario's seed")
     run.add_argument("--duration", type=_positive_float, metavar="S",
-                     help="simulated time in seconds, overriding simulation.duration")
+                     help="simulated time in seconds, overriding simulation.duration "
+                          "(a whole number of steps of simulation.dt)")
     run.add_argument("--spawn", action="store_true",
                      help="open the rerun viewer on the written recording (if the `rerun` "
                           "executable is available)")
@@ -429,6 +353,40 @@ def _positive_float(text: str) -> float:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``marine-pbc``; returns the exit status."""
+    previous = install_signal_handlers()
+    try:
+        try:
+            return _main(argv)
+        except Exception as e:  # noqa: BLE001 - re-raised unless a signal caused it
+            # A signal during a C extension's import surfaces as "ImportError:
+            # initialization failed" caused by the KeyboardInterrupt / Terminated.
+            cause = _interrupt_cause(e)
+            if cause is None:
+                raise
+            raise cause from None
+    except Terminated:  # the progress line, if any, was already ended
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        restore_signal_handlers(previous)
+
+
+def _interrupt_cause(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (or Terminated) ``exc`` was raised from, if any."""
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -437,9 +395,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                              else EXIT_BAD_INPUT)
     try:
         return args.func(args)
-    except KeyboardInterrupt:  # the progress line, if any, was already ended
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
     except SimulationError as e:
         _error(str(e))
         return EXIT_SIMULATION
@@ -451,9 +406,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(str(e))
         return EXIT_BAD_INPUT
     except _UsageError as e:
-        _error(str(e))
-        return EXIT_BAD_INPUT
-    except _WriteError as e:
         _error(str(e))
         return EXIT_BAD_INPUT
     except MemoryError:
