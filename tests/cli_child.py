@@ -46,7 +46,7 @@ def fake_runner(moment: str) -> ModuleType:
 
     mod = ModuleType("marine_pbc.runner")
 
-    def run_scenario(scenario, progress=None):
+    def run_scenario(scenario, progress=None, **_kw):
         if moment == "run":
             pause()
         rows = 11

@@ -54,7 +54,7 @@ def work(tmp_path, monkeypatch):
     (tmp_path / "old.csv").write_bytes(OLD_CSV)
     monkeypatch.chdir(tmp_path)
     mod = ModuleType("marine_pbc.runner")
-    mod.run_scenario = lambda scenario, progress=None: fake_result(scenario)
+    mod.run_scenario = lambda scenario, progress=None, **_kw: fake_result(scenario)
     monkeypatch.setitem(sys.modules, "marine_pbc.runner", mod)
     return tmp_path
 
@@ -268,7 +268,7 @@ def test_signal_during_commit_is_held_until_both_are_renamed(tmp_path, monkeypat
 
 
 def test_output_created_during_the_run_is_not_replaced(work, capsys, monkeypatch):
-    def run_and_race(scenario, progress=None):
+    def run_and_race(scenario, progress=None, **_kw):
         (work / "new.rrd").write_bytes(b"someone else's")
         return fake_result(scenario)
 
@@ -280,7 +280,7 @@ def test_output_created_during_the_run_is_not_replaced(work, capsys, monkeypatch
 
 
 def test_numpy_warnings_are_not_printed(work, capsys, monkeypatch):
-    def noisy(scenario, progress=None):
+    def noisy(scenario, progress=None, **_kw):
         np.float64(1e308) * 10  # overflow RuntimeWarning
         np.log(np.zeros(1))  # divide-by-zero RuntimeWarning
         return fake_result(scenario)
@@ -362,7 +362,7 @@ def test_recording_temp_name_is_short_and_valid_utf8():
 def test_signal_inside_an_extension_import_is_an_interrupt(work, capsys, monkeypatch,
                                                            interrupt, code):
     """A signal while a C extension initialises surfaces as ImportError caused by it."""
-    def failing_import(scenario, progress=None):
+    def failing_import(scenario, progress=None, **_kw):
         try:
             raise interrupt
         except KeyboardInterrupt as e:
@@ -375,7 +375,7 @@ def test_signal_inside_an_extension_import_is_an_interrupt(work, capsys, monkeyp
 
 
 def test_other_errors_are_not_taken_for_interrupts(work, monkeypatch):
-    def bug(scenario, progress=None):
+    def bug(scenario, progress=None, **_kw):
         raise ImportError("a real missing module")
 
     monkeypatch.setattr(sys.modules["marine_pbc.runner"], "run_scenario", bug)
