@@ -1,4 +1,9 @@
-"""Export a run record as CSV (one header row, then one row per step).
+"""Export a run record as CSV (metadata comment lines, one header row, one row per step).
+
+The file starts with the run's metadata, one ``# key: value`` line per key of
+``record.meta`` (sorted; the value as JSON, e.g. ``# simulator: "fast"``,
+``# seed: 7``), which CSV tools skip as comments (``pandas.read_csv(path,
+comment="#")``, ``numpy.loadtxt``), then the header row and the data rows.
 
 Columns (see :func:`csv_columns`), SI units and radians, heading continuous:
 
@@ -11,15 +16,19 @@ exported.
 
 Numbers are written in the shortest form that reads back as the same double
 (``repr``-exact), so ``read_csv(write_csv(record))`` returns the arrays bit for
-bit; ``nan``/``inf`` are written as such.
+bit; ``nan``/``inf`` are written as such. :func:`read_csv_with_meta` returns the
+metadata too. Rows are formatted and written :data:`CSV_CHUNK_ROWS` at a time, so
+writing needs a bounded amount of memory beyond the record.
 """
 
 from __future__ import annotations
 
+import json
 import os
-import uuid
+import secrets
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +42,13 @@ from marine_pbc.errors import RecordingError
 from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
 
 DELIMITER = ","
+COMMENT = "# "
+"""Prefix of the metadata lines before the header row."""
+
+CSV_CHUNK_BYTES = 4 * 2**20
+"""Size of the float64 block formatted at once (~4 MiB: about 19 000 rows of a
+planar record); its text is a few times larger, so the writer's memory beyond
+the record stays around 20 MB however long the run."""
 
 
 def csv_columns(n: int, m: int) -> list[str]:
@@ -56,26 +72,58 @@ def csv_columns(n: int, m: int) -> list[str]:
     ]
 
 
-def _table(record: RunRecord) -> np.ndarray:
-    """(N, columns) float64 matrix in :func:`csv_columns` order."""
+def _blocks(record: RunRecord) -> tuple[int, list[tuple[np.ndarray, int | None]]]:
+    """Row count and the ``(array, width)`` blocks in :func:`csv_columns` order
+    (shapes checked; no copies)."""
     total = len(np.asarray(record.t))
     if record.length < 0 or record.length > total:
         raise RecordingError(f"record.length = {record.length} outside 0..{total}")
     rec = record.trimmed() if record.length > 0 else record
     n, m = rec.n, rec.m
-    t = np.asarray(rec.t, dtype=np.float64)
+    t = np.asarray(rec.t)
     if t.ndim != 1:
         raise RecordingError(f"record.t: expected shape (N,), got {t.shape}")
     N = t.shape[0]
-    parts: list[np.ndarray] = [t[:, None]]
+    blocks: list[tuple[np.ndarray, int | None]] = [(t, None)]
     for attr, width in (("eta", n), ("nu", n), ("eta_ref", n), ("error", n), ("tau_c", n),
                         ("zeta", n), ("Hd", None), ("thrust", m), ("tau_d", n)):
-        a = np.asarray(getattr(rec, attr), dtype=np.float64)
+        a = np.asarray(getattr(rec, attr))
         shape = (N,) if width is None else (N, width)
         if a.shape != shape:
             raise RecordingError(f"record.{attr}: expected shape {shape}, got {a.shape}")
-        parts.append(a[:, None] if width is None else a)
-    return np.hstack(parts)
+        blocks.append((a, width))
+    return N, blocks
+
+
+def _table(blocks: list[tuple[np.ndarray, int | None]], s: int, e: int) -> np.ndarray:
+    """Rows ``s:e`` as an (e - s, columns) float64 matrix."""
+    return np.hstack([np.asarray(a[s:e, None] if w is None else a[s:e], dtype=np.float64)
+                      for a, w in blocks])
+
+
+def _json_default(obj: Any) -> Any:
+    """JSON form of numpy values and paths (as in the recording's ``info/meta``);
+    anything else as its ``repr``. (Here rather than imported from the recording
+    writer, which would import rerun.)"""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj, key=repr)
+    if isinstance(obj, Path):
+        return str(obj)
+    return repr(obj)
+
+
+def meta_lines(meta: dict[str, Any]) -> list[str]:
+    """The ``# key: value`` lines of ``meta`` (sorted keys, JSON values on one line)."""
+    lines = []
+    for key in sorted(meta, key=str):
+        value = json.dumps(meta[key], sort_keys=True, default=_json_default, ensure_ascii=True)
+        name = json.dumps(str(key))[1:-1]  # escapes newlines; ASCII
+        lines.append(f"{COMMENT}{name}: {value}")
+    return lines
 
 
 def _write_rows(f, table: np.ndarray, columns: list[str]) -> None:
@@ -95,19 +143,27 @@ def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
     """Write ``record`` as CSV at ``path`` (atomically: temp file + ``os.replace``).
 
     Rows written: ``record.length`` rows when it is set (> 0), otherwise all
-    rows. Raises :class:`RecordingError` on bad shapes or I/O failure; on
-    failure neither the output nor a temporary file is left behind.
+    rows; before the header, ``record.meta`` as ``# key: value`` lines. The
+    temporary file is ``.mpbc-<8 hex>.tmp`` in the same directory (short and of
+    fixed length). Raises :class:`RecordingError` on bad shapes or I/O failure;
+    on failure neither a temporary file is left behind nor ``path`` changed.
     """
     path = Path(path)
     columns = csv_columns(record.n, record.m)
-    table = _table(record)
+    N, blocks = _blocks(record)
+    try:
+        head = "".join(line + "\n" for line in meta_lines(record.meta))
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(f"record.meta cannot be written to the CSV: {exc}") from exc
     if not path.parent.is_dir():
         raise RecordingError(f"cannot write CSV {path}: directory {path.parent} does not exist")
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp"
+    tmp = path.parent / f".mpbc-{secrets.token_hex(4)}.tmp"
+    step = max(1, CSV_CHUNK_BYTES // (8 * len(columns)))
     try:
-        with open(tmp, "wb") as f:
-            f.write((DELIMITER.join(columns) + "\n").encode("ascii"))
-            _write_rows(f, table, columns)
+        with open(tmp, "xb") as f:
+            f.write((head + DELIMITER.join(columns) + "\n").encode("ascii"))
+            for s in range(0, N, step):
+                _write_rows(f, _table(blocks, s, min(s + step, N)), columns)
         os.replace(tmp, path)
     except BaseException as exc:
         try:
@@ -120,12 +176,26 @@ def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Read a CSV written by :func:`write_csv` into ``{column: (N,) float64}``."""
+def read_csv_with_meta(
+        path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a CSV written by :func:`write_csv`: ``({column: (N,) float64}, meta)``.
+
+    ``meta`` holds the ``# key: value`` lines before the header, values parsed as
+    JSON (a value that is not JSON is kept as its text).
+    """
     path = Path(path)
+    meta: dict[str, Any] = {}
     try:
         with open(path, encoding="ascii") as f:
-            header = f.readline().rstrip("\r\n")
+            line = f.readline()
+            while line.startswith(COMMENT.rstrip()):
+                key, _, value = line[len(COMMENT):].rstrip("\r\n").partition(": ")
+                try:
+                    meta[json.loads(f'"{key}"')] = json.loads(value)
+                except ValueError:
+                    meta[key] = value
+                line = f.readline()
+            header = line.rstrip("\r\n")
             with warnings.catch_warnings():  # "input contained no data" for 0 rows
                 warnings.simplefilter("ignore", UserWarning)
                 data = np.loadtxt(f, delimiter=DELIMITER, dtype=np.float64, ndmin=2)
@@ -137,7 +207,13 @@ def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     if data.shape[1] != len(columns):
         raise RecordingError(
             f"CSV {path}: {data.shape[1]} values per row but {len(columns)} header columns")
-    return {name: data[:, i].copy() for i, name in enumerate(columns)}
+    return {name: data[:, i].copy() for i, name in enumerate(columns)}, meta
 
 
-__all__ = ["csv_columns", "read_csv", "write_csv"]
+def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_csv` into ``{column: (N,) float64}``
+    (the metadata lines are skipped; :func:`read_csv_with_meta` returns them)."""
+    return read_csv_with_meta(path)[0]
+
+
+__all__ = ["csv_columns", "meta_lines", "read_csv", "read_csv_with_meta", "write_csv"]

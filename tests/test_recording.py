@@ -145,8 +145,6 @@ def test_same_record_gives_identical_series(tmp_path):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     np.testing.assert_array_equal(a.t, b.t)
     assert (a.scenario_text, a.meta) == (b.scenario_text, b.meta)
-    # The files are not byte-identical: rerun stamps every row and chunk with a
-    # time-based id (TUID) and gives the blueprint store a random id.
     other = read_recording(write_recording(rec, tmp_path / "c.rrd", scenario_text="other"))
     assert other.recording_id != a.recording_id
 
@@ -165,11 +163,17 @@ def test_blueprint_is_stored(tmp_path):
     assert ["/tau_c/r"] in queries
 
 
-def test_file_is_complete_with_footer(tmp_path):
-    path = write_recording(synthetic_record(), tmp_path / "run.rrd")
-    # LazyStore needs the footer/manifest that rerun writes when the sink is closed.
-    store = rr.chunk.RrdReader(path).store()
-    assert store is not None
+def test_file_ends_with_the_completeness_marker(tmp_path):
+    rec = synthetic_record()
+    path = write_recording(rec, tmp_path / "run.rrd")
+    # No rerun footer (its manifest is in hash-map order, so not deterministic): the
+    # last chunk of the recording is the static info/end marker with the row count.
+    reader = rr.chunk.RrdReader(path)
+    chunks = list(reader.stream(store=reader.recordings()[0]))
+    assert chunks[-1].entity_path == "/info/end" and chunks[-1].is_static
+    text = chunks[-1].to_record_batch().column("TextDocument:text")[0].as_py()
+    assert text == [f"rows: {rec.length}"]
+    assert len(reader.stream().collect()) == len(chunks)  # rerun's eager reading works
 
 
 def test_vehicle_transform_follows_pose(tmp_path):
@@ -236,15 +240,16 @@ def test_failure_midway_keeps_previous_output(tmp_path, monkeypatch):
     out = tmp_path / "run.rrd"
     out.write_bytes(b"previous")
     calls = {"n": 0}
-    original = rr.RecordingStream.send_columns
+    original = rr.RecordingStream.send_chunks
 
     def flaky(self, *args, **kwargs):
         calls["n"] += 1
-        if calls["n"] == 5:
+        if calls["n"] == 3:  # 1: static data, 2: first slice of series, 3: ...
             raise ValueError("bad column")
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(rr.RecordingStream, "send_columns", flaky)
+    monkeypatch.setattr(rr.RecordingStream, "send_chunks", flaky)
+    monkeypatch.setattr(recording.writer, "CHUNK_ROWS", 100)
     with pytest.raises(RecordingError, match="bad column"):
         write_recording(synthetic_record(), out)
     assert _leftovers(tmp_path) == ["run.rrd"]
@@ -302,8 +307,18 @@ def test_reading_missing_or_corrupt_files(tmp_path):
     truncated.write_bytes(data[: len(data) // 2])
     with pytest.raises(RecordingError, match="cannot read|incomplete"):
         record_from_recording(truncated)
-    # Cut just the end off: every data message is intact, only the footer is lost.
-    no_footer = tmp_path / "no_footer.rrd"
-    no_footer.write_bytes(data[:-10])
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(data[:-10])
+    with pytest.raises(RecordingError, match="cannot read|incomplete"):
+        read_recording(cut)
+    # Cut at a message boundary: every message left is intact, only the last one (the
+    # info/end marker) is lost, so nothing but the marker can tell.
+    pos, last = 12, 0  # stream header; then (kind u64, length u64) + payload per message
+    while pos + 16 <= len(data):
+        last = pos
+        pos += 16 + int.from_bytes(data[pos + 8:pos + 16], "little")
+    assert pos == len(data)
+    no_marker = tmp_path / "no_marker.rrd"
+    no_marker.write_bytes(data[:last])
     with pytest.raises(RecordingError, match="incomplete"):
-        read_recording(no_footer)
+        read_recording(no_marker)

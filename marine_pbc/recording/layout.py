@@ -19,6 +19,8 @@ TIME_ENTITY = "time/t"
 SCENARIO_ENTITY = "info/scenario"
 META_ENTITY = "info/meta"
 VERSION_ENTITY = "info/version"
+END_ENTITY = "info/end"
+"""Static text written last (``rows: N``): a file without it was cut short."""
 
 RECORDING_NAMESPACE = uuid.UUID("0b8a3f4e-2d5c-5f7e-9a61-6d3c1e2b4a70")
 """Namespace of the deterministic (uuid5) recording ids."""

@@ -19,6 +19,7 @@ from marine_pbc.recording.layout import (
     _SCALARS_COLUMN,
     _SCENE_PREFIXES,
     _TEXT_COLUMN,
+    END_ENTITY,
     META_ENTITY,
     SCENARIO_ENTITY,
     TIME_ENTITY,
@@ -50,11 +51,24 @@ def _last_text(batches: Iterable[Any]) -> str | None:
     return text
 
 
+def _has_footer(reader: Any, store: Any) -> bool:
+    """Files written before the ``info/end`` marker existed are complete when they
+    have rerun's footer (which ``store()`` needs)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RerunWarning)
+            reader.store(store=store)
+    except (RuntimeError, ValueError):
+        return False
+    return True
+
+
 def read_recording(path: str | os.PathLike[str]) -> Recording:
     """Read a recording written by :func:`write_recording` (no viewer needed).
 
     Raises :class:`RecordingError` when the file is missing, not an RRD file,
-    truncated, or lacks the series layout (e.g. series of different lengths).
+    truncated (no ``info/end`` marker, which the writer sends last, and no rerun
+    footer), or lacks the series layout (e.g. series of different lengths).
     """
     path = Path(path)
     if not path.is_file():
@@ -64,20 +78,14 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
     static: dict[str, list[Any]] = {}
     try:
         with warnings.catch_warnings():
-            # rerun warns about a file without footer; the store() check below turns
-            # that into an error (write_recording always writes the footer, so its
-            # absence means the file was cut short, maybe at a message boundary).
+            # rerun warns about a file without footer (write_recording writes none:
+            # its manifest is not deterministic); completeness is checked below.
             warnings.simplefilter("ignore", RerunWarning)
             reader = rr.chunk.RrdReader(path)
         stores = reader.recordings()
         if not stores:
             raise RecordingError(f"recording {path} contains no recording store")
         store = stores[0]
-        try:
-            reader.store(store=store)
-        except (RuntimeError, ValueError) as exc:
-            raise RecordingError(
-                f"recording {path} is incomplete (no footer; truncated?): {exc}") from exc
         has_blueprint = bool(reader.blueprints())
         for chunk in reader.stream(store=store):
             entity = chunk.entity_path.lstrip("/")
@@ -98,6 +106,9 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
     except (RuntimeError, ValueError, OSError) as exc:
         raise RecordingError(f"cannot read recording {path}: {exc}") from exc
 
+    if END_ENTITY not in static and not _has_footer(reader, store):
+        raise RecordingError(
+            f"recording {path} is incomplete (no {END_ENTITY} marker; truncated?)")
     if TIME_ENTITY not in times:
         raise RecordingError(f"recording {path} has no {TIME_ENTITY} series")
     series: dict[str, np.ndarray] = {}

@@ -1,15 +1,20 @@
-"""Write a run record as a rerun recording, atomically (temp file + rename)."""
+"""Write a run record as a rerun recording: streamed in chunks, atomically (temp file +
+rename), byte-deterministic."""
 
 from __future__ import annotations
 
 import json
 import os
+import secrets
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
+import rerun_bindings as bindings
+from rerun.chunk import Chunk
 
 from marine_pbc import __version__
 from marine_pbc.errors import RecordingError
@@ -20,6 +25,7 @@ from marine_pbc.recording.layout import (
     _ERROR,
     _PATH_RADIUS,
     _REFERENCE,
+    END_ENTITY,
     META_ENTITY,
     RECORDING_NAMESPACE,
     SCENARIO_ENTITY,
@@ -30,6 +36,21 @@ from marine_pbc.recording.layout import (
     default_blueprint,
     series_layout,
 )
+from marine_pbc.recording.rrdfile import (
+    ChunkIds,
+    blueprint_storage,
+    captured_chunks,
+    captured_stderr,
+    deterministic_id,
+    patch_file,
+    rerun_reason,
+)
+
+CHUNK_ROWS = 65_536
+"""Rows per chunk of every time series. The writer holds one slice of rows in
+flight (about 40 entities × 64 Ki rows × 8 B ≈ 20 MB for a planar record, twice
+that for 6 DOF), so its memory does not grow with the run; 64 Ki rows per chunk
+keeps rerun's per-chunk overhead negligible."""
 
 # ---------------------------------------------------------------------------
 # writing
@@ -62,19 +83,19 @@ def _checked_arrays(record: RunRecord) -> dict[str, np.ndarray]:
         shape = expect.get(attr, (N, n))
         if a.shape != shape:
             raise RecordingError(f"record.{attr}: expected shape {shape}, got {a.shape}")
-        out[attr] = a.astype(np.float64, copy=False)
+        out[attr] = a  # converted to float64 slice by slice (no whole-array copy)
     if not np.all(np.isfinite(t)):
         raise RecordingError("record.t contains non-finite times")
     return out
 
 
-def _time_column(t: np.ndarray) -> tuple[rr.TimeColumn, np.ndarray]:
-    # rr.TimeColumn(duration=<float seconds>) truncates t*1e9 towards zero
-    # (0.29 s -> 289999999 ns); round to the nearest nanosecond instead.
+def _time_ns(t: np.ndarray) -> np.ndarray:
+    """The ``sim_time`` timeline [ns]: rounded to the nearest nanosecond
+    (rr.TimeColumn(duration=<float seconds>) would truncate 0.29 s to 289999999 ns)."""
     ns = np.rint(t * 1e9).astype(np.int64)
-    if ns.size > 1 and not np.all(np.diff(ns) > 0):
+    if ns.size > 1 and not np.all(ns[1:] > ns[:-1]):
         raise RecordingError("record.t must be strictly increasing (at 1 ns resolution)")
-    return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]")), ns
+    return ns
 
 
 def _json_default(obj: Any) -> Any:
@@ -118,10 +139,10 @@ def _quaternions(eta: np.ndarray, n: int) -> np.ndarray:
     return q
 
 
-def _positions3(eta: np.ndarray, n: int) -> np.ndarray:
+def _positions3(eta: np.ndarray, n: int, dtype: type = np.float64) -> np.ndarray:
     if n == 6:
-        return np.ascontiguousarray(eta[:, :3])
-    out = np.zeros((eta.shape[0], 3))
+        return np.ascontiguousarray(eta[:, :3], dtype=dtype)
+    out = np.zeros((eta.shape[0], 3), dtype=dtype)
     out[:, :2] = eta[:, :2]
     return out
 
@@ -130,46 +151,25 @@ def _finite_rows(points: np.ndarray) -> np.ndarray:
     return points[np.all(np.isfinite(points), axis=1)]
 
 
-def _log_series(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
-                time_col: rr.TimeColumn) -> None:
-    for entity, attr, col in series_layout(n, m):
-        values = arrays[attr] if col is None else arrays[attr][:, col]
-        if entity != TIME_ENTITY:
-            prefix = entity.split("/", 1)[0]
-            color = {"reference": _REFERENCE, "error": _ERROR}.get(prefix, _ACTUAL)
-            label = entity if prefix not in ("pose", "reference") else (
-                entity.split("/", 1)[1] + ("*" if prefix == "reference" else ""))
-            stream.log(entity, rr.SeriesLines(names=[label], colors=[color]), static=True,
-                       strict=True)
-        stream.send_columns(
-            entity,
-            indexes=[time_col],
-            columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values)),
-            strict=True,
-        )
-
-
 def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
-               time_col: rr.TimeColumn, vehicle: VehicleGeometry | None) -> None:
-    eta, eta_ref = arrays["eta"], arrays["eta_ref"]
-    pos, ref = _positions3(eta, n), _positions3(eta_ref, n)
-
+                  vehicle: VehicleGeometry | None) -> None:
+    """Everything static: series styles, view coordinates, hull, thrusters, path strips."""
+    for entity, _attr, _col in series_layout(n, m):
+        if entity == TIME_ENTITY:
+            continue
+        prefix = entity.split("/", 1)[0]
+        color = {"reference": _REFERENCE, "error": _ERROR}.get(prefix, _ACTUAL)
+        label = entity if prefix not in ("pose", "reference") else (
+            entity.split("/", 1)[1] + ("*" if prefix == "reference" else ""))
+        stream.log(entity, rr.SeriesLines(names=[label], colors=[color]), static=True,
+                   strict=True)
     # NED: x forward (north), y right (east), z down. (rr.ViewCoordinates.RIGHT_HAND_Z_DOWN
     # is x right, y back, z down: also right-handed z-down, but not x-forward.)
     stream.log("world", rr.ViewCoordinates.FRD, static=True, strict=True)
-    stream.send_columns(
-        "world/vehicle",
-        indexes=[time_col],
-        columns=rr.Transform3D.columns(translation=pos, quaternion=_quaternions(eta, n)),
-        strict=True,
-    )
     size = 0.5 if vehicle is None else float(np.max(vehicle.half_extents))
     stream.log("world/vehicle", rr.TransformAxes3D(axis_length=1.5 * size), static=True,
                strict=True)
     if vehicle is not None:
-        if vehicle.thruster_positions.shape[0] != m:
-            raise RecordingError(
-                f"vehicle has {vehicle.thruster_positions.shape[0]} thrusters, record has m = {m}")
         stream.log("world/vehicle/hull",
                    rr.Boxes3D(half_sizes=[vehicle.half_extents], colors=[(200, 200, 60)]),
                    static=True, strict=True)
@@ -184,33 +184,65 @@ def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int
                 ),
                 static=True, strict=True,
             )
+    # The whole paths as static strips (float32, as rerun stores them: half the copy).
+    pos = _positions3(arrays["eta"], n, np.float32)
+    ref = _positions3(arrays["eta_ref"], n, np.float32)
     stream.log("world/path", rr.LineStrips3D([_finite_rows(pos)], colors=[_ACTUAL],
                                              radii=[_PATH_RADIUS]), static=True, strict=True)
     stream.log("world/reference_path",
                rr.LineStrips3D([_finite_rows(ref)], colors=[_REFERENCE], radii=[_PATH_RADIUS]),
                static=True, strict=True)
-    stream.send_columns("world/target", indexes=[time_col],
-                        columns=rr.Points3D.columns(positions=ref), strict=True)
     stream.log("world/target", rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
                static=True, strict=True)
-
     # 2D top view: rerun's 2D space is x right, y down, which for (x north, y east)
     # is the view from above (the paper's figures draw y upwards, a mirror image).
-    xy, xy_ref = pos[:, :2], ref[:, :2]
     stream.log("plots/xy/reference",
-               rr.LineStrips2D([_finite_rows(xy_ref)], colors=[_REFERENCE], radii=[_PATH_RADIUS],
-                               labels=["reference"]), static=True, strict=True)
+               rr.LineStrips2D([_finite_rows(ref[:, :2])], colors=[_REFERENCE],
+                               radii=[_PATH_RADIUS], labels=["reference"]),
+               static=True, strict=True)
     stream.log("plots/xy/path",
-               rr.LineStrips2D([_finite_rows(xy)], colors=[_ACTUAL], radii=[_PATH_RADIUS],
-                               labels=["position"]), static=True, strict=True)
-    stream.send_columns("plots/xy/vehicle", indexes=[time_col],
-                        columns=rr.Points2D.columns(positions=xy), strict=True)
+               rr.LineStrips2D([_finite_rows(pos[:, :2])], colors=[_ACTUAL],
+                               radii=[_PATH_RADIUS], labels=["position"]),
+               static=True, strict=True)
+    del pos, ref
     stream.log("plots/xy/vehicle", rr.Points2D.from_fields(colors=[_ACTUAL], radii=[0.08]),
                static=True, strict=True)
-    stream.send_columns("plots/xy/target", indexes=[time_col],
-                        columns=rr.Points2D.columns(positions=xy_ref), strict=True)
     stream.log("plots/xy/target", rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
                static=True, strict=True)
+
+
+def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
+                     s: int, e: int) -> Iterator[Chunk]:
+    """The chunks of rows ``s:e`` of every temporal entity (series, then scene)."""
+    time_col = rr.TimeColumn(TIMELINE, duration=ns[s:e].astype("timedelta64[ns]"))
+    for entity, attr, col in series_layout(n, m):
+        a = arrays[attr]
+        values = a[s:e] if col is None else a[s:e, col]
+        yield Chunk.from_columns(
+            entity, indexes=[time_col],
+            columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)))
+    eta, eta_ref = arrays["eta"][s:e], arrays["eta_ref"][s:e]
+    pos, ref = _positions3(eta, n), _positions3(eta_ref, n)
+    yield Chunk.from_columns(
+        "world/vehicle", indexes=[time_col],
+        columns=rr.Transform3D.columns(translation=pos, quaternion=_quaternions(eta, n)))
+    yield Chunk.from_columns("world/target", indexes=[time_col],
+                             columns=rr.Points3D.columns(positions=ref))
+    yield Chunk.from_columns("plots/xy/vehicle", indexes=[time_col],
+                             columns=rr.Points2D.columns(positions=pos[:, :2]))
+    yield Chunk.from_columns("plots/xy/target", indexes=[time_col],
+                             columns=rr.Points2D.columns(positions=ref[:, :2]))
+
+
+def _log_series(stream: rr.RecordingStream, ids: ChunkIds, arrays: dict[str, np.ndarray],
+                   ns: np.ndarray, n: int, m: int) -> None:
+    """Send the time series in slices of :data:`CHUNK_ROWS` rows, flushing after each
+    slice so that at most one slice is in flight (memory bounded by the slice)."""
+    N = ns.shape[0]
+    for s in range(0, N, CHUNK_ROWS):
+        e = min(s + CHUNK_ROWS, N)
+        stream.send_chunks([ids.identify(c) for c in _temporal_chunks(arrays, ns, n, m, s, e)])
+        stream.flush()
 
 
 def _remove(path: str) -> None:
@@ -233,9 +265,12 @@ def write_recording(
 
     Rows written: ``record.length`` rows when it is set (> 0), otherwise all
     rows. ``recording_id`` defaults to a uuid5 of the application id, the
-    scenario text and the metadata. The data go to a temporary file in the same
-    directory that replaces ``path`` only once complete; on any error it is
-    removed and :class:`RecordingError` is raised.
+    scenario text and the metadata. The data go to a temporary file
+    ``.mpbc-<8 hex>.tmp`` in the same directory, in chunks of
+    :data:`CHUNK_ROWS` rows, and replace ``path`` only once complete; on any
+    error it is removed, ``path`` is left as it was, and :class:`RecordingError`
+    is raised (with rerun's own reason, which is kept off stderr). The same
+    arguments give the same bytes (see :mod:`marine_pbc.recording.rrdfile`).
     """
     path = Path(path)
     record = _rows(record)
@@ -244,7 +279,7 @@ def write_recording(
     if vehicle is not None and vehicle.thruster_positions.shape[0] != m:
         raise RecordingError(
             f"vehicle has {vehicle.thruster_positions.shape[0]} thrusters, record has m = {m}")
-    time_col, _ = _time_column(arrays["t"])
+    ns = _time_ns(arrays["t"])
     try:
         meta_text = meta_json(record.meta)
     except (TypeError, ValueError) as exc:
@@ -254,47 +289,87 @@ def write_recording(
     directory = path.parent
     if not directory.is_dir():
         raise RecordingError(f"cannot write recording {path}: directory {directory} does not exist")
-    # A fresh name rather than tempfile.mkstemp: rerun creates the file itself, so it
-    # gets the usual permissions (umask) instead of mkstemp's 0600.
-    tmp = str(directory / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp")
+    tmp = temp_name(path)
 
     stream: rr.RecordingStream | None = None
+    rerun_lines: list[str] = []
     try:
-        # send_properties=False: the automatic recording properties carry the
-        # wall-clock start time; the name is sent explicitly below.
-        stream = rr.RecordingStream(application_id, recording_id=rec_id, send_properties=False)
-        if not stream.is_enabled():
-            raise RecordingError(
-                f"cannot write recording {path}: rerun logging is disabled "
-                "(is RERUN=off set in the environment?)")
-        stream.set_log_time_enabled(False)
-        stream.set_log_tick_enabled(False)
-        stream.save(tmp, default_blueprint=default_blueprint(n, m))
-        stream.send_recording_name(path.stem)
-        if scenario_text is not None:
-            stream.log(SCENARIO_ENTITY,
-                       rr.TextDocument(scenario_text, media_type=rr.MediaType.TEXT),
-                       static=True, strict=True)
-        stream.log(META_ENTITY, rr.TextDocument(meta_text, media_type=rr.MediaType.TEXT),
-                   static=True, strict=True)
-        stream.log(VERSION_ENTITY, rr.TextDocument(__version__, media_type=rr.MediaType.TEXT),
-                   static=True, strict=True)
-        _log_series(stream, arrays, n, m, time_col)
-        _log_scene(stream, arrays, n, m, time_col, vehicle)
-        stream.flush()
-        stream.disconnect()  # closes the file sink (writes the footer)
-        stream = None
+        with captured_stderr() as rerun_lines:
+            try:
+                # batcher NEVER: nothing is cut by wall-clock time (everything we send
+                # is an identified chunk anyway, which the batcher passes through).
+                stream = rr.RecordingStream(application_id, recording_id=rec_id,
+                                            send_properties=False,
+                                            batcher_config=rr.ChunkBatcherConfig.NEVER())
+                if not stream.is_enabled():
+                    raise RecordingError(
+                        f"cannot write recording {path}: rerun logging is disabled "
+                        "(is RERUN=off set in the environment?)")
+                blueprint_id = _write(stream, tmp, arrays, ns, n, m, application_id=application_id,
+                                      name=path.stem, scenario_text=scenario_text,
+                                      meta_text=meta_text, vehicle=vehicle)
+            finally:
+                if stream is not None:
+                    _close(stream)
+                    stream = None
+        # Length-preserving: the blueprint store id rerun drew at random.
+        patch_file(tmp, {blueprint_id.encode("ascii"): deterministic_id(
+            RECORDING_NAMESPACE, f"blueprint\n{rec_id}", blueprint_id).encode("ascii")})
         os.replace(tmp, path)
     except BaseException as exc:
-        if stream is not None:
-            try:
-                stream.disconnect()
-            except Exception:  # noqa: BLE001 - already failing; keep the first error
-                pass
         _remove(tmp)
         if isinstance(exc, RecordingError) or not isinstance(exc, Exception):
             raise
-        raise RecordingError(f"cannot write recording {path}: {exc}") from exc
+        reason = rerun_reason(rerun_lines) or (str(exc).splitlines() or [repr(exc)])[0]
+        raise RecordingError(f"cannot write recording {path}: {reason}") from exc
     return path
 
 
+def _write(stream: rr.RecordingStream, tmp: str, arrays: dict[str, np.ndarray], ns: np.ndarray,
+           n: int, m: int, *, application_id: str, name: str, scenario_text: str | None,
+           meta_text: str, vehicle: VehicleGeometry | None) -> str:
+    """Send everything to ``stream`` saved at ``tmp``; return the blueprint's store id."""
+    stream.set_log_time_enabled(False)
+    stream.set_log_tick_enabled(False)
+    ids = ChunkIds()
+    storage, blueprint_id = blueprint_storage(default_blueprint(n, m), application_id, ids,
+                                              RECORDING_NAMESPACE)
+    # No footer: its manifest lists columns in hash-map order (not deterministic);
+    # the last chunk, END_ENTITY, marks a complete file instead.
+    bindings.save(path=tmp, default_blueprint=storage, recording=stream.to_native(),
+                  write_footer=False)
+
+    def statics(capture: rr.RecordingStream) -> None:
+        capture.send_recording_name(name)
+        if scenario_text is not None:
+            capture.log(SCENARIO_ENTITY,
+                        rr.TextDocument(scenario_text, media_type=rr.MediaType.TEXT),
+                        static=True, strict=True)
+        capture.log(META_ENTITY, rr.TextDocument(meta_text, media_type=rr.MediaType.TEXT),
+                    static=True, strict=True)
+        capture.log(VERSION_ENTITY, rr.TextDocument(__version__, media_type=rr.MediaType.TEXT),
+                    static=True, strict=True)
+        _log_scene(capture, arrays, n, m, vehicle)
+
+    stream.send_chunks(captured_chunks(statics, ids))
+    stream.flush()
+    _log_series(stream, ids, arrays, ns, n, m)
+    stream.send_chunks(captured_chunks(
+        lambda c: c.log(END_ENTITY, rr.TextDocument(f"rows: {ns.shape[0]}"), static=True,
+                        strict=True), ids))
+    stream.flush()
+    return blueprint_id
+
+
+def _close(stream: rr.RecordingStream) -> None:
+    """Flush and close the file sink (raises what the file writer hit)."""
+    try:
+        stream.flush()
+    finally:
+        stream.disconnect()
+
+
+def temp_name(path: Path) -> str:
+    """``.mpbc-<8 hex>.tmp`` beside ``path``: short and of fixed length, so any
+    name the file system accepts for ``path`` works."""
+    return str(path.parent / f".mpbc-{secrets.token_hex(4)}.tmp")
