@@ -177,3 +177,31 @@ def test_csv_metadata_lines_round_trip(tmp_path):
     np.testing.assert_array_equal(table[:, 0], rec.t)
     np.testing.assert_array_equal(np.loadtxt(path, delimiter=",", comments="#",
                                              skiprows=len(head) + 1), table)
+
+
+def _footer_start(data: bytes) -> int:
+    """Byte offset of rerun's footer message (kind 0), or the file length."""
+    pos = 12  # stream header; then (kind u64, length u64) + payload per message
+    while pos + 16 <= len(data):
+        if int.from_bytes(data[pos:pos + 8], "little") == 0:
+            return pos
+        pos += 16 + int.from_bytes(data[pos + 8:pos + 16], "little")
+    return len(data)
+
+
+def test_optional_footer(tmp_path):
+    import rerun as rr
+
+    rec = synthetic_record(rows=300)
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    plain = write_recording(rec, tmp_path / "a" / "run.rrd").read_bytes()
+    a = write_recording(rec, tmp_path / "a" / "f.rrd", footer=True)
+    b = write_recording(rec, tmp_path / "b" / "f.rrd", footer=True)
+    assert _footer_start(plain) == len(plain)  # the default has none
+    da, db = a.read_bytes(), b.read_bytes()
+    cut = _footer_start(da)
+    assert cut < len(da)
+    assert da[:cut] == db[:cut]  # identical up to the footer
+    assert rr.chunk.RrdReader(a).store() is not None  # LazyStore needs the footer
+    assert_records_equal(record_from_recording(a), rec)

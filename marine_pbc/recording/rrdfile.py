@@ -10,8 +10,8 @@ To make the same record give the same bytes, the writer
   (``Chunk.from_record_batch`` keeps the ids of an identified batch);
 - captures what is logged through rerun's archetypes (static data, the
   blueprint, the recording name) in a memory stream and re-sends it one row per chunk in log order, re-identified;
-- writes no footer (its manifest order is random; a last ``info/end`` chunk
-  marks a complete file instead, see the reader);
+- writes no footer by default (its manifest lists columns in hash-map order; a
+  last ``info/end`` chunk marks a complete file instead, see the reader);
 - overwrites, in the finished file, the two things rerun still draws at random:
   the row id of each ``SetStoreInfo`` message and the blueprint store id
   (:func:`patch_file`).
@@ -47,6 +47,7 @@ ordered by their counter alone, as rerun orders them by creation."""
 _MSG_HEADER = struct.Struct("<QQ")  # message kind, payload length
 _STREAM_HEADER_BYTES = 12  # b"RRF2", version (4 bytes), options (4 bytes)
 _SET_STORE_INFO = 1
+_FOOTER = 0  # rerun's footer message (then a fixed-size stream footer with its CRC)
 _WALL_CLOCK_TIMELINES = ("log_time", "log_tick")
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
@@ -166,13 +167,13 @@ def deterministic_id(namespace: uuid.UUID, key: str, like: str) -> str:
 
 
 def patch_file(path: str, replacements: dict[bytes, bytes]) -> None:
-    """Make the random parts of a finished, footer-less ``.rrd`` file deterministic.
+    """Make the random parts of a finished ``.rrd`` file deterministic.
 
     Walks the message framing (a 16-byte header: kind and payload length), sets
     the row id of every ``SetStoreInfo`` message (protobuf: a ``Tuid`` of two
     fixed64 fields at the start) to a fixed value, and replaces every occurrence
-    of each key of ``replacements`` (same length) in the payloads. Reads one
-    message at a time.
+    of each key of ``replacements`` (same length) in the payloads, up to rerun's
+    footer if there is one (byte offsets do not move). Reads one message at a time.
     """
     for old, new in replacements.items():
         if len(old) != len(new):
@@ -186,6 +187,8 @@ def patch_file(path: str, replacements: dict[bytes, bytes]) -> None:
             if len(header) < _MSG_HEADER.size:
                 break
             kind, length = _MSG_HEADER.unpack(header)
+            if kind == _FOOTER:
+                break  # left alone: its CRC covers it
             start = pos + _MSG_HEADER.size
             payload = bytearray(f.read(length))
             if len(payload) != length:

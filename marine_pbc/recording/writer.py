@@ -260,6 +260,7 @@ def write_recording(
     vehicle: VehicleGeometry | None = None,
     application_id: str = "marine_pbc",
     recording_id: str | None = None,
+    footer: bool = False,
 ) -> Path:
     """Write ``record`` as a rerun recording at ``path`` (atomically) and return the path.
 
@@ -271,6 +272,10 @@ def write_recording(
     error it is removed, ``path`` is left as it was, and :class:`RecordingError`
     is raised (with rerun's own reason, which is kept off stderr). The same
     arguments give the same bytes (see :mod:`marine_pbc.recording.rrdfile`).
+
+    ``footer=True`` adds rerun's footer (a chunk manifest for random access, which
+    ``rerun rrd verify`` and ``RrdReader.store()`` want); its manifest is in
+    hash-map order, so such files are byte-identical only up to the footer.
     """
     path = Path(path)
     record = _rows(record)
@@ -307,7 +312,7 @@ def write_recording(
                         "(is RERUN=off set in the environment?)")
                 blueprint_id = _write(stream, tmp, arrays, ns, n, m, application_id=application_id,
                                       name=path.stem, scenario_text=scenario_text,
-                                      meta_text=meta_text, vehicle=vehicle)
+                                      meta_text=meta_text, vehicle=vehicle, footer=footer)
             finally:
                 if stream is not None:
                     _close(stream)
@@ -327,17 +332,17 @@ def write_recording(
 
 def _write(stream: rr.RecordingStream, tmp: str, arrays: dict[str, np.ndarray], ns: np.ndarray,
            n: int, m: int, *, application_id: str, name: str, scenario_text: str | None,
-           meta_text: str, vehicle: VehicleGeometry | None) -> str:
+           meta_text: str, vehicle: VehicleGeometry | None, footer: bool) -> str:
     """Send everything to ``stream`` saved at ``tmp``; return the blueprint's store id."""
     stream.set_log_time_enabled(False)
     stream.set_log_tick_enabled(False)
     ids = ChunkIds()
     storage, blueprint_id = blueprint_storage(default_blueprint(n, m), application_id, ids,
                                               RECORDING_NAMESPACE)
-    # No footer: its manifest lists columns in hash-map order (not deterministic);
-    # the last chunk, END_ENTITY, marks a complete file instead.
+    # No footer by default: its manifest lists columns in hash-map order (not
+    # deterministic); the last chunk, END_ENTITY, marks a complete file instead.
     bindings.save(path=tmp, default_blueprint=storage, recording=stream.to_native(),
-                  write_footer=False)
+                  write_footer=footer)
 
     def statics(capture: rr.RecordingStream) -> None:
         capture.send_recording_name(name)
