@@ -15,10 +15,14 @@ factor.  Then the end-to-end figure: ``marine-pbc run scenarios/paper_circle.yam
 --out <tmp>.rrd`` as a subprocess (cold and warm fast-path cache), the same at
 dt = 0.001 s (a temporary copy of the scenario), and the split interpreter start-up /
 imports / set-up / stepping / logging measured by a driver subprocess that does
-what the CLI does.  Last, the memory of a 1-hour simulated run (peak traced allocation
-against the size of its preallocated record).
+what the CLI does.  Last, memory: a 1-hour simulated run (peak traced allocation
+against the size of its preallocated record), and the peak resident set size of that
+run without outputs and with the ``.rrd`` and the CSV written, each in its own
+subprocess, with their ratio (issue 8: with outputs ≤ 1.5× without).
 
-    /work/venv/bin/python scripts/bench.py [--reps 7] [--json] [--skip-end-to-end] [--skip-memory]
+    python scripts/bench.py [--reps 7] [--json] [--skip-end-to-end] [--skip-memory]
+
+(with the Python of the environment marine-pbc is installed in, e.g. ``.venv/bin/python``).
 """
 
 from __future__ import annotations
@@ -40,6 +44,8 @@ SCENARIOS = ROOT / "scenarios"
 CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml"}
 TARGETS = {"planar": 3.0, "6dof": 5.0}
 """Issue 5: closed loop / bare step, per configuration."""
+MEMORY_RATIO_TARGET = 1.5
+"""Issue 8: peak RSS with outputs / without, 1-hour run."""
 E2E_TARGET_S = 2.0
 E2E_FINE_FACTOR = 4.0
 
@@ -134,6 +140,45 @@ def bench_memory(hours: float = 1.0) -> dict:
             "beyond_record_MB": (peak - record_bytes) / 1e6}
 
 
+MEMORY_DRIVER = r"""
+import json, resource, sys, tempfile
+from pathlib import Path
+from marine_pbc.recording import write_recording
+from marine_pbc.export import write_csv
+from marine_pbc.runner import run_scenario
+from marine_pbc.scenario import load_scenario, with_overrides
+scenario = with_overrides(load_scenario(sys.argv[1]), duration=float(sys.argv[2]))
+result = run_scenario(scenario)
+if sys.argv[3] == "outputs":
+    with tempfile.TemporaryDirectory() as tmp:
+        write_recording(result.record, Path(tmp) / "run.rrd", scenario_text=scenario.text,
+                        vehicle=result.geometry)
+        write_csv(result.record, Path(tmp) / "run.csv")
+        sizes = {p.name: p.stat().st_size for p in Path(tmp).iterdir()}
+else:
+    sizes = {}
+record_bytes = sum(getattr(result.record, k).nbytes for k in result.record.SERIES)
+print(json.dumps({"peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "record_MB": record_bytes / 1e6, "files_MB": {k: v / 1e6 for k, v in sizes.items()},
+                  "path": result.path}))
+"""
+
+
+def bench_output_memory(hours: float = 1.0) -> dict:
+    """Peak RSS of a run without outputs and with ``.rrd`` + CSV, one subprocess each."""
+    out: dict = {"simulated_s": 3600.0 * hours}
+    for mode in ("none", "outputs"):
+        proc = subprocess.run([sys.executable, "-c", MEMORY_DRIVER,
+                               str(SCENARIOS / CONFIGS["planar"]), str(3600.0 * hours), mode],
+                              capture_output=True, text=True, cwd=ROOT)
+        if proc.returncode != 0:
+            raise SystemExit(f"memory driver ({mode}) failed:\n{proc.stderr}")
+        out[mode] = json.loads(proc.stdout.strip().splitlines()[-1])
+    out["ratio"] = out["outputs"]["peak_rss_MB"] / out["none"]["peak_rss_MB"]
+    out["target_ratio"] = MEMORY_RATIO_TARGET
+    return out
+
+
 DRIVER = r"""
 import json, sys, time
 t0 = time.perf_counter()
@@ -223,6 +268,13 @@ def report(results: dict) -> str:
             f"memory: {mem['simulated_s'] / 3600:g} h at dt = 0.01 s ({mem['steps']} steps, "
             f"{mem['wall_s']:.1f} s wall): record {mem['record_MB']:.1f} MB, peak traced "
             f"{mem['peak_traced_MB']:.1f} MB (+{mem['beyond_record_MB']:.2f} MB beyond the record)")
+    om = results.get("output_memory")
+    if om:
+        files = ", ".join(f"{k} {v:.0f} MB" for k, v in om["outputs"]["files_MB"].items())
+        lines.append(
+            f"memory with outputs: {om['simulated_s'] / 3600:g} h, peak RSS without outputs "
+            f"{om['none']['peak_rss_MB']:.0f} MB, with .rrd + CSV {om['outputs']['peak_rss_MB']:.0f}"
+            f" MB ({files}): ratio {om['ratio']:.2f}× (target ≤ {om['target_ratio']:g}×)")
     e = results.get("end_to_end")
     if e:
         lines += [
@@ -251,16 +303,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--clean-steps", type=int, default=500, help="steps per clean repetition")
     ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
     ap.add_argument("--skip-end-to-end", action="store_true", help="only the in-process ratios")
-    ap.add_argument("--skip-memory", action="store_true", help="skip the 1-hour memory run")
+    ap.add_argument("--skip-memory", action="store_true", help="skip the 1-hour memory runs")
+    ap.add_argument("--only-memory", action="store_true",
+                    help="only the memory runs (no timings)")
     ap.add_argument("--config", choices=list(CONFIGS), action="append", help="default: all")
     args = ap.parse_args(argv)
     results: dict = {"python": sys.version.split()[0], "machine": os.uname().machine,
                      "cpus": os.cpu_count(), "load_average": os.getloadavg()}
-    results["configs"] = [bench_config(c, args.reps, args.steps, args.clean_steps)
-                          for c in (args.config or list(CONFIGS))]
+    results["configs"] = [] if args.only_memory else [
+        bench_config(c, args.reps, args.steps, args.clean_steps)
+        for c in (args.config or list(CONFIGS))]
     if not args.skip_memory:
         results["memory"] = bench_memory()
-    if not args.skip_end_to_end:
+        results["output_memory"] = bench_output_memory()
+    if not args.skip_end_to_end and not args.only_memory:
         results["end_to_end"] = bench_end_to_end(max(3, args.reps // 2))
     print(json.dumps(results, indent=2) if args.json else report(results))
     return 0

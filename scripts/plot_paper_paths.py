@@ -2,7 +2,7 @@
 
     python scripts/plot_paper_paths.py                       # run both scenarios
     python scripts/plot_paper_paths.py circle.rrd sine.rrd   # or plot existing recordings
-    python scripts/plot_paper_paths.py --out figure.png
+    python scripts/plot_paper_paths.py --out figure.png      # default: paper_paths.png
 
 A static figure in the spirit of Figures 1 and 4 of Donaire, Romero & Perez
 (2017): for each scenario the horizontal path of the vehicle against its
@@ -10,6 +10,9 @@ reference (NED: east y to the right, north x up, equal aspect), and below it
 the position error norm ||(x - x*, y - y*)|| over time with the disturbance
 windows shaded. Without recordings it runs ``scenarios/paper_circle.yaml``
 and ``scenarios/paper_sinusoid.yaml`` (measurement noise as shipped) in-process.
+The figure is titled with the scenario names of the runs plotted and
+written to ``--out`` (default ``paper_paths.png`` in the working directory); an
+existing file is only replaced with ``--force``.
 
 Needs matplotlib: ``pip install -e ".[plot]"``.
 """
@@ -26,7 +29,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = (ROOT / "scenarios" / "paper_circle.yaml", ROOT / "scenarios" / "paper_sinusoid.yaml")
-DEFAULT_OUT = ROOT / "scripts" / "figures" / "paper_paths.png"
+DEFAULT_OUT = Path("paper_paths.png")
+"""Relative to the working directory (never a tracked file of the repository)."""
 
 KIND_LABEL = {
     "body_step": "constant body force",
@@ -284,12 +288,15 @@ def plot(runs: list[Run], out: Path) -> None:
                          xytext=(3, 4), fontsize=8)
         ax2.set_title(f"{run.name}: position error norm, peak per phase", fontsize=10)
 
-    fig.suptitle("IDA-PBC tracking with integral action, paper scenarios "
-                 "(Donaire, Romero & Perez 2017, section 5), with measurement noise",
-                 fontsize=11.5)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.suptitle(figure_title(runs), fontsize=11.5)
     fig.savefig(out, dpi=110)
     plt.close(fig)
+
+
+def figure_title(runs: list[Run]) -> str:
+    """``IDA-PBC tracking with integral action: <name>, <name>``: the scenarios plotted
+    (from the recordings' metadata, or the scenarios run)."""
+    return "IDA-PBC tracking with integral action: " + ", ".join(r.name for r in runs)
 
 
 def _span_ratio(run: Run) -> float:
@@ -309,8 +316,13 @@ def main() -> None:
                         help="existing recordings (marine-pbc run SCENARIO --out X.rrd) to plot "
                              "instead of running the two scenarios")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help=f"output PNG (default {DEFAULT_OUT.relative_to(ROOT)})")
+                        help=f"output PNG (default {DEFAULT_OUT} in the working directory)")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out file")
     args = parser.parse_args()
+    if args.out.exists() and not args.force:
+        sys.exit(f"error: {args.out} exists (use --force to replace it)")
+    if not args.out.parent.is_dir():
+        sys.exit(f"error: --out {args.out}: directory {args.out.parent} does not exist")
 
     try:
         import matplotlib  # noqa: F401

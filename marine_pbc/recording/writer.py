@@ -46,7 +46,7 @@ from marine_pbc.recording.rrdfile import (
     rerun_reason,
 )
 
-CHUNK_ROWS = 65_536
+CHUNK_ROWS = 16_384
 """Rows per chunk of every time series. The writer holds one slice of rows in
 flight (about 40 entities × 64 Ki rows × 8 B ≈ 20 MB for a planar record, twice
 that for 6 DOF), so its memory does not grow with the run; 64 Ki rows per chunk
@@ -153,7 +153,8 @@ def _finite_rows(points: np.ndarray) -> np.ndarray:
 
 def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
                   vehicle: VehicleGeometry | None) -> None:
-    """Everything static: series styles, view coordinates, hull, thrusters, path strips."""
+    """The small static data: series styles, view coordinates, hull, thrusters, point styles
+    (the path strips are :func:`_path_chunks`)."""
     for entity, _attr, _col in series_layout(n, m):
         if entity == TIME_ENTITY:
             continue
@@ -184,31 +185,39 @@ def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int
                 ),
                 static=True, strict=True,
             )
-    # The whole paths as static strips (float32, as rerun stores them: half the copy).
-    pos = _positions3(arrays["eta"], n, np.float32)
-    ref = _positions3(arrays["eta_ref"], n, np.float32)
-    stream.log("world/path", rr.LineStrips3D([_finite_rows(pos)], colors=[_ACTUAL],
-                                             radii=[_PATH_RADIUS]), static=True, strict=True)
-    stream.log("world/reference_path",
-               rr.LineStrips3D([_finite_rows(ref)], colors=[_REFERENCE], radii=[_PATH_RADIUS]),
-               static=True, strict=True)
     stream.log("world/target", rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
                static=True, strict=True)
-    # 2D top view: rerun's 2D space is x right, y down, which for (x north, y east)
-    # is the view from above (the paper's figures draw y upwards, a mirror image).
-    stream.log("plots/xy/reference",
-               rr.LineStrips2D([_finite_rows(ref[:, :2])], colors=[_REFERENCE],
-                               radii=[_PATH_RADIUS], labels=["reference"]),
-               static=True, strict=True)
-    stream.log("plots/xy/path",
-               rr.LineStrips2D([_finite_rows(pos[:, :2])], colors=[_ACTUAL],
-                               radii=[_PATH_RADIUS], labels=["position"]),
-               static=True, strict=True)
-    del pos, ref
     stream.log("plots/xy/vehicle", rr.Points2D.from_fields(colors=[_ACTUAL], radii=[0.08]),
                static=True, strict=True)
     stream.log("plots/xy/target", rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
                static=True, strict=True)
+
+
+def _path_chunks(arrays: dict[str, np.ndarray], n: int) -> Iterator[Chunk]:
+    """The whole paths as static line strips (3D scene and 2D top view).
+
+    Built as chunks directly (float32, as rerun stores them) rather than logged:
+    a logged strip of a long run would be copied several times on its way.
+    """
+    pos = _positions3(arrays["eta"], n, np.float32)
+    ref = _positions3(arrays["eta_ref"], n, np.float32)
+    for entity, points, color, label in (
+            ("world/path", pos, _ACTUAL, None),
+            ("world/reference_path", ref, _REFERENCE, None),
+            # 2D top view: rerun's 2D space is x right, y down, which for (x north,
+            # y east) is the view from above (the paper's figures draw y upwards).
+            ("plots/xy/reference", ref[:, :2], _REFERENCE, "reference"),
+            ("plots/xy/path", pos[:, :2], _ACTUAL, "position")):
+        strip = _finite_rows(points)
+        if points.shape[1] == 3:
+            columns = rr.LineStrips3D.columns(strips=[strip], colors=[color],
+                                              radii=[_PATH_RADIUS])
+        else:
+            columns = rr.LineStrips2D.columns(strips=[np.ascontiguousarray(strip)],
+                                              colors=[color], radii=[_PATH_RADIUS],
+                                              labels=[label])
+        yield Chunk.from_columns(entity, indexes=[], columns=columns)
+        del strip, columns
 
 
 def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
@@ -241,7 +250,8 @@ def _log_series(stream: rr.RecordingStream, ids: ChunkIds, arrays: dict[str, np.
     N = ns.shape[0]
     for s in range(0, N, CHUNK_ROWS):
         e = min(s + CHUNK_ROWS, N)
-        stream.send_chunks([ids.identify(c) for c in _temporal_chunks(arrays, ns, n, m, s, e)])
+        for chunk in _temporal_chunks(arrays, ns, n, m, s, e):
+            stream.send_chunks(ids.identify(chunk))
         stream.flush()
 
 
@@ -357,7 +367,10 @@ def _write(stream: rr.RecordingStream, tmp: str, arrays: dict[str, np.ndarray], 
         _log_scene(capture, arrays, n, m, vehicle)
 
     stream.send_chunks(captured_chunks(statics, ids))
-    stream.flush()
+    for chunk in _path_chunks(arrays, n):
+        stream.send_chunks(ids.identify(chunk))
+        del chunk
+        stream.flush()  # one long strip in flight at a time
     _log_series(stream, ids, arrays, ns, n, m)
     stream.send_chunks(captured_chunks(
         lambda c: c.log(END_ENTITY, rr.TextDocument(f"rows: {ns.shape[0]}"), static=True,
