@@ -210,6 +210,9 @@ def patch_file(path: str, replacements: dict[bytes, bytes]) -> None:
             f.seek(pos)
 
 
+_capture: tempfile._TemporaryFileWrapper | None = None  # type: ignore[type-arg]
+
+
 @contextlib.contextmanager
 def captured_stderr() -> Iterator[list[str]]:
     """Send file descriptor 2 to a temporary file while the block runs.
@@ -218,6 +221,7 @@ def captured_stderr() -> Iterator[list[str]]:
     removed). rerun's native threads log to fd 2 directly (not through Python),
     so redirecting the descriptor is the only way to keep them off the terminal.
     """
+    global _capture
     lines: list[str] = []
     try:
         saved = os.dup(2)
@@ -226,15 +230,28 @@ def captured_stderr() -> Iterator[list[str]]:
         return
     with tempfile.TemporaryFile() as sink:
         os.dup2(sink.fileno(), 2)
+        _capture = sink
         try:
             yield lines
         finally:
+            _capture = None
             os.dup2(saved, 2)
             os.close(saved)
-            sink.seek(0)
-            text = sink.read(64 * 1024).decode("utf-8", "replace")
-            lines.extend(_ANSI.sub("", line).strip() for line in text.splitlines()
-                         if line.strip())
+            lines.extend(_read_lines(sink))
+
+
+def _read_lines(sink: object) -> list[str]:
+    text = os.pread(sink.fileno(), 64 * 1024, 0).decode("utf-8", "replace")  # type: ignore[attr-defined]
+    return [_ANSI.sub("", line).strip() for line in text.splitlines() if line.strip()]
+
+
+def sink_failure() -> str | None:
+    """rerun's reason if its file writer has logged an error so far (inside
+    :func:`captured_stderr`), else ``None``."""
+    if _capture is None:
+        return None
+    lines = [line for line in _read_lines(_capture) if " ERROR " in f" {line} "]
+    return rerun_reason(lines) if lines else None
 
 
 def rerun_reason(lines: list[str]) -> str | None:

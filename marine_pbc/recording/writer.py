@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import threading
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -44,6 +45,7 @@ from marine_pbc.recording.rrdfile import (
     deterministic_id,
     patch_file,
     rerun_reason,
+    sink_failure,
 )
 
 CHUNK_ROWS = 16_384
@@ -51,6 +53,9 @@ CHUNK_ROWS = 16_384
 flight (about 40 entities × 64 Ki rows × 8 B ≈ 20 MB for a planar record, twice
 that for 6 DOF), so its memory does not grow with the run; 64 Ki rows per chunk
 keeps rerun's per-chunk overhead negligible."""
+
+FLUSH_POLL_S = 0.5
+"""How often a waiting flush checks whether rerun's file writer has died [s]."""
 
 # ---------------------------------------------------------------------------
 # writing
@@ -252,7 +257,7 @@ def _log_series(stream: rr.RecordingStream, ids: ChunkIds, arrays: dict[str, np.
         e = min(s + CHUNK_ROWS, N)
         for chunk in _temporal_chunks(arrays, ns, n, m, s, e):
             stream.send_chunks(ids.identify(chunk))
-        stream.flush()
+        _flush(stream)
 
 
 def _remove(path: str) -> None:
@@ -370,21 +375,68 @@ def _write(stream: rr.RecordingStream, tmp: str, arrays: dict[str, np.ndarray], 
     for chunk in _path_chunks(arrays, n):
         stream.send_chunks(ids.identify(chunk))
         del chunk
-        stream.flush()  # one long strip in flight at a time
+        _flush(stream)  # one long strip in flight at a time
     _log_series(stream, ids, arrays, ns, n, m)
     stream.send_chunks(captured_chunks(
         lambda c: c.log(END_ENTITY, rr.TextDocument(f"rows: {ns.shape[0]}"), static=True,
                         strict=True), ids))
-    stream.flush()
+    _flush(stream)
     return blueprint_id
 
 
+def _flush(stream: rr.RecordingStream) -> None:
+    """``stream.flush()``, but raise instead of waiting forever when the file writer died.
+
+    rerun's flush can block for good once its file-writer thread has stopped on a
+    write error (seen with EFBIG); the thread reports that only in its log, which
+    :func:`captured_stderr` collects, so poll with a timeout and look there.
+    """
+    while True:
+        try:
+            stream.flush(timeout_sec=FLUSH_POLL_S)
+            return
+        except RuntimeError as exc:
+            if "timeout" not in str(exc).lower() and "timed out" not in str(exc).lower():
+                raise
+        reason = sink_failure()
+        if reason is not None:
+            raise _SinkFailed(reason)
+
+
+class _SinkFailed(Exception):
+    """rerun's file writer stopped on a write error (the message is its reason)."""
+
+
+DISCONNECT_WAIT_S = 5.0
+"""How long a failed stream's ``disconnect()`` may take before it is abandoned [s]."""
+
+_ABANDONED: list[rr.RecordingStream] = []
+"""Streams whose ``disconnect()`` did not return after a write error (kept referenced)."""
+
+
 def _close(stream: rr.RecordingStream) -> None:
-    """Flush and close the file sink (raises what the file writer hit)."""
-    try:
-        stream.flush()
-    finally:
-        stream.disconnect()
+    """Flush and close the file sink (raises what the file writer hit).
+
+    When rerun's file writer has died (a write error), ``disconnect()`` can wait
+    for it forever: it then runs in a daemon thread for at most
+    :data:`DISCONNECT_WAIT_S` (while rerun's log is still captured) and the
+    stream is abandoned if it has not returned; the caller removes the file.
+    """
+    failure = sink_failure()
+    if failure is None:
+        try:
+            _flush(stream)
+        except _SinkFailed as exc:
+            failure = str(exc)
+        else:
+            stream.disconnect()
+            return
+    closer = threading.Thread(target=stream.disconnect, daemon=True)
+    closer.start()
+    closer.join(DISCONNECT_WAIT_S)
+    if closer.is_alive():
+        _ABANDONED.append(stream)
+    raise _SinkFailed(failure)
 
 
 def temp_name(path: Path) -> str:
