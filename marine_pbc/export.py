@@ -2,8 +2,8 @@
 
 The file starts with the run's metadata, one ``# key: value`` line per key of
 ``record.meta`` (sorted; the value as JSON, e.g. ``# simulator: "fast"``,
-``# seed: 7``), which CSV tools skip as comments (``pandas.read_csv(path,
-comment="#")``, ``numpy.loadtxt``), then the header row and the data rows.
+``# seed: 7``), which CSV tools given a comment character skip
+(``pandas.read_csv(path, comment="#")``), then the header row and the data rows.
 
 Columns (see :func:`csv_columns`), SI units and radians, heading continuous:
 

@@ -172,11 +172,11 @@ def test_csv_metadata_lines_round_trip(tmp_path):
         {**rec.meta, "K_d": rec.meta["K_d"].tolist()}))
     np.testing.assert_array_equal(data["t"], rec.t)
     assert read_csv(path).keys() == data.keys()
-    # What common CSV tools do with comment lines: numpy skips them.
-    table = np.loadtxt(path, delimiter=",", skiprows=len(head) + 1, comments="#")
+    # A reader that drops '#' lines (pandas comment="#", grep -v '^#') sees a plain CSV.
+    plain = [line for line in text if not line.startswith("#")]
+    assert plain[0] == ",".join(export.csv_columns(rec.n, rec.m))
+    table = np.loadtxt(plain[1:], delimiter=",")
     np.testing.assert_array_equal(table[:, 0], rec.t)
-    np.testing.assert_array_equal(np.loadtxt(path, delimiter=",", comments="#",
-                                             skiprows=len(head) + 1), table)
 
 
 def _footer_start(data: bytes) -> int:

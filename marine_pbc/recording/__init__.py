@@ -39,17 +39,21 @@ Entity layout (``n`` = 3 or 6 DOF, ``m`` thrusters, pose names ``x, y, psi`` or
 ``info/scenario``           scenario text (static text document)
 ``info/meta``               ``record.meta`` as JSON (static text document)
 ``info/version``            ``marine_pbc.__version__`` (static text document)
+``info/end``                ``rows: N``, written last (static text document):
+                            a file without it was cut short
 ==========================  ==================================================
 
-Every temporal series is indexed by the duration timeline ``sim_time``. All of
-it is sent in bulk with ``send_columns`` (one call per entity), and the path
-strips are logged once as static data.
+Every temporal series is indexed by the duration timeline ``sim_time``. It is
+streamed in chunks of ``CHUNK_ROWS`` rows (one chunk per entity and slice of
+rows, one slice in flight at a time), so writing needs a bounded amount of
+memory beyond the record; the path strips are static data.
 
-Determinism: wall-clock log time and log ticks are disabled and the recording
-id is a ``uuid5`` of the application id, the scenario text and the metadata, so
-the same record gives the same recording id and identical series. The files are
-not byte-identical: rerun gives every row and chunk a time-based id (TUID) when
-it is logged, and the blueprint store gets a fresh random id.
+Determinism: the same arguments give a byte-identical file. Wall-clock log time
+and log ticks are disabled; the recording id is a ``uuid5`` of the application
+id, the scenario text and the metadata; row and chunk ids are a counter, not
+rerun's clock-based ids; the blueprint is canonical; and no footer is written by
+default (its manifest is in hash-map order; ``write_recording(..., footer=True)``
+adds it, identical only up to it). See :mod:`marine_pbc.recording.rrdfile`.
 """
 
 from __future__ import annotations
