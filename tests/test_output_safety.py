@@ -37,6 +37,11 @@ OLD_RRD = b"old recording bytes"
 OLD_CSV = b"old,csv\n1,2\n"
 
 
+def csv_header(path) -> bytes:
+    """The CSV's header row (after its ``# key: value`` metadata lines)."""
+    return next(line for line in path.read_bytes().splitlines() if not line.startswith(b"#"))
+
+
 def fake_result(scenario, rows: int = 11) -> SimpleNamespace:
     rec = RunRecord.allocate(rows, scenario.n, 4, meta={"seed": scenario.seed})
     rec.t[:] = np.arange(rows) * scenario.simulation.dt
@@ -128,7 +133,7 @@ def test_existing_outputs_need_force(work, capsys):
     assert_old_outputs_intact(work)
     assert cli.main(RUN_OLD) == 0
     assert (work / "old.rrd").read_bytes() != OLD_RRD
-    assert (work / "old.csv").read_bytes().startswith(b"t,")
+    assert csv_header(work / "old.csv").startswith(b"t,")
     assert names(work) == ["good.yaml", "models", "old.csv", "old.rrd"]
 
 
@@ -294,7 +299,7 @@ def test_long_csv_name_works(work):
     """A 255-byte output name: the temporary name is short whatever the output's length."""
     name = "c" * 251 + ".csv"
     assert cli.main(["run", "good.yaml", "--no-rrd", "--csv", name, "-q"]) == 0
-    assert (work / name).read_bytes().startswith(b"t,")
+    assert csv_header(work / name).startswith(b"t,")
     assert not [n for n in names(work) if n.startswith(output_safety.TEMP_PREFIX)]
 
 
