@@ -159,8 +159,8 @@ else:
     sizes = {}
 record_bytes = sum(getattr(result.record, k).nbytes for k in result.record.SERIES)
 print(json.dumps({"peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "record_MB": record_bytes / 1e6, "files_MB": {k: v / 1e6 for k, v in sizes.items()},
-                  "path": result.path}))
+                  "record_MB": record_bytes / 1e6,
+                  "files_MB": {k: v / 1e6 for k, v in sizes.items()}, "path": result.path}))
 """
 
 
@@ -273,8 +273,9 @@ def report(results: dict) -> str:
         files = ", ".join(f"{k} {v:.0f} MB" for k, v in om["outputs"]["files_MB"].items())
         lines.append(
             f"memory with outputs: {om['simulated_s'] / 3600:g} h, peak RSS without outputs "
-            f"{om['none']['peak_rss_MB']:.0f} MB, with .rrd + CSV {om['outputs']['peak_rss_MB']:.0f}"
-            f" MB ({files}): ratio {om['ratio']:.2f}× (target ≤ {om['target_ratio']:g}×)")
+            f"{om['none']['peak_rss_MB']:.0f} MB, with .rrd + CSV "
+            f"{om['outputs']['peak_rss_MB']:.0f} MB ({files}): ratio {om['ratio']:.2f}× "
+            f"(target ≤ {om['target_ratio']:g}×)")
     e = results.get("end_to_end")
     if e:
         lines += [

@@ -9,7 +9,8 @@ To make the same record give the same bytes, the writer
   from :class:`ChunkIds`, a counter), so the batcher passes it through as is
   (``Chunk.from_record_batch`` keeps the ids of an identified batch);
 - captures what is logged through rerun's archetypes (static data, the
-  blueprint, the recording name) in a memory stream and re-sends it one row per chunk in log order, re-identified;
+  blueprint, the recording name) in a memory stream and re-sends it one row per
+  chunk in log order, re-identified;
 - writes no footer by default (its manifest lists columns in hash-map order; a
   last ``info/end`` chunk marks a complete file instead, see the reader);
 - overwrites, in the finished file, the two things rerun still draws at random:

@@ -8,34 +8,24 @@ import os
 import secrets
 import threading
 import uuid
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
 import rerun_bindings as bindings
-from rerun.chunk import Chunk
 
 from marine_pbc import __version__
 from marine_pbc.errors import RecordingError
 from marine_pbc.record import POSE_NAMES, RunRecord
 from marine_pbc.recording.layout import (
-    _ACTUAL,
-    _ARROW_LENGTH_FACTOR,
-    _ERROR,
-    _PATH_RADIUS,
-    _REFERENCE,
     END_ENTITY,
     META_ENTITY,
     RECORDING_NAMESPACE,
     SCENARIO_ENTITY,
-    TIME_ENTITY,
-    TIMELINE,
     VERSION_ENTITY,
     VehicleGeometry,
     default_blueprint,
-    series_layout,
 )
 from marine_pbc.recording.rrdfile import (
     ChunkIds,
@@ -46,6 +36,12 @@ from marine_pbc.recording.rrdfile import (
     patch_file,
     rerun_reason,
     sink_failure,
+)
+from marine_pbc.recording.scene import (  # noqa: F401  (_quaternions: tests use it)
+    _log_scene,
+    _path_chunks,
+    _quaternions,
+    _temporal_chunks,
 )
 
 CHUNK_ROWS = 16_384
@@ -124,128 +120,6 @@ def meta_json(meta: dict[str, Any]) -> str:
 def _recording_id(application_id: str, scenario_text: str | None, meta_text: str) -> str:
     key = f"{application_id}\n{scenario_text or ''}\n{meta_text}"
     return str(uuid.uuid5(RECORDING_NAMESPACE, key))
-
-
-def _quaternions(eta: np.ndarray, n: int) -> np.ndarray:
-    """(N, 4) quaternions ``[x, y, z, w]`` of the ZYX Euler angles in η (body → NED)."""
-    if n == 6:
-        phi, theta, psi = eta[:, 3], eta[:, 4], eta[:, 5]
-    else:
-        psi = eta[:, 2]
-        phi = theta = np.zeros_like(psi)
-    cr, sr = np.cos(phi / 2), np.sin(phi / 2)
-    cp, sp = np.cos(theta / 2), np.sin(theta / 2)
-    cy, sy = np.cos(psi / 2), np.sin(psi / 2)
-    q = np.empty((eta.shape[0], 4))
-    q[:, 0] = sr * cp * cy - cr * sp * sy
-    q[:, 1] = cr * sp * cy + sr * cp * sy
-    q[:, 2] = cr * cp * sy - sr * sp * cy
-    q[:, 3] = cr * cp * cy + sr * sp * sy
-    return q
-
-
-def _positions3(eta: np.ndarray, n: int, dtype: type = np.float64) -> np.ndarray:
-    if n == 6:
-        return np.ascontiguousarray(eta[:, :3], dtype=dtype)
-    out = np.zeros((eta.shape[0], 3), dtype=dtype)
-    out[:, :2] = eta[:, :2]
-    return out
-
-
-def _finite_rows(points: np.ndarray) -> np.ndarray:
-    return points[np.all(np.isfinite(points), axis=1)]
-
-
-def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
-                  vehicle: VehicleGeometry | None) -> None:
-    """The small static data: series styles, view coordinates, hull, thrusters, point styles
-    (the path strips are :func:`_path_chunks`)."""
-    for entity, _attr, _col in series_layout(n, m):
-        if entity == TIME_ENTITY:
-            continue
-        prefix = entity.split("/", 1)[0]
-        color = {"reference": _REFERENCE, "error": _ERROR}.get(prefix, _ACTUAL)
-        label = entity if prefix not in ("pose", "reference") else (
-            entity.split("/", 1)[1] + ("*" if prefix == "reference" else ""))
-        stream.log(entity, rr.SeriesLines(names=[label], colors=[color]), static=True,
-                   strict=True)
-    # NED: x forward (north), y right (east), z down. (rr.ViewCoordinates.RIGHT_HAND_Z_DOWN
-    # is x right, y back, z down: also right-handed z-down, but not x-forward.)
-    stream.log("world", rr.ViewCoordinates.FRD, static=True, strict=True)
-    size = 0.5 if vehicle is None else float(np.max(vehicle.half_extents))
-    stream.log("world/vehicle", rr.TransformAxes3D(axis_length=1.5 * size), static=True,
-               strict=True)
-    if vehicle is not None:
-        stream.log("world/vehicle/hull",
-                   rr.Boxes3D(half_sizes=[vehicle.half_extents], colors=[(200, 200, 60)]),
-                   static=True, strict=True)
-        if m > 0:
-            stream.log(
-                "world/vehicle/thrusters",
-                rr.Arrows3D(
-                    origins=vehicle.thruster_positions,
-                    vectors=vehicle.thruster_directions * (_ARROW_LENGTH_FACTOR * size),
-                    labels=[f"T{j + 1}" for j in range(m)],
-                    colors=[(230, 80, 40)],
-                ),
-                static=True, strict=True,
-            )
-    stream.log("world/target", rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
-               static=True, strict=True)
-    stream.log("plots/xy/vehicle", rr.Points2D.from_fields(colors=[_ACTUAL], radii=[0.08]),
-               static=True, strict=True)
-    stream.log("plots/xy/target", rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
-               static=True, strict=True)
-
-
-def _path_chunks(arrays: dict[str, np.ndarray], n: int) -> Iterator[Chunk]:
-    """The whole paths as static line strips (3D scene and 2D top view).
-
-    Built as chunks directly (float32, as rerun stores them) rather than logged:
-    a logged strip of a long run would be copied several times on its way.
-    """
-    pos = _positions3(arrays["eta"], n, np.float32)
-    ref = _positions3(arrays["eta_ref"], n, np.float32)
-    for entity, points, color, label in (
-            ("world/path", pos, _ACTUAL, None),
-            ("world/reference_path", ref, _REFERENCE, None),
-            # 2D top view: rerun's 2D space is x right, y down, which for (x north,
-            # y east) is the view from above (the paper's figures draw y upwards).
-            ("plots/xy/reference", ref[:, :2], _REFERENCE, "reference"),
-            ("plots/xy/path", pos[:, :2], _ACTUAL, "position")):
-        strip = _finite_rows(points)
-        if points.shape[1] == 3:
-            columns = rr.LineStrips3D.columns(strips=[strip], colors=[color],
-                                              radii=[_PATH_RADIUS])
-        else:
-            columns = rr.LineStrips2D.columns(strips=[np.ascontiguousarray(strip)],
-                                              colors=[color], radii=[_PATH_RADIUS],
-                                              labels=[label])
-        yield Chunk.from_columns(entity, indexes=[], columns=columns)
-        del strip, columns
-
-
-def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
-                     s: int, e: int) -> Iterator[Chunk]:
-    """The chunks of rows ``s:e`` of every temporal entity (series, then scene)."""
-    time_col = rr.TimeColumn(TIMELINE, duration=ns[s:e].astype("timedelta64[ns]"))
-    for entity, attr, col in series_layout(n, m):
-        a = arrays[attr]
-        values = a[s:e] if col is None else a[s:e, col]
-        yield Chunk.from_columns(
-            entity, indexes=[time_col],
-            columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)))
-    eta, eta_ref = arrays["eta"][s:e], arrays["eta_ref"][s:e]
-    pos, ref = _positions3(eta, n), _positions3(eta_ref, n)
-    yield Chunk.from_columns(
-        "world/vehicle", indexes=[time_col],
-        columns=rr.Transform3D.columns(translation=pos, quaternion=_quaternions(eta, n)))
-    yield Chunk.from_columns("world/target", indexes=[time_col],
-                             columns=rr.Points3D.columns(positions=ref))
-    yield Chunk.from_columns("plots/xy/vehicle", indexes=[time_col],
-                             columns=rr.Points2D.columns(positions=pos[:, :2]))
-    yield Chunk.from_columns("plots/xy/target", indexes=[time_col],
-                             columns=rr.Points2D.columns(positions=ref[:, :2]))
 
 
 def _log_series(stream: rr.RecordingStream, ids: ChunkIds, arrays: dict[str, np.ndarray],
@@ -407,7 +281,7 @@ class _SinkFailed(Exception):
     """rerun's file writer stopped on a write error (the message is its reason)."""
 
 
-DISCONNECT_WAIT_S = 5.0
+DISCONNECT_WAIT_S = 2.0
 """How long a failed stream's ``disconnect()`` may take before it is abandoned [s]."""
 
 _ABANDONED: list[rr.RecordingStream] = []
@@ -420,7 +294,8 @@ def _close(stream: rr.RecordingStream) -> None:
     When rerun's file writer has died (a write error), ``disconnect()`` can wait
     for it forever: it then runs in a daemon thread for at most
     :data:`DISCONNECT_WAIT_S` (while rerun's log is still captured) and the
-    stream is abandoned if it has not returned; the caller removes the file.
+    stream is abandoned if it has not returned (and rerun's exit hook, which would
+    wait for it too, unregistered); the caller removes the file.
     """
     failure = sink_failure()
     if failure is None:
@@ -436,6 +311,9 @@ def _close(stream: rr.RecordingStream) -> None:
     closer.join(DISCONNECT_WAIT_S)
     if closer.is_alive():
         _ABANDONED.append(stream)
+        # rerun's exit hook would flush the abandoned stream and wait forever too;
+        # every stream of ours is disconnected explicitly, so it has nothing to do.
+        rr.unregister_shutdown()
     raise _SinkFailed(failure)
 
 

@@ -1,0 +1,149 @@
+"""What the recording's entities hold: record arrays as rerun archetypes and chunks.
+
+The static scene (series styles, NED view coordinates, hull, thrusters, point
+styles) is logged through archetypes; the long path strips and the temporal
+data (every series, the vehicle pose, the targets) are built as chunks, a slice
+of rows at a time (see :mod:`marine_pbc.recording.writer`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import rerun as rr
+from rerun.chunk import Chunk
+
+from marine_pbc.recording.layout import (
+    _ACTUAL,
+    _ARROW_LENGTH_FACTOR,
+    _ERROR,
+    _PATH_RADIUS,
+    _REFERENCE,
+    TIME_ENTITY,
+    TIMELINE,
+    VehicleGeometry,
+    series_layout,
+)
+
+
+def _quaternions(eta: np.ndarray, n: int) -> np.ndarray:
+    """(N, 4) quaternions ``[x, y, z, w]`` of the ZYX Euler angles in η (body → NED)."""
+    if n == 6:
+        phi, theta, psi = eta[:, 3], eta[:, 4], eta[:, 5]
+    else:
+        psi = eta[:, 2]
+        phi = theta = np.zeros_like(psi)
+    cr, sr = np.cos(phi / 2), np.sin(phi / 2)
+    cp, sp = np.cos(theta / 2), np.sin(theta / 2)
+    cy, sy = np.cos(psi / 2), np.sin(psi / 2)
+    q = np.empty((eta.shape[0], 4))
+    q[:, 0] = sr * cp * cy - cr * sp * sy
+    q[:, 1] = cr * sp * cy + sr * cp * sy
+    q[:, 2] = cr * cp * sy - sr * sp * cy
+    q[:, 3] = cr * cp * cy + sr * sp * sy
+    return q
+
+
+def _positions3(eta: np.ndarray, n: int, dtype: type = np.float64) -> np.ndarray:
+    if n == 6:
+        return np.ascontiguousarray(eta[:, :3], dtype=dtype)
+    out = np.zeros((eta.shape[0], 3), dtype=dtype)
+    out[:, :2] = eta[:, :2]
+    return out
+
+
+def _finite_rows(points: np.ndarray) -> np.ndarray:
+    return points[np.all(np.isfinite(points), axis=1)]
+
+
+def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
+                  vehicle: VehicleGeometry | None) -> None:
+    """The small static data: series styles, view coordinates, hull, thrusters, point styles
+    (the path strips are :func:`_path_chunks`)."""
+    for entity, _attr, _col in series_layout(n, m):
+        if entity == TIME_ENTITY:
+            continue
+        prefix = entity.split("/", 1)[0]
+        color = {"reference": _REFERENCE, "error": _ERROR}.get(prefix, _ACTUAL)
+        label = entity if prefix not in ("pose", "reference") else (
+            entity.split("/", 1)[1] + ("*" if prefix == "reference" else ""))
+        stream.log(entity, rr.SeriesLines(names=[label], colors=[color]), static=True,
+                   strict=True)
+    # NED: x forward (north), y right (east), z down. (rr.ViewCoordinates.RIGHT_HAND_Z_DOWN
+    # is x right, y back, z down: also right-handed z-down, but not x-forward.)
+    stream.log("world", rr.ViewCoordinates.FRD, static=True, strict=True)
+    size = 0.5 if vehicle is None else float(np.max(vehicle.half_extents))
+    stream.log("world/vehicle", rr.TransformAxes3D(axis_length=1.5 * size), static=True,
+               strict=True)
+    if vehicle is not None:
+        stream.log("world/vehicle/hull",
+                   rr.Boxes3D(half_sizes=[vehicle.half_extents], colors=[(200, 200, 60)]),
+                   static=True, strict=True)
+        if m > 0:
+            stream.log(
+                "world/vehicle/thrusters",
+                rr.Arrows3D(
+                    origins=vehicle.thruster_positions,
+                    vectors=vehicle.thruster_directions * (_ARROW_LENGTH_FACTOR * size),
+                    labels=[f"T{j + 1}" for j in range(m)],
+                    colors=[(230, 80, 40)],
+                ),
+                static=True, strict=True,
+            )
+    stream.log("world/target", rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
+               static=True, strict=True)
+    stream.log("plots/xy/vehicle", rr.Points2D.from_fields(colors=[_ACTUAL], radii=[0.08]),
+               static=True, strict=True)
+    stream.log("plots/xy/target", rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
+               static=True, strict=True)
+
+
+def _path_chunks(arrays: dict[str, np.ndarray], n: int) -> Iterator[Chunk]:
+    """The whole paths as static line strips (3D scene and 2D top view).
+
+    Built as chunks directly (float32, as rerun stores them) rather than logged:
+    a logged strip of a long run would be copied several times on its way.
+    """
+    pos = _positions3(arrays["eta"], n, np.float32)
+    ref = _positions3(arrays["eta_ref"], n, np.float32)
+    for entity, points, color, label in (
+            ("world/path", pos, _ACTUAL, None),
+            ("world/reference_path", ref, _REFERENCE, None),
+            # 2D top view: rerun's 2D space is x right, y down, which for (x north,
+            # y east) is the view from above (the paper's figures draw y upwards).
+            ("plots/xy/reference", ref[:, :2], _REFERENCE, "reference"),
+            ("plots/xy/path", pos[:, :2], _ACTUAL, "position")):
+        strip = _finite_rows(points)
+        if points.shape[1] == 3:
+            columns = rr.LineStrips3D.columns(strips=[strip], colors=[color],
+                                              radii=[_PATH_RADIUS])
+        else:
+            columns = rr.LineStrips2D.columns(strips=[np.ascontiguousarray(strip)],
+                                              colors=[color], radii=[_PATH_RADIUS],
+                                              labels=[label])
+        yield Chunk.from_columns(entity, indexes=[], columns=columns)
+        del strip, columns
+
+
+def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
+                     s: int, e: int) -> Iterator[Chunk]:
+    """The chunks of rows ``s:e`` of every temporal entity (series, then scene)."""
+    time_col = rr.TimeColumn(TIMELINE, duration=ns[s:e].astype("timedelta64[ns]"))
+    for entity, attr, col in series_layout(n, m):
+        a = arrays[attr]
+        values = a[s:e] if col is None else a[s:e, col]
+        yield Chunk.from_columns(
+            entity, indexes=[time_col],
+            columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)))
+    eta, eta_ref = arrays["eta"][s:e], arrays["eta_ref"][s:e]
+    pos, ref = _positions3(eta, n), _positions3(eta_ref, n)
+    yield Chunk.from_columns(
+        "world/vehicle", indexes=[time_col],
+        columns=rr.Transform3D.columns(translation=pos, quaternion=_quaternions(eta, n)))
+    yield Chunk.from_columns("world/target", indexes=[time_col],
+                             columns=rr.Points3D.columns(positions=ref))
+    yield Chunk.from_columns("plots/xy/vehicle", indexes=[time_col],
+                             columns=rr.Points2D.columns(positions=pos[:, :2]))
+    yield Chunk.from_columns("plots/xy/target", indexes=[time_col],
+                             columns=rr.Points2D.columns(positions=ref[:, :2]))
