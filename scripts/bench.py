@@ -166,8 +166,7 @@ else:
 record_bytes = sum(getattr(result.record, k).nbytes for k in result.record.SERIES)
 print(json.dumps({"peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "record_MB": record_bytes / 1e6,
-                  "files_MB": {k: v / 1e6 for k, v in sizes.items()},
-                  "path": result.path}))
+                  "files_MB": {k: v / 1e6 for k, v in sizes.items()}, "path": result.path}))
 """
 
 
