@@ -8,6 +8,14 @@ with ν = [u, v, w, p, q, r] the body velocity of the body-frame origin (CO) and
 η = [x, y, z, φ, θ, ψ] the NED pose with ZYX Euler angles.  All functions here
 work on 6-vectors; the planar (surge, sway, yaw) case is the restriction to the
 indices :data:`PLANAR` = (0, 1, 5).  Nothing here imports MuJoCo.
+
+In a current (Fossen 2021, ch. 10; DESIGN.md §10) the water terms use the
+relative velocity ν_r = ν − ν_c, ν_c = [Rᵀ v_c^n; 0, 0, 0]:
+
+    M_RB ν̇ + C_RB(ν)ν + M_A ν̇_r + C_A(ν_r)ν_r + D(ν_r)ν_r + G(η) = τ,
+
+with ν̇_c = [−S(ω) v_c + Rᵀ v̇_c^n; 0] (:func:`current_velocity`,
+:func:`current_acceleration`, :func:`water_force`).
 """
 
 from __future__ import annotations
@@ -19,6 +27,8 @@ from marine_pbc.kinematics import rotation, skew
 __all__ = [
     "PLANAR",
     "coriolis",
+    "current_acceleration",
+    "current_velocity",
     "damping",
     "parse_quadratic_damping",
     "restoring",
@@ -27,6 +37,7 @@ __all__ = [
     "rigid_body_mass",
     "rotation",
     "skew",
+    "water_force",
 ]
 
 PLANAR = (0, 1, 5)
@@ -180,3 +191,48 @@ def restoring_potential_gradient(
     grad[3] = ct * cf * c[1] - ct * sf * c[2]
     grad[4] = -ct * c[0] - st * sf * c[1] - st * cf * c[2]
     return grad
+
+
+def current_velocity(R: np.ndarray, v_c_ned: np.ndarray) -> np.ndarray:
+    """ν_c = [Rᵀ v_c^n; 0, 0, 0], the current in the body frame (DESIGN.md §10).  Shape (6,).
+
+    Parameters
+    ----------
+    R : (3, 3) rotation body -> NED, R(Θ).
+    v_c_ned : (3,) current velocity in NED [m/s].
+    """
+    out = np.zeros(6)
+    out[:3] = R.T @ np.asarray(v_c_ned, dtype=float)
+    return out
+
+
+def current_acceleration(R: np.ndarray, omega: np.ndarray, v_c_ned: np.ndarray,
+                         v_c_ned_dot: np.ndarray) -> np.ndarray:
+    """ν̇_c = [−S(ω) v_c + Rᵀ v̇_c^n; 0, 0, 0], v_c = Rᵀ v_c^n (Ṙᵀ = −S(ω) Rᵀ).  Shape (6,).
+
+    Depends on the state (R, ω) and on time only, so M_A ν̇_c joins the known
+    body force of the exact added-mass method (DESIGN.md §6, §10).
+
+    Parameters
+    ----------
+    R : (3, 3) rotation body -> NED.
+    omega : (3,) body angular velocity [p, q, r].
+    v_c_ned, v_c_ned_dot : (3,) current velocity [m/s] and its time derivative [m/s²] in NED.
+    """
+    v_c = R.T @ np.asarray(v_c_ned, dtype=float)
+    out = np.zeros(6)
+    out[:3] = -np.cross(omega, v_c) + R.T @ np.asarray(v_c_ned_dot, dtype=float)
+    return out
+
+
+def water_force(M_A: np.ndarray, D_lin: np.ndarray, D_quad: np.ndarray, nu_r: np.ndarray,
+                nu_c_dot: np.ndarray) -> np.ndarray:
+    """Water force of the relative motion apart from −M_A ν̇: M_A ν̇_c − C_A(ν_r)ν_r − D(ν_r)ν_r.
+
+    With −M_A ν̇_r = −M_A ν̇ + M_A ν̇_c, the body-frame generalized force of the
+    water is ``−M_A ν̇ + water_force(...)``; in still water (ν_r = ν, ν̇_c = 0)
+    it is −C_A(ν)ν − D(ν)ν.  Shape (6,).
+    """
+    C_A = coriolis(M_A, nu_r)
+    D = damping(D_lin, D_quad, nu_r)
+    return M_A @ nu_c_dot - (C_A + D) @ nu_r

@@ -17,6 +17,12 @@ POSE_NAMES = {3: ("x", "y", "psi"), 6: ("x", "y", "z", "phi", "theta", "psi")}
 VELOCITY_NAMES = {3: ("u", "v", "r"), 6: ("u", "v", "w", "p", "q", "r")}
 """Body-frame velocity names by DOF count; also the axis names of forces."""
 
+CURRENT_COMPONENTS = {3: 2, 6: 3}
+"""Components of the recorded NED current by DOF count: [v_N, v_E] or [v_N, v_E, v_D]."""
+
+CURRENT_NAMES = {3: ("cur_N", "cur_E"), 6: ("cur_N", "cur_E", "cur_D")}
+"""CSV names of the NED current components by DOF count."""
+
 
 @dataclass
 class RunRecord:
@@ -35,6 +41,8 @@ class RunRecord:
     Hd : (N,) closed-loop energy H_d (42).
     tau_d : (N, n) disturbance τd (body frame).
     saturated : (N, m) True where a thruster command hit its limit.
+    current : (N, 2) [v_N, v_E] (planar) or (N, 3) [v_N, v_E, v_D] (6 DOF) ocean current
+        v_c^n in NED [m/s] at each row, or ``None`` when the run has no current (still water).
     meta : free-form metadata (scenario text, package version, seed, ...).
     """
 
@@ -54,10 +62,14 @@ class RunRecord:
     meta: dict[str, Any] = field(default_factory=dict)
     length: int = 0
     """Number of rows filled so far (``<= len(t)``)."""
+    current: np.ndarray | None = None
+    """Ocean current v_c^n per row (N, 2 or 3) [m/s], or None in still water."""
 
     @classmethod
-    def allocate(cls, rows: int, n: int, m: int, meta: dict[str, Any] | None = None) -> RunRecord:
-        """Preallocate a record of ``rows`` rows for ``n`` DOF and ``m`` thrusters."""
+    def allocate(cls, rows: int, n: int, m: int, meta: dict[str, Any] | None = None,
+                 *, current: bool = False) -> RunRecord:
+        """Preallocate a record of ``rows`` rows for ``n`` DOF and ``m`` thrusters
+        (with a ``current`` series when ``current`` is True)."""
         if n not in POSE_NAMES:
             raise ValueError(f"n must be 3 or 6, got {n}")
 
@@ -79,6 +91,7 @@ class RunRecord:
             tau_d=z(rows, n),
             saturated=np.zeros((rows, m), dtype=bool),
             meta=dict(meta or {}),
+            current=z(rows, CURRENT_COMPONENTS[n]) if current else None,
         )
 
     @property
@@ -108,4 +121,23 @@ class RunRecord:
         """A view of the filled rows only (no copy)."""
         k = self.length
         kw = {name: getattr(self, name)[:k] for name in self.SERIES}
-        return RunRecord(n=self.n, m=self.m, meta=self.meta, length=k, **kw)
+        cur = None if self.current is None else self.current[:k]
+        return RunRecord(n=self.n, m=self.m, meta=self.meta, length=k, current=cur, **kw)
+
+    def relative_velocity(self) -> np.ndarray:
+        """Body velocity relative to the water, ν_r = ν − [Rᵀ v_c^n; 0] (N, n); ν in still water."""
+        out = np.array(self.nu)
+        if self.current is None:
+            return out
+        v = np.zeros((len(self.t), 3))
+        v[:, : self.current.shape[1]] = self.current
+        if self.n == 3:
+            c, s = np.cos(self.eta[:, 2]), np.sin(self.eta[:, 2])
+            out[:, 0] -= c * v[:, 0] + s * v[:, 1]
+            out[:, 1] -= -s * v[:, 0] + c * v[:, 1]
+            return out
+        from marine_pbc.hydrodynamics import rotation  # pure numpy
+
+        R = np.array([rotation(*e[3:6]) for e in self.eta])  # (N, 3, 3)
+        out[:, :3] -= np.einsum("kji,kj->ki", R, v)  # Rᵀ v_c^n
+        return out

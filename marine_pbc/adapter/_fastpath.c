@@ -14,6 +14,8 @@
  *   4. the exact added-mass method (DESIGN.md §6):
  *        (M_mj + Eᵀ M_A E) q̈ = f + Eᵀ f_b,  f = qfrc_passive − qfrc_bias + qfrc_actuator,
  *        f_b = −M_A Ė q̇ − C_A(ν)ν − D(ν)ν + buoyancy + τd,
+ *      in a current (DESIGN.md §10) with ν_r = ν − [Rᵀ v_c^n; 0] in C_A and D and
+ *      −M_A (Ė q̇ − ν̇_c), ν̇_c = [−ω × Rᵀ v_c^n + Rᵀ v̇_c^n; 0], v_c^n and v̇_c^n from a table,
  *        qfrc_applied = M_mj q̈ − f;
  *   5. at the first call of a step, the record row.
  *
@@ -125,6 +127,11 @@ typedef struct {
   long written; /* record rows written so far (row k written -> k + 1) */
   /* ---- clock (as the clean Simulator.step): step k starts at t = time0 + k h exactly ---- */
   double time0, h;
+  /* ---- ocean current (DESIGN.md §10) ---- */
+  int has_current; /* 1: tab_cur holds the current; 0: still water (ν_r = ν) */
+  int n_cur;       /* recorded current components: 2 (planar) or 3 */
+  double *tab_cur; /* (tab_len, 6): v_c^n [3], v̇_c^n [3] in NED, at the stage times */
+  double *rec_cur; /* (rec_rows, n_cur) recorded v_c^n, or NULL */
 } mpbc_ctx;
 
 static mpbc_ctx *G = 0;
@@ -500,19 +507,32 @@ void mpbc_callback(const mjModel *m, mjData *d) {
   double Mmj[36], A[36], f[6], fb[6], tau_d[6] = {0.0}, CD[36], Dm[36], x[6], ME[36], rhs[6], qacc[6];
   mj_fullM(m, d, Mmj);
   for (int i = 0; i < nv; i++) f[i] = d->qfrc_passive[i] - d->qfrc_bias[i] + d->qfrc_actuator[i];
+  double vcn[3] = {0.0}; /* v_c^n of this call (recorded) */
   {
-    double om_x_nu[3], edq[6] = {0.0};
+    double om_x_nu[3], edq[6] = {0.0}, nu_r[6], ncd[3] = {0.0};
+    memcpy(nu_r, nu6, sizeof nu_r);
+    if (c->has_current) { /* ν_r = ν − [Rᵀ v_c^n; 0], ν̇_c = [−ω × v_c + Rᵀ v̇_c^n; 0] */
+      const double *cur = c->tab_cur + j * 6;
+      double vc[3], vcd[3], w_x_vc[3];
+      for (int i = 0; i < 3; i++) {
+        vcn[i] = cur[i];
+        vc[i] = R[i] * cur[0] + R[3 + i] * cur[1] + R[6 + i] * cur[2];
+        vcd[i] = R[i] * cur[3] + R[3 + i] * cur[4] + R[6 + i] * cur[5];
+      }
+      cross(nu6 + 3, vc, w_x_vc);
+      for (int i = 0; i < 3; i++) { nu_r[i] = nu6[i] - vc[i]; ncd[i] = -w_x_vc[i] + vcd[i]; }
+    }
     cross(nu6 + 3, nu6, om_x_nu);
-    for (int i = 0; i < 3; i++) edq[i] = -om_x_nu[i]; /* Ė q̇ = [−ω × ν₁; 0] */
-    coriolis(c->M_A, nu6, CD);
-    damping(c->D_lin, c->n_quad, c->quad_i, c->quad_j, c->quad_k, c->quad_v, nu6, Dm);
+    for (int i = 0; i < 3; i++) edq[i] = -om_x_nu[i] - ncd[i]; /* Ė q̇ − ν̇_c, Ė q̇ = [−ω × ν₁; 0] */
+    coriolis(c->M_A, nu_r, CD);
+    damping(c->D_lin, c->n_quad, c->quad_i, c->quad_j, c->quad_k, c->quad_v, nu_r, Dm);
     for (int i = 0; i < 36; i++) CD[i] += Dm[i];
     double down[3] = {R[6], R[7], R[8]}, fbu[3], mbu[3]; /* Rᵀ e_z: NED down in the body */
     for (int i = 0; i < 3; i++) fbu[i] = -c->buoyancy * down[i];
     cross(c->r_b, fbu, mbu);
     for (int i = 0; i < 6; i++) {
       double s1 = 0.0, s2 = 0.0;
-      for (int k = 0; k < 6; k++) { s1 += c->M_A[i * 6 + k] * edq[k]; s2 += CD[i * 6 + k] * nu6[k]; }
+      for (int k = 0; k < 6; k++) { s1 += c->M_A[i * 6 + k] * edq[k]; s2 += CD[i * 6 + k] * nu_r[k]; }
       fb[i] = -s1 - s2 + (i < 3 ? fbu[i] : mbu[i - 3]);
     }
   }
@@ -572,6 +592,8 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       c->rec_tau_d[k * n + i] = tau_d[i];
     }
     for (int i = 0; i < c->m; i++) c->rec_thrust[k * c->m + i] = d->ctrl[c->thr_id[i]];
+    if (c->rec_cur)
+      for (int i = 0; i < c->n_cur; i++) c->rec_cur[k * c->n_cur + i] = vcn[i];
     c->rec_Hd[k] = energy(c, eta, nu, zrow, ref, c->tab_dbar + r * n);
     if (k + 1 > c->written) c->written = k + 1;
   }

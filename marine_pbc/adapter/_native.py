@@ -89,6 +89,7 @@ class Ctx(ctypes.Structure):
         ("tau_held", c_double * 6), ("have_u", c_int), ("divergence", c_double),
         ("status", c_int), ("status_t", c_double), ("status_val", c_double),
         ("calls", c_long), ("written", c_long), ("time0", c_double), ("h", c_double),
+        ("has_current", c_int), ("n_cur", c_int), ("tab_cur", _D), ("rec_cur", _D),
     ]
 
 

@@ -2,7 +2,8 @@
 
 The native callback reads, for every RK4 stage, the reference (η*, η̇*, η̈*),
 the time-only body-frame disturbance, the NED-fixed disturbance force and
-moment (rotated into the body frame in C with the current attitude), and per
+moment (rotated into the body frame in C with the current attitude), the ocean
+current v_c^n and v̇_c^n (NED; rotated in C), and per
 row d̄(t) and the measurement-noise draws.  They are computed here on the
 exact stage times MuJoCo uses: step k starts at t_k = time0 + k h (the
 simulators set ``d.time`` before every step, so no rounding accumulates) and
@@ -182,6 +183,14 @@ def disturbance_tables(terms: list, t: np.ndarray, body: np.ndarray, ned: np.nda
             ned[on, 0:3] += np.asarray(term.force)
             if term.torque is not None:
                 ned[on, 3:6] += np.asarray(term.torque)
+
+
+def current_table(current, t: np.ndarray, t_window: np.ndarray, out: np.ndarray) -> None:
+    """Fill ``out`` (N, 6) with [v_c^n, v̇_c^n] at the stage times ``t`` of steps starting at
+    ``t_window`` (the current's own ``table``: the clean simulator calls the same)."""
+    v, vd = current.table(t, t_window)
+    out[:, :3] = v
+    out[:, 3:] = vd
 
 
 # --------------------------------------------------------------------------- per-row values

@@ -14,8 +14,9 @@ Supported: :class:`~marine_pbc.closed_loop.ClosedLoop` (continuous or sampled)
 with :class:`~marine_pbc.controller.IdaPbcController` on a
 :class:`~marine_pbc.vehicle.Plant`, ``pseudo_inverse`` allocation (ideal or
 limited thrusters, first-order thruster dynamics), planar and free joints,
-RK4 and Euler, :class:`~marine_pbc.noise.MeasurementNoise`, any reference and
-the disturbance types of :mod:`marine_pbc.disturbances`.  Anything else runs
+RK4 and Euler, :class:`~marine_pbc.noise.MeasurementNoise`, any reference,
+the disturbance types of :mod:`marine_pbc.disturbances` and the currents of
+:mod:`marine_pbc.currents` (tabulated on the stage times like the disturbances).  Anything else runs
 on the clean path: :func:`make_simulator` picks and says why.
 """
 
@@ -37,6 +38,7 @@ from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, S
 from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
+from marine_pbc.currents import ConstantCurrent, GaussMarkovCurrent
 from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
 from marine_pbc.joints import FreeJoints, PlanarJoints
 from marine_pbc.noise import MeasurementNoise
@@ -54,8 +56,11 @@ _C_SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "H
 _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT_EULER: False}
 
 
-def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | None:
+def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance, current=None) -> str | None:
     """Why the fast path cannot run this configuration, or ``None`` if it can."""
+    if current is not None and type(current) not in (ConstantCurrent, GaussMarkovCurrent):
+        return (f"current of type {type(current).__name__} (the fast path tabulates "
+                "ConstantCurrent and GaussMarkovCurrent)")
     if type(hook) is not ClosedLoop:
         return f"the control hook is {type(hook).__name__}, the fast path runs ClosedLoop only"
     ctrl, alloc, noise = hook.controller, hook.allocator, hook.noise
@@ -85,20 +90,21 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance) -> str | Non
 
 
 def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
-                   fast: bool | None = None) -> tuple[Simulator, str | None]:
+                   fast: bool | None = None, current=None) -> tuple[Simulator, str | None]:
     """A :class:`FastSimulator` if this configuration and machine allow it, else the clean one.
 
     Returns ``(simulator, reason)``: ``reason`` is ``None`` for the fast path,
     else one line saying why the clean path runs.  ``fast=True`` raises
     :class:`FastPathUnavailable` instead of falling back; ``fast=False`` (or
     the environment variable ``MARINE_PBC_FAST=0`` when ``fast`` is ``None``)
-    forces the clean path.
+    forces the clean path.  ``current``: an ocean current (:mod:`marine_pbc.currents`)
+    or ``None`` (still water).
     """
     if fast is False:
-        return Simulator(vehicle, hook, disturbance), "fast path disabled (fast=False)"
+        return Simulator(vehicle, hook, disturbance, current), "fast path disabled (fast=False)"
     if fast is None and os.environ.get("MARINE_PBC_FAST", "").strip() == "0":
-        return Simulator(vehicle, hook, disturbance), "fast path disabled (MARINE_PBC_FAST=0)"
-    reason = unsupported_reason(vehicle, hook, disturbance)
+        return Simulator(vehicle, hook, disturbance, current), "fast path disabled (MARINE_PBC_FAST=0)"
+    reason = unsupported_reason(vehicle, hook, disturbance, current)
     native = None
     if reason is None:
         try:
@@ -106,10 +112,10 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
         except FastPathUnavailable as exc:
             reason = str(exc)
     if reason is None:
-        return FastSimulator(vehicle, hook, disturbance, native=native), None
+        return FastSimulator(vehicle, hook, disturbance, native=native, current=current), None
     if fast:
         raise FastPathUnavailable(f"fast path unavailable: {reason}")
-    return Simulator(vehicle, hook, disturbance), reason
+    return Simulator(vehicle, hook, disturbance, current), reason
 
 
 def _fill(arr: ctypes.Array, values) -> None:
@@ -139,9 +145,9 @@ class FastSimulator(Simulator):
     """
 
     def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None, *,
-                 native: _native.Native | None = None) -> None:
-        super().__init__(vehicle, hook, disturbance)
-        reason = unsupported_reason(vehicle, hook, disturbance)
+                 native: _native.Native | None = None, current=None) -> None:
+        super().__init__(vehicle, hook, disturbance, current)
+        reason = unsupported_reason(vehicle, hook, disturbance, current)
         if reason is not None:
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
@@ -159,12 +165,13 @@ class FastSimulator(Simulator):
             "t": np.zeros(entries), "ref": np.zeros((entries, 3, n)),
             "body": np.zeros((entries, n)),
             "ned": np.zeros((entries, 6)), "noise": np.zeros((S + 1, 2 * n)),
-            "dbar": np.zeros((S + 1, n)),
+            "dbar": np.zeros((S + 1, n)), "cur": np.zeros((entries, 6)),
         }
         c = self._ctx
         c.tab_t, c.tab_ref = _ptr(self._tab["t"]), _ptr(self._tab["ref"])
         c.tab_body, c.tab_ned = _ptr(self._tab["body"]), _ptr(self._tab["ned"])
         c.tab_noise, c.tab_dbar = _ptr(self._tab["noise"]), _ptr(self._tab["dbar"])
+        c.has_current, c.tab_cur = int(current is not None), _ptr(self._tab["cur"])
 
     def _configure(self) -> None:
         """Copy the constants of the vehicle, controller and allocation into the C context."""
@@ -215,8 +222,10 @@ class FastSimulator(Simulator):
         L = len(times)
         tab["t"][:L] = times
         _tables.reference_table(hook.reference, times, tab["ref"][:L])
-        _tables.disturbance_tables(self._terms, times, tab["body"][:L], tab["ned"][:L],
-                                   _tables.window_times(times, self._rk4 and steps > 0))
+        t_window = _tables.window_times(times, self._rk4 and steps > 0)
+        _tables.disturbance_tables(self._terms, times, tab["body"][:L], tab["ned"][:L], t_window)
+        if self.current is not None:
+            _tables.current_table(self.current, times, t_window, tab["cur"][:L])
         row_t = times[:: 3 if self._rk4 and steps else 1][:rows]
         _tables.d_bar_table(hook.d_bar, row_t, tab["dbar"][:rows], self._d_bar_terms)
         due = np.ones(rows, dtype=bool)
@@ -237,11 +246,14 @@ class FastSimulator(Simulator):
     @contextlib.contextmanager
     def session(self, rows: int, meta: dict | None = None) -> Iterator[RunRecord]:
         """Install the native callback and a fresh record of ``rows`` rows."""
-        rec = RunRecord.allocate(rows, self.n, self.vehicle.m, meta)
+        rec = RunRecord.allocate(rows, self.n, self.vehicle.m, meta,
+                                 current=self.current is not None)
         self.record, self._steps_done = rec, 0
         c, n, hook = self._ctx, self.n, self.hook
         for name in _C_SERIES:
             setattr(c, "rec_" + name, _ptr(getattr(rec, name)))
+        c.rec_cur = None if rec.current is None else _ptr(rec.current)
+        c.n_cur = 0 if rec.current is None else rec.current.shape[1]
         c.rec_rows, c.row, c.stage, c.status, c.calls, c.written = rows, 0, 0, 0, 0, 0
         c.time0, c.h = self._time0(), self.dt
         prev = self._eta_prev if self._eta_prev is not None else self.joints.pose(self.data.qpos)

@@ -9,6 +9,14 @@ generalized force, it solves
     (M_mj + Eᵀ M_A E) q̈* = f + Eᵀ f_b,
     f_b = −M_A Ė q̇ − C_A(ν)ν − D(ν)ν + buoyancy(η) + τd(t, η)      (body frame)
 
+In a current v_c^n(t) (DESIGN.md §10) the water terms use ν_r = ν − ν_c,
+ν_c = [Rᵀ v_c^n; 0], and M_A ν̇_r = M_A ν̇ − M_A ν̇_c with
+ν̇_c = [−S(ω) v_c + Rᵀ v̇_c^n; 0] known from state and time, so
+
+    f_b = −M_A (Ė q̇ − ν̇_c) − C_A(ν_r)ν_r − D(ν_r)ν_r + buoyancy(η) + τd(t, η);
+
+the rigid-body terms (MuJoCo's) use ν.
+
 and sets ``qfrc_applied = M_mj q̈* − f``, so MuJoCo's own q̈ equals q̈* and it
 integrates (M_RB + M_A)ν̇ + (C_RB + C_A)ν + D(ν)ν + G(η) = τ with no
 previous-step acceleration anywhere.  (MuJoCo applies the weight; C_RB is in
@@ -24,6 +32,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from marine_pbc import hydrodynamics as hd
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.joints import E_dot_qdot
@@ -168,6 +177,8 @@ class Simulator:
     vehicle : from :func:`marine_pbc.adapter.model.load_vehicle`.
     hook : sets the thruster commands (and ζ̇) at every callback call; ``None`` = zero thrust.
     disturbance : body-frame disturbance τd(t, η) (n,), applied in the hydrodynamics step.
+    current : ocean current (:mod:`marine_pbc.currents`), ``None`` = still water; the record
+        then has a ``current`` series.
     """
 
     def __init__(
@@ -175,6 +186,7 @@ class Simulator:
         vehicle: CompiledVehicle,
         hook: ControlHook | None = None,
         disturbance: Disturbance | None = None,
+        current=None,
     ) -> None:
         self.vehicle = vehicle
         self.model = vehicle.model
@@ -186,6 +198,7 @@ class Simulator:
                 f"compiled with {len(vehicle.integrator_ids)} (load_vehicle(n_integrators=...))"
             )
         self.disturbance = disturbance
+        self.current = current
         self.joints = vehicle.joints
         self.n = vehicle.n
         self.dt = float(self.model.opt.timestep)
@@ -262,9 +275,23 @@ class Simulator:
 
         p = self.vehicle.params
         eta6 = self.joints.pose6(eta)
-        f_b = (
-            -self._M_A @ E_dot_qdot(nu6) - (p.C_A(nu6) + p.D(nu6)) @ nu6 + p.buoyancy_wrench(eta6)
-        )  # (6,) body-frame water force
+        v_c = None
+        if self.current is None:  # still water
+            f_b = (
+                -self._M_A @ E_dot_qdot(nu6) - (p.C_A(nu6) + p.D(nu6)) @ nu6
+                + p.buoyancy_wrench(eta6)
+            )  # (6,) body-frame water force
+        else:  # relative velocity ν_r = ν − ν_c (DESIGN.md §10)
+            v, vd = self.current.table(np.array([t]), np.array([self._t_step]))
+            v_c = v[0]
+            R = hd.rotation(eta6[3], eta6[4], eta6[5])
+            nu_r = nu6 - hd.current_velocity(R, v_c)
+            nu_c_dot = hd.current_acceleration(R, nu6[3:], v_c, vd[0])
+            f_b = (
+                -self._M_A @ E_dot_qdot(nu6)
+                + hd.water_force(self._M_A, p.D_lin, p.D_quad, nu_r, nu_c_dot)
+                + p.buoyancy_wrench(eta6)
+            )  # −M_A(Ė q̇ − ν̇_c) − C_A(ν_r)ν_r − D(ν_r)ν_r + buoyancy
         tau_d = np.zeros(self.n)
         if self.disturbance is not None:
             tau_d = np.asarray(self.disturbance.wrench(t, eta, self._t_step), dtype=float)
@@ -274,10 +301,10 @@ class Simulator:
         d.qfrc_applied[:] = self._M_mj @ qacc - f
 
         if self._row is not None:
-            self._write_row(self._row, t, eta, nu, tau_d)
+            self._write_row(self._row, t, eta, nu, tau_d, v_c)
             self._row = None
 
-    def _write_row(self, k: int, t: float, eta, nu, tau_d) -> None:
+    def _write_row(self, k: int, t: float, eta, nu, tau_d, v_c=None) -> None:
         rec = self.record
         assert rec is not None
         rec.t[k] = t
@@ -287,6 +314,8 @@ class Simulator:
         rec.thrust[k] = thrust
         rec.saturated[k] = (thrust <= self._lo) | (thrust >= self._hi)
         rec.tau_d[k] = tau_d
+        if rec.current is not None and v_c is not None:
+            rec.current[k] = v_c[: rec.current.shape[1]]
         self.hook.write_row(rec, k)
         rec.length = max(rec.length, k + 1)
 
@@ -298,7 +327,8 @@ class Simulator:
         Several simulators' sessions may be open at once (callback calls are
         dispatched per MjData); the callback is removed when the last one closes.
         """
-        self.record = RunRecord.allocate(rows, self.n, self.vehicle.m, meta)
+        self.record = RunRecord.allocate(rows, self.n, self.vehicle.m, meta,
+                                         current=self.current is not None)
         self._steps_done = 0
         self._t0 = float(self.data.time)
         self._warnings = {w: self.data.warning[w].number for w in _BAD_STATE_WARNINGS}
