@@ -6,8 +6,11 @@ Columns (see :func:`csv_columns`), SI units and radians, heading continuous:
 (``u,v,r`` or ``u,v,w,p,q,r``), reference pose (``x_ref``, ...), pose errors
 (``e_x``, ..., ``e_psi``), controller output τc (``tau_u``, ...), integrator
 state (``zeta_1..zeta_n``), ``Hd``, thruster forces (``thrust_1..thrust_m``)
-and the disturbance τd (``taud_u``, ...). The saturation flags are not
-exported.
+and the disturbance τd (``taud_u``, ...). A run with an ocean current (only then,
+so the columns of still-water runs do not change) adds the NED current
+(``cur_N,cur_E`` or ``cur_N,cur_E,cur_D``) and the velocity relative to the water
+ν_r = ν − [Rᵀ v_c^n; 0] (``u_r,v_r,r_r`` or ``u_r,...,r_r``). The saturation flags
+are not exported.
 
 Numbers are written in the shortest form that reads back as the same double
 (``repr``-exact), so ``read_csv(write_csv(record))`` returns the arrays bit for
@@ -30,13 +33,14 @@ except ImportError:  # pragma: no cover
     _pa = _pacsv = None
 
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
+from marine_pbc.record import CURRENT_NAMES, POSE_NAMES, VELOCITY_NAMES, RunRecord
 
 DELIMITER = ","
 
 
-def csv_columns(n: int, m: int) -> list[str]:
-    """Column names of the CSV of an ``n``-DOF record with ``m`` thrusters."""
+def csv_columns(n: int, m: int, current: bool = False) -> list[str]:
+    """Column names of the CSV of an ``n``-DOF record with ``m`` thrusters (and the current
+    and relative-velocity columns when ``current``)."""
     if n not in POSE_NAMES:
         raise RecordingError(f"n must be 3 or 6, got {n}")
     if m < 0:
@@ -53,6 +57,7 @@ def csv_columns(n: int, m: int) -> list[str]:
         "Hd",
         *(f"thrust_{j + 1}" for j in range(m)),
         *(f"taud_{v}" for v in vel),
+        *((*CURRENT_NAMES[n], *(f"{v}_r" for v in vel)) if current else ()),
     ]
 
 
@@ -75,6 +80,9 @@ def _table(record: RunRecord) -> np.ndarray:
         if a.shape != shape:
             raise RecordingError(f"record.{attr}: expected shape {shape}, got {a.shape}")
         parts.append(a[:, None] if width is None else a)
+    if rec.current is not None:  # the ocean current and the velocity relative to the water
+        parts.append(np.asarray(rec.current, dtype=np.float64))
+        parts.append(rec.relative_velocity())
     return np.hstack(parts)
 
 
@@ -99,7 +107,7 @@ def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
     failure neither the output nor a temporary file is left behind.
     """
     path = Path(path)
-    columns = csv_columns(record.n, record.m)
+    columns = csv_columns(record.n, record.m, record.current is not None)
     table = _table(record)
     if not path.parent.is_dir():
         raise RecordingError(f"cannot write CSV {path}: directory {path.parent} does not exist")

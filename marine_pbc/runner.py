@@ -2,7 +2,7 @@
 
 The one place where scenario configuration is turned into objects: the
 compiled vehicle, the IDA-PBC controller, the reference, the allocator, the
-disturbances and the measurement noise.  The CLI writes the outputs.
+disturbances, the ocean current and the measurement noise.  The CLI writes the outputs.
 """
 
 from __future__ import annotations
@@ -58,6 +58,8 @@ class Setup:
     disturbance: DisturbanceSum
     simulator: Simulator
     path: str
+    current: object = None
+    """The ocean current (:mod:`marine_pbc.currents`), None in still water."""
 
 
 def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
@@ -134,14 +136,17 @@ def build(scenario: Scenario, *, fast: bool | None = None) -> Setup:
         noise=noise,
         d_bar=constant_part(disturbance),
     )
-    simulator, path = _simulator(vehicle, hook, disturbance, fast)
+    current = None
+    if scenario.current is not None:  # its own Generator: the noise draws do not change
+        current = scenario.current.build(scenario.seed, scenario.simulation.dt)
+    simulator, path = _simulator(vehicle, hook, disturbance, fast, current)
     init = scenario.initial
     simulator.reset(init.eta, init.nu, init.zeta)
-    return Setup(vehicle, controller, hook, disturbance, simulator, path)
+    return Setup(vehicle, controller, hook, disturbance, simulator, path, current)
 
 
-def _simulator(vehicle, hook, disturbance, fast):
-    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast)
+def _simulator(vehicle, hook, disturbance, fast, current=None):
+    sim, reason = make_simulator(vehicle, hook, disturbance, fast=fast, current=current)
     return sim, "fast" if reason is None else f"clean ({reason})"
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES
+from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, VELOCITY_NAMES
 
 TIMELINE = "sim_time"
 """Name of the (duration) timeline every temporal entity is indexed by."""
@@ -127,8 +127,16 @@ def _names(kind: str, n: int, m: int) -> tuple[str, ...]:
     return tuple(str(j + 1) for j in range(m))
 
 
-def series_layout(n: int, m: int) -> list[tuple[str, str, int | None]]:
-    """``(entity path, RunRecord attribute, column or None)`` of every logged series."""
+CURRENT_ENTITY = "current"
+"""Prefix of the ocean-current series (only in runs with a current): ``current/N``,
+``current/E`` (, ``current/D``) the NED current [m/s] (RunRecord ``current``) and
+``current/u_r``, ... the velocity relative to the water (``RunRecord.relative_velocity()``,
+attribute name ``nu_r`` here)."""
+
+
+def series_layout(n: int, m: int, current: bool = False) -> list[tuple[str, str, int | None]]:
+    """``(entity path, RunRecord attribute, column or None)`` of every logged series
+    (with the ``current/*`` series when ``current``)."""
     if n not in POSE_NAMES:
         raise RecordingError(f"n must be 3 or 6, got {n}")
     layout: list[tuple[str, str, int | None]] = [(TIME_ENTITY, "t", None)]
@@ -136,10 +144,15 @@ def series_layout(n: int, m: int) -> list[tuple[str, str, int | None]]:
         for i, name in enumerate(_names(kind, n, m)):
             layout.append((f"{prefix}/{name}", attr, i))
     layout.append(("Hd", "Hd", None))
+    if current:
+        for i, name in enumerate("NED"[: CURRENT_COMPONENTS[n]]):
+            layout.append((f"{CURRENT_ENTITY}/{name}", "current", i))
+        for i, name in enumerate(VELOCITY_NAMES[n]):
+            layout.append((f"{CURRENT_ENTITY}/{name}_r", "nu_r", i))
     return layout
 
 
-def default_blueprint(n: int, m: int) -> rrb.Blueprint:
+def default_blueprint(n: int, m: int, current: bool = False) -> rrb.Blueprint:
     """Viewer layout after the paper's Figures 1–6 (one tab per group of figures).
 
     Tabs: the x–y path against the reference (Fig. 1/4, 2D top view and 3D
@@ -175,6 +188,8 @@ def default_blueprint(n: int, m: int) -> rrb.Blueprint:
             ts("thrust", "thrust/**"),
             ts("saturated", "saturated/**"),
             ts("disturbance tau_d", "disturbance/**"),
+            *([ts("current (NED) and relative velocity", f"{CURRENT_ENTITY}/**")]
+              if current else []),
         ),
         name="Forces (Fig. 3, 6 right)",
     )

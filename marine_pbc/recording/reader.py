@@ -14,11 +14,12 @@ import rerun as rr
 from rerun.error_utils import RerunWarning
 
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, RunRecord
+from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord
 from marine_pbc.recording.layout import (
     _SCALARS_COLUMN,
     _SCENE_PREFIXES,
     _TEXT_COLUMN,
+    CURRENT_ENTITY,
     META_ENTITY,
     SCENARIO_ENTITY,
     TIME_ENTITY,
@@ -154,8 +155,9 @@ def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
         raise RecordingError(f"recording {path}: pose series do not match 3 or 6 DOF")
     m = sum(1 for s in keys if s.startswith("thrust/"))
     N = rec.t.shape[0]
+    has_current = f"{CURRENT_ENTITY}/N" in keys
     cols: dict[str, list[tuple[int, np.ndarray]]] = {}
-    for entity, attr, col in series_layout(n, m):
+    for entity, attr, col in series_layout(n, m, has_current):
         if entity == TIME_ENTITY:
             continue
         if entity not in rec.series:
@@ -187,4 +189,5 @@ def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
         saturated=sat.astype(bool),
         meta=rec.meta,
         length=N,
+        current=stack("current", CURRENT_COMPONENTS[n]) if has_current else None,
     )

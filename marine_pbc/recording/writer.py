@@ -13,7 +13,7 @@ import rerun as rr
 
 from marine_pbc import __version__
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, RunRecord
+from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord
 from marine_pbc.recording.layout import (
     _ACTUAL,
     _ARROW_LENGTH_FACTOR,
@@ -63,6 +63,12 @@ def _checked_arrays(record: RunRecord) -> dict[str, np.ndarray]:
         if a.shape != shape:
             raise RecordingError(f"record.{attr}: expected shape {shape}, got {a.shape}")
         out[attr] = a.astype(np.float64, copy=False)
+    if record.current is not None:  # ocean current (NED) and the relative velocity
+        cur = np.asarray(record.current, dtype=np.float64)
+        if cur.shape != (N, CURRENT_COMPONENTS[n]):
+            raise RecordingError(f"record.current: expected shape {(N, CURRENT_COMPONENTS[n])}, "
+                                 f"got {cur.shape}")
+        out["current"], out["nu_r"] = cur, record.relative_velocity()
     if not np.all(np.isfinite(t)):
         raise RecordingError("record.t contains non-finite times")
     return out
@@ -132,7 +138,7 @@ def _finite_rows(points: np.ndarray) -> np.ndarray:
 
 def _log_series(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
                 time_col: rr.TimeColumn) -> None:
-    for entity, attr, col in series_layout(n, m):
+    for entity, attr, col in series_layout(n, m, "current" in arrays):
         values = arrays[attr] if col is None else arrays[attr][:, col]
         if entity != TIME_ENTITY:
             prefix = entity.split("/", 1)[0]
@@ -269,7 +275,7 @@ def write_recording(
                 "(is RERUN=off set in the environment?)")
         stream.set_log_time_enabled(False)
         stream.set_log_tick_enabled(False)
-        stream.save(tmp, default_blueprint=default_blueprint(n, m))
+        stream.save(tmp, default_blueprint=default_blueprint(n, m, record.current is not None))
         stream.send_recording_name(path.stem)
         if scenario_text is not None:
             stream.log(SCENARIO_ENTITY,

@@ -38,6 +38,16 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
                  body_step: value (n) | body_sine: amplitude (n), omega | frequency_hz,
                  phase | phase_deg [0] (sin(omega t + phase), t absolute) |
                  ned_constant: force [F_N, F_E(, F_D)], torque (optional)
+    current:     (omit/null: still water) {type, start [0], end [forever]} with
+                 constant: velocity [v_N, v_E] (planar) | [v_N, v_E(, v_D)] (free) m/s,
+                 or speed [m/s] + direction_deg (the direction it flows towards,
+                 from north, clockwise: 90 = towards east) |
+                 gauss_markov: speed {mean, time_constant, sigma, min, max,
+                 initial [mean]} (m/s, s), direction_deg {the same keys, degrees}:
+                 x' + (x - mean)/time_constant = w clipped to [min, max], sigma the
+                 stationary standard deviation, discretised exactly on the dt grid
+                 (linear inside a step), drawn from its own Generator seeded from
+                 seed (independent of the noise draws); windows switch on steps
     noise:       (omit/null: none) position, heading_deg (planar) | attitude_deg
                  (free), velocity_linear, velocity_angular_deg; sigmas >= 0 [0]
     thrusters:   limit null | model | L > 0 | [min, max] [null],

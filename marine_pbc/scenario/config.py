@@ -301,6 +301,8 @@ class Scenario:
     """The file it was loaded from (None for :func:`parse_scenario` input)."""
     text: str = field(default="", repr=False)
     """The raw YAML text (stored in recordings)."""
+    current: Any = None
+    """``current:`` as a :class:`~marine_pbc.scenario.water.CurrentConfig`; None = still water."""
 
     @property
     def n(self) -> int:

@@ -35,13 +35,15 @@ from .config import (
     _frozen_array,
 )
 from .motion import _parse_disturbance, _parse_reference, _pose
+from .water import parse_current
 
 # ---------------------------------------------------------------------------
 # Sections
 # ---------------------------------------------------------------------------
 
 TOP_KEYS = ("name", "description", "seed", "model", "simulation", "controller", "reference",
-            "disturbances", "noise", "thrusters", "allocation", "initial", "output")
+            "disturbances", "noise", "thrusters", "allocation", "initial", "output",
+            "current")
 
 
 def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
@@ -300,6 +302,7 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
     disturbances = tuple(_parse_disturbance(x, f"disturbances[{i}]", n)
                          for i, x in enumerate(dist_v))
 
+    current = parse_current(d.get("current"), n)
     noise = _parse_noise(d.get("noise"), n)
     thrusters = _parse_thrusters(d.get("thrusters"))
     allocation = _parse_allocation(d.get("allocation"), thrusters)
@@ -310,7 +313,7 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
                     simulation=simulation, controller=controller, reference=reference,
                     disturbances=disturbances, noise=noise, thrusters=thrusters,
                     allocation=allocation, initial=initial, output=output,
-                    source_path=source_path, text=text)
+                    source_path=source_path, text=text, current=current)
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None,
