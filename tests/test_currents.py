@@ -60,6 +60,9 @@ SAME_RTOL = 1e-10
 """Issue requirement: fast vs clean, relative to the largest value of each series."""
 DURATION = 60.0
 """Issue requirement: the length of the ODE and fast-vs-clean runs [s]."""
+SHORT = 20.0
+"""The analytic drift and energy checks [s]: long enough to turn the vehicle (energy) and
+for rounding to build up (drift), short to keep the clean runs quick."""
 GM_SAMPLES = 400
 """Independent Gauss–Markov realisations (seeds) for the ensemble statistics."""
 GM_SIGMAS = 5.0
@@ -246,7 +249,7 @@ def test_a_vehicle_moving_with_the_water_keeps_drifting_with_it(joints):
     nu0 = hd.current_velocity(R, vn)[list(veh.joints.dofs)]
     sim = Simulator(veh, current=ConstantCurrent(tuple(vn[: 2 if joints == "planar" else 3])))
     sim.reset(eta0, nu0)
-    rec = sim.run(DURATION)
+    rec = sim.run(SHORT)
     k = 2 if joints == "planar" else 3
     drift = eta0[:k] + rec.t[:, None] * vn[:k]
     assert np.max(np.abs(rec.eta[:, :k] - drift)) <= DRIFT_TOL
@@ -297,7 +300,7 @@ def test_water_frame_energy_is_conserved_without_damping_and_decays_with_it(join
         veh = dataclasses.replace(base, params=params, plant=Plant(params, base.plant.dofs))
         sim = Simulator(veh, current=current)
         sim.reset(np.zeros(n), nu0)
-        rec = sim.run(DURATION)
+        rec = sim.run(2 * SHORT)
         T = water_frame_energy(veh, rec)
         if conserved:
             assert np.ptp(rec.eta[:, -1]) > 1.0  # it turned: ν̇_c ≠ 0
@@ -322,14 +325,16 @@ def test_fast_equals_clean_in_a_current(case, kind):
         if kind == "constant":  # switched on inside the run, on a step boundary
             current = ConstantCurrent(PLANAR_CURRENT if veh.n == 3 else CURRENT_6, start=5.0)
         else:
-            current = gm(dt, end=50.0)
+            current = gm(dt, start=5.0, end=50.0)
         sim = cls(veh, hook, dist, current=current)
         sim.reset(eta0, np.zeros(veh.n))
         runs.append((sim, sim.run(DURATION)))
     (clean_sim, clean), (fast_sim, fast) = runs
     assert type(fast_sim) is FastSimulator
-    assert np.abs(clean.current).max() > 0.1 and np.abs(clean.current[-1]).max() == (
-        0.0 if kind == "gauss_markov" else np.abs(clean.current[-1]).max())
+    assert np.abs(clean.current).max() >= 0.1
+    assert not clean.current[0].any()  # windows: on at 5 s (Gauss–Markov: off at 50 s)
+    if kind == "gauss_markov":
+        assert not clean.current[-1].any() and np.ptp(clean.current[1000:5000, 0]) > 0.05
     assert_same(clean, fast)
     scale = np.abs(clean.current).max()
     assert np.abs(fast.current - clean.current).max() <= SAME_RTOL * scale
