@@ -229,6 +229,49 @@ def test_free_6dof_open_loop_in_a_current_matches_the_ode(kind):
     assert att_err <= ATTITUDE_TOL
 
 
+# ----------------------------------------------------------------------------- pure functions
+NU_C_FD_TOL = 1e-8
+"""ν̇_c against a central difference (step 1e-5 s) of ν_c = R(t)ᵀ v_c^n(t) along a rotating
+attitude: O(h²) ≈ 1e-10 truncation plus rounding of ~1e-16/1e-5."""
+
+
+def test_current_acceleration_is_the_time_derivative_of_the_body_current():
+    rng = np.random.default_rng(0)
+    w = np.array([0.3, -0.2, 0.5])  # body angular velocity, constant
+    current = SineCurrent([0.1, -0.05, 0.02], [0.08, 0.1, 0.03], 0.4)
+    R0 = hd.rotation(*rng.uniform(-1, 1, 3))
+
+    def R_of(t):  # Ṙ = R S(ω): R(t) = R0 expm(S(ω) t) (Rodrigues)
+        th = np.linalg.norm(w) * t
+        K = hd.skew(w / np.linalg.norm(w))
+        return R0 @ (np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K)
+
+    h = 1e-5
+    for t in (0.3, 1.7, 4.0):
+        vn, vnd = v_ned(current, t)
+        fd = (hd.current_velocity(R_of(t + h), v_ned(current, t + h)[0])
+              - hd.current_velocity(R_of(t - h), v_ned(current, t - h)[0])) / (2 * h)
+        np.testing.assert_allclose(hd.current_acceleration(R_of(t), w, vn, vnd), fd,
+                                   rtol=0, atol=NU_C_FD_TOL)
+
+
+FORCE_TOL = 1e-13
+"""water_force against the Kirchhoff form [N]: the same terms (|f| ≲ 100 N) summed in another
+order, a few ulps."""
+
+
+def test_water_force_in_still_water_and_in_a_current():
+    p = coupled_vehicle().params
+    nu = np.array([0.4, -0.2, 0.1, 0.05, -0.03, 0.2])
+    still = hd.water_force(p.M_A, p.D_lin, p.D_quad, nu, np.zeros(6))
+    np.testing.assert_array_equal(still, -(p.C_A(nu) + p.D(nu)) @ nu)
+    nu_c, nu_c_dot = np.array([0.1, 0.2, -0.1, 0, 0, 0]), np.array([0.01, -0.02, 0.03, 0, 0, 0])
+    nu_r = nu - nu_c
+    np.testing.assert_allclose(hd.water_force(p.M_A, p.D_lin, p.D_quad, nu_r, nu_c_dot),
+                               p.M_A @ nu_c_dot - kirchhoff(p.M_A, nu_r) - p.D(nu_r) @ nu_r,
+                               rtol=FORCE_TOL, atol=FORCE_TOL)
+
+
 # ----------------------------------------------------------------------------- analytic
 def neutral_6dof():
     base = load_vehicle(MODEL_6DOF, "free", thruster_limits=None)
