@@ -39,12 +39,14 @@ ODE_ATOL = 1e-12
 """The oracle is integrated far tighter than the tolerances asserted."""
 POSITION_TOL = 1e-5
 """As the still-water open-loop tests (issue requirement: within 1e-5 m of the ODE over
-60 s, RK4 at dt = 0.01); the relative-velocity terms are smooth here (no ν_r component
-crosses zero where |·| would make RK4 O(dt²)), so the measured error stays ~1e-9 m."""
+60 s, RK4 at dt = 0.01).  Measured: planar 4.3e-8 m (constant current) and 1.2e-8 m
+(sine), 6-DOF 9.0e-9 m and 3.1e-8 m; larger than in still water (~1.5e-9 m) because
+components of ν_r cross zero, where |u_r|, |v_r| make RK4 locally O(dt²) (DESIGN §10)."""
 HEADING_TOL = 1e-6
-"""Planar heading against the ODE [rad], as the still-water test."""
+"""Planar heading against the ODE [rad], as the still-water test (measured ≤ 1.2e-9 rad)."""
 ATTITUDE_TOL = 1e-5
-"""6-DOF attitude against the ODE (rotation angle) [rad], as the still-water test."""
+"""6-DOF attitude against the ODE (rotation angle) [rad], as the still-water test (measured
+≤ 3e-8 rad, the resolution of arccos near 1)."""
 DRIFT_TOL = 1e-10
 """A vehicle moving with the water: ν_r = 0 and ν̇_c = 0, so the exact solution is uniform
 motion; RK4 integrates it with rounding only (measured ~1e-13 m over 60 s)."""
