@@ -39,6 +39,12 @@ _CHUNK = 4096
 the chunking, so the values do not depend on how far ahead they are asked for)."""
 
 
+_GRID_SLACK = 1e-9
+"""Without a step start, t belongs to grid step floor(t/h + this): a stage time t_k + h
+computed in floating point may land a few ulps below t_{k+1} (it then still counts as the
+start of step k + 1, where its value is the same: the path is continuous)."""
+
+
 def current_rng(seed: int) -> np.random.Generator:
     """The Generator of a scenario's current: seeded from the scenario seed, independent
     of the noise stream (see :data:`CURRENT_STREAM`)."""
@@ -224,7 +230,7 @@ class GaussMarkovCurrent:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         h = self.dt
         if t_step is None:
-            k = np.floor(t / h + 1e-9).astype(np.int64)
+            k = np.floor(t / h + _GRID_SLACK).astype(np.int64)
         else:
             ts = np.broadcast_to(np.asarray(t_step, dtype=float), t.shape)
             k = np.rint(ts / h).astype(np.int64)

@@ -27,7 +27,7 @@ from marine_pbc import hydrodynamics as hd
 from marine_pbc.adapter import OpenLoop, Simulator, _native, load_vehicle
 from marine_pbc.adapter.fast import FastSimulator, make_simulator
 from marine_pbc.currents import ConstantCurrent, GaussMarkovCurrent, current_rng
-from marine_pbc.errors import ScenarioError
+from marine_pbc.errors import ScenarioError, SimulationError
 from marine_pbc.export import csv_columns, read_csv, write_csv
 from marine_pbc.recording import record_from_recording, write_recording
 from marine_pbc.runner import build, run_scenario
@@ -537,3 +537,9 @@ def test_csv_and_recording_carry_the_current_only_when_there_is_one(tmp_path):
     still = run_scenario(scenario("")).record
     assert list(read_csv(write_csv(still, tmp_path / "still.csv"))) == csv_columns(3, 4)
     assert record_from_recording(write_recording(still, tmp_path / "still.rrd")).current is None
+
+
+def test_a_gauss_markov_current_on_another_grid_is_refused():
+    veh = load_vehicle(PAPER_MODEL, "planar")
+    with pytest.raises(SimulationError, match="dt = 0.02 s"):
+        Simulator(veh, current=gm(0.02))

@@ -103,7 +103,8 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     if fast is False:
         return Simulator(vehicle, hook, disturbance, current), "fast path disabled (fast=False)"
     if fast is None and os.environ.get("MARINE_PBC_FAST", "").strip() == "0":
-        return Simulator(vehicle, hook, disturbance, current), "fast path disabled (MARINE_PBC_FAST=0)"
+        return (Simulator(vehicle, hook, disturbance, current),
+                "fast path disabled (MARINE_PBC_FAST=0)")
     reason = unsupported_reason(vehicle, hook, disturbance, current)
     native = None
     if reason is None:

@@ -34,6 +34,7 @@ import numpy as np
 
 from marine_pbc import hydrodynamics as hd
 from marine_pbc.adapter.model import CompiledVehicle
+from marine_pbc.currents import Current
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.joints import E_dot_qdot
 from marine_pbc.record import RunRecord
@@ -186,7 +187,7 @@ class Simulator:
         vehicle: CompiledVehicle,
         hook: ControlHook | None = None,
         disturbance: Disturbance | None = None,
-        current=None,
+        current: Current | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.model = vehicle.model
@@ -202,6 +203,10 @@ class Simulator:
         self.joints = vehicle.joints
         self.n = vehicle.n
         self.dt = float(self.model.opt.timestep)
+        grid = getattr(current, "dt", None)  # a Gauss–Markov current lives on the step grid
+        if grid is not None and grid != self.dt:
+            raise SimulationError(f"the current is discretised on dt = {grid} s but the model "
+                                  f"steps dt = {self.dt} s (build it with the model's timestep)")
         p = vehicle.params
         self._M_A = np.array(p.M_A)
         self._dofs = list(self.joints.dofs)

@@ -40,7 +40,7 @@ class CurrentConfig:
     params: Any
 
     def build(self, seed: int, dt: float) -> Any:
-        """The current object; a Gauss–Markov one draws from ``current_rng(seed)`` on steps ``dt``."""
+        """The current object; a Gauss–Markov one draws from ``current_rng(seed)``, step ``dt``."""
         from .. import currents
 
         p = dict(self.params)
