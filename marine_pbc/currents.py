@@ -19,6 +19,7 @@ v_c^n = V [cos β, sin β, 0].  A current "setting east" has β = 90°.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -216,11 +217,14 @@ class GaussMarkovCurrent:
         for col, p in enumerate((self.speed, self.direction)):
             a = math.exp(-self.dt / p.time_constant)
             s = p.sigma * math.sqrt(1.0 - a * a)
-            x = float(self._buf[self._len - 1, col])
             m, lo, hi = p.mean, p.lo, p.hi
-            for i, w in enumerate(xi[:, col].tolist()):
-                x = min(max(m + a * (x - m) + s * w, lo), hi)
-                out[i, col] = x
+
+            def step(x: float, w: float) -> float:  # x_{k+1} from x_k and w = s ξ_k
+                return min(max(m + a * (x - m) + w, lo), hi)
+
+            x0 = float(self._buf[self._len - 1, col])
+            xs = itertools.accumulate((s * xi[:, col]).tolist(), step, initial=x0)
+            out[:, col] = list(xs)[1:]
         self._len += _CHUNK
 
     def table(self, t: np.ndarray, t_step: np.ndarray | None = None
