@@ -13,8 +13,11 @@ Columns (see :func:`csv_columns`), SI units and radians, heading continuous:
 state (``zeta_1..zeta_n``), ``Hd``, thruster forces (``thrust_1..thrust_m``: the
 force each thruster applies, after its curve, limits, dead band and rate limit),
 thruster commands (``cmd_1..cmd_m``: curve units, e.g. T200 V; N for ideal thrusters)
-and the disturbance τd (``taud_u``, ...). The saturation flags are not
-exported.
+and the disturbance τd (``taud_u``, ...). A run with an ocean current (only then,
+so the columns of still-water runs do not change) adds the NED current
+(``cur_N,cur_E`` or ``cur_N,cur_E,cur_D``) and the velocity relative to the water
+ν_r = ν − [Rᵀ v_c^n; 0] (``u_r,v_r,r_r`` or ``u_r,...,r_r``). The saturation flags
+are not exported.
 
 Numbers are written in the shortest form that reads back as the same double
 (``repr``-exact), so ``read_csv(write_csv(record))`` returns the arrays bit for
@@ -41,7 +44,7 @@ except ImportError:  # pragma: no cover
     _pa = _pacsv = None
 
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
+from marine_pbc.record import CURRENT_NAMES, POSE_NAMES, VELOCITY_NAMES, RunRecord
 
 DELIMITER = ","
 COMMENT = "# "
@@ -53,8 +56,9 @@ planar record); its text is a few times larger, so the writer's memory beyond
 the record stays around 20 MB however long the run."""
 
 
-def csv_columns(n: int, m: int) -> list[str]:
-    """Column names of the CSV of an ``n``-DOF record with ``m`` thrusters."""
+def csv_columns(n: int, m: int, current: bool = False) -> list[str]:
+    """Column names of the CSV of an ``n``-DOF record with ``m`` thrusters (and the current
+    and relative-velocity columns when ``current``)."""
     if n not in POSE_NAMES:
         raise RecordingError(f"n must be 3 or 6, got {n}")
     if m < 0:
@@ -72,6 +76,7 @@ def csv_columns(n: int, m: int) -> list[str]:
         *(f"thrust_{j + 1}" for j in range(m)),
         *(f"cmd_{j + 1}" for j in range(m)),
         *(f"taud_{v}" for v in vel),
+        *((*CURRENT_NAMES[n], *(f"{v}_r" for v in vel)) if current else ()),
     ]
 
 
@@ -96,6 +101,12 @@ def _blocks(record: RunRecord) -> tuple[int, list[tuple[np.ndarray, int | None]]
         if a.shape != shape:
             raise RecordingError(f"record.{attr}: expected shape {shape}, got {a.shape}")
         blocks.append((a, width))
+    if rec.current is not None:  # the ocean current and the velocity relative to the water
+        cur = np.asarray(rec.current)
+        if cur.shape[0] != N:
+            raise RecordingError(f"record.current: expected {N} rows, got {cur.shape}")
+        blocks.append((cur, cur.shape[1]))
+        blocks.append((rec.relative_velocity(), n))
     return N, blocks
 
 
@@ -153,7 +164,7 @@ def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
     on failure neither a temporary file is left behind nor ``path`` changed.
     """
     path = Path(path)
-    columns = csv_columns(record.n, record.m)
+    columns = csv_columns(record.n, record.m, record.current is not None)
     N, blocks = _blocks(record)
     try:
         head = "".join(line + "\n" for line in meta_lines(record.meta))

@@ -2,7 +2,7 @@
 
 The one place where scenario configuration is turned into objects: the
 compiled vehicle, the IDA-PBC controller, the reference, the allocator, the
-disturbances and the measurement noise.  The CLI writes the outputs.
+disturbances, the ocean current and the measurement noise.  The CLI writes the outputs.
 """
 
 from __future__ import annotations
@@ -78,6 +78,8 @@ class Setup:
     path: str
     reason: str | None = None
     thrusters: ThrusterModel | None = None
+    current: object = None
+    """The ocean current (:mod:`marine_pbc.currents`), None in still water."""
 
 
 def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
@@ -201,12 +203,16 @@ def build(scenario: Scenario, *, fast: bool | None = None,
         noise=noise,
         d_bar=constant_part(disturbance),
     )
+    current = None
+    if scenario.current is not None:  # its own Generator: the noise draws do not change
+        current = scenario.current.build(scenario.seed, scenario.simulation.dt)
     simulator, reason = make_simulator(vehicle, hook, disturbance, fast=fast, notify=notify,
-                                       thrusters=thrusters)
+                                       thrusters=thrusters, current=current)
     init = scenario.initial
     simulator.reset(init.eta, init.nu, init.zeta)
     path = "fast" if reason is None else f"clean ({reason})"
-    return Setup(vehicle, controller, hook, disturbance, simulator, path, reason, thrusters)
+    return Setup(vehicle, controller, hook, disturbance, simulator, path, reason, thrusters,
+                 current)
 
 
 def design_plant(scenario: Scenario, vehicle) -> Plant:

@@ -86,6 +86,7 @@ class Ctx(ctypes.Structure):
         ("status_eta", c_double * 6), ("status_nu", c_double * 6), ("status_u", c_double * MAXM),
         ("calls", c_long), ("written", c_long), ("time0", c_double), ("h", c_double),
         ("act", c_void_p),
+        ("has_current", c_int), ("n_cur", c_int), ("tab_cur", _D), ("rec_cur", _D),
     ]
 
 

@@ -61,7 +61,7 @@ def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int
                   vehicle: VehicleGeometry | None) -> None:
     """The small static data: series styles, view coordinates, hull, thrusters, point styles
     (the path strips are :func:`_path_chunks`)."""
-    for entity, _attr, _col in series_layout(n, m):
+    for entity, _attr, _col in series_layout(n, m, "current" in arrays):
         if entity == TIME_ENTITY:
             continue
         prefix = entity.split("/", 1)[0]
@@ -130,7 +130,7 @@ def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: i
                      s: int, e: int) -> Iterator[Chunk]:
     """The chunks of rows ``s:e`` of every temporal entity (series, then scene)."""
     time_col = rr.TimeColumn(TIMELINE, duration=ns[s:e].astype("timedelta64[ns]"))
-    for entity, attr, col in series_layout(n, m):
+    for entity, attr, col in series_layout(n, m, "current" in arrays):
         a = arrays[attr]
         values = a[s:e] if col is None else a[s:e, col]
         yield Chunk.from_columns(

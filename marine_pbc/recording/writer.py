@@ -17,7 +17,7 @@ import rerun_bindings as bindings
 
 from marine_pbc import __version__
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, RunRecord
+from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord
 from marine_pbc.recording.layout import (
     END_ENTITY,
     META_ENTITY,
@@ -85,6 +85,12 @@ def _checked_arrays(record: RunRecord) -> dict[str, np.ndarray]:
         if a.shape != shape:
             raise RecordingError(f"record.{attr}: expected shape {shape}, got {a.shape}")
         out[attr] = a  # converted to float64 slice by slice (no whole-array copy)
+    if record.current is not None:  # ocean current (NED) and the relative velocity
+        cur = np.asarray(record.current, dtype=np.float64)
+        if cur.shape != (N, CURRENT_COMPONENTS[n]):
+            raise RecordingError(f"record.current: expected shape {(N, CURRENT_COMPONENTS[n])}, "
+                                 f"got {cur.shape}")
+        out["current"], out["nu_r"] = cur, record.relative_velocity()
     if not np.all(np.isfinite(t)):
         raise RecordingError("record.t contains non-finite times")
     return out
@@ -226,7 +232,8 @@ def _write(stream: rr.RecordingStream, tmp: str, arrays: dict[str, np.ndarray], 
     stream.set_log_time_enabled(False)
     stream.set_log_tick_enabled(False)
     ids = ChunkIds()
-    storage, blueprint_id = blueprint_storage(default_blueprint(n, m), application_id, ids,
+    blueprint = default_blueprint(n, m, "current" in arrays)
+    storage, blueprint_id = blueprint_storage(blueprint, application_id, ids,
                                               RECORDING_NAMESPACE)
     # No footer by default: its manifest lists columns in hash-map order (not
     # deterministic); the last chunk, END_ENTITY, marks a complete file instead.
