@@ -388,6 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
                          description="List the bundled scenario files (with their "
                                      "description) and MJCF models.")
     lst.set_defaults(func=cmd_list)
+    from .study.cli import add_study_commands  # sweep, report
+
+    add_study_commands(sub)
     return parser
 
 

@@ -30,6 +30,11 @@ class ScenarioError(MarinePbcError):
         super().__init__(f"{key_path}: got {shown}, expected {expected}")
 
 
+class StudyError(MarinePbcError):
+    """A study file (``marine-pbc sweep``) or one of its resolved runs is invalid,
+    or its results file cannot be used (one line naming the key path / run)."""
+
+
 class ModelError(MarinePbcError):
     """The MJCF model is missing, malformed or lacks hydrodynamic data."""
 

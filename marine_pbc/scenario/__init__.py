@@ -82,6 +82,8 @@ from .config import (
 from .loader import (
     load_scenario,
     parse_scenario_text,
+    read_scenario_data,
+    scenario_from_data,
 )
 from .motion import (
     CIRCLE_KEYS,
@@ -124,6 +126,8 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "parse_scenario_text",
+    "read_scenario_data",
+    "scenario_from_data",
     "CIRCLE_KEYS",
     "SINUSOID_KEYS",
     "HELIX_KEYS",

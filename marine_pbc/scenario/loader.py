@@ -68,12 +68,12 @@ def _yaml_error(err: yaml.YAMLError, source: str, text: str) -> ScenarioError:
                          f"valid YAML ({problem})")
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read, parse and validate a scenario file.
+def read_scenario_data(path: str | Path) -> tuple[Any, str]:
+    """Read a scenario file as plain YAML data (no validation): ``(data, text)``.
 
-    Raises :class:`ScenarioError`; for problems with the file as a whole
-    (missing, unreadable, YAML syntax, empty, not a mapping) the key path is
-    the file path (``path:line:column`` for syntax errors).
+    Same reader as :func:`load_scenario` (duplicate keys, ``1e-3`` floats,
+    errors with ``path:line:column``); :func:`scenario_from_data` validates
+    the data, possibly after changing it (studies set values by key path).
     """
     path = Path(path)
     source = str(path)
@@ -87,8 +87,30 @@ def load_scenario(path: str | Path) -> Scenario:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as e:
         raise _yaml_error(e, source, text) from None
-    return parse_scenario(data, base_dir=path.resolve().parent, text=text, source=source,
+    return data, text
+
+
+def scenario_from_data(data: Any, path: str | Path, text: str = "") -> Scenario:
+    """Validate scenario data read from (or derived from) the file ``path``.
+
+    Model paths are relative to the file's directory and the default name is
+    its stem, exactly as for :func:`load_scenario`; ``text`` is stored as the
+    scenario's text.
+    """
+    path = Path(path)
+    return parse_scenario(data, base_dir=path.resolve().parent, text=text, source=str(path),
                           source_path=path.resolve())
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read, parse and validate a scenario file.
+
+    Raises :class:`ScenarioError`; for problems with the file as a whole
+    (missing, unreadable, YAML syntax, empty, not a mapping) the key path is
+    the file path (``path:line:column`` for syntax errors).
+    """
+    data, text = read_scenario_data(path)
+    return scenario_from_data(data, path, text)
 
 
 def parse_scenario_text(text: str, *, base_dir: str | Path, source: str = "<string>") -> Scenario:

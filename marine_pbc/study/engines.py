@@ -1,0 +1,225 @@
+"""Where the runs of a study execute: a local pool of worker processes, or Dask.
+
+Both engines take the tasks and call ``on_row(row)`` in the calling process
+for each finished run, in finishing order; the rows themselves do not depend
+on the engine (:mod:`marine_pbc.study.worker`).
+
+``local``: our own pool of ``multiprocessing`` worker processes (forked on
+Linux, spawned elsewhere: :func:`start_method`), one
+duplex pipe each, :data:`PREFETCH` tasks in flight per worker so a worker
+never waits for the parent. Each worker imports the package and loads the
+native fast path once (the parent compiles it into the cache first), then
+runs task after task. A worker that dies (killed, crashed) is replaced and
+its tasks are sent again, the one it was running counting as an attempt;
+after :data:`MAX_ATTEMPTS` deaths on the same run that run becomes an
+``error`` row. (``concurrent.futures.ProcessPoolExecutor`` breaks entirely
+when one worker dies, hence our own pool.)
+
+``dask``: ``dask.distributed``: an existing scheduler (``tcp://host:8786``,
+workers from ``dask worker`` or dask-jobqueue) or a ``LocalCluster`` of
+single-threaded worker processes. The scheduler retries a task whose worker
+was lost (``distributed.scheduler.allowed-failures``, 3 by default), after
+which the run is an ``error`` row. Workers must see the scenario and model
+files at the same paths (shared file system) and run the same marine-pbc.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import logging
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import sys
+import uuid
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from .worker import Task, execute, failed_row, warm
+
+PREFETCH = 2
+"""Tasks in flight per local worker (one running, one waiting in its pipe)."""
+
+MAX_ATTEMPTS = 3
+"""Worker deaths tolerated on one run before it is recorded as an error."""
+
+OnRow = Callable[[dict[str, Any]], None]
+
+
+def _worker_main(conn: multiprocessing.connection.Connection) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to all)
+    warm()
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        conn.send(execute(task))
+
+
+class _Worker:
+    def __init__(self, ctx) -> None:
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.inflight: collections.deque[Task] = collections.deque()
+
+    def stop(self, terminate: bool = False) -> None:
+        if not terminate:
+            with contextlib.suppress(OSError):
+                self.conn.send(None)
+            self.process.join(timeout=5)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(timeout=5)
+        self.conn.close()
+
+
+def run_local(tasks: list[Task], on_row: OnRow, workers: int) -> None:
+    """Run ``tasks`` on ``workers`` local processes (see the module docstring)."""
+    warm()  # compile the fast path once, here, before the workers load it from the cache
+    ctx = multiprocessing.get_context(start_method())
+    pending = collections.deque(tasks)
+    attempts: collections.Counter[int] = collections.Counter()
+    pool = [_Worker(ctx) for _ in range(max(1, min(workers, len(tasks))))]
+    try:
+        while pending or any(w.inflight for w in pool):
+            for w in pool:
+                while pending and len(w.inflight) < PREFETCH:
+                    task = pending.popleft()
+                    w.inflight.append(task)
+                    try:
+                        w.conn.send(task)
+                    except OSError:
+                        break  # dead: found below through its sentinel
+            waitables = {}
+            for w in pool:
+                waitables[w.conn] = w
+                waitables[w.process.sentinel] = w
+            ready = multiprocessing.connection.wait(list(waitables))
+            dead = set()
+            for obj in ready:
+                w = waitables[obj]
+                if obj is w.conn:
+                    _receive(w, on_row)
+                elif not w.process.is_alive():
+                    dead.add(w)
+            for w in dead:
+                _receive(w, on_row)  # results it sent before dying
+                for k, task in enumerate(w.inflight):
+                    if k == 0:
+                        attempts[task.index] += 1
+                    if attempts[task.index] >= MAX_ATTEMPTS:
+                        on_row(failed_row(task, "error", f"the worker process died "
+                                          f"{MAX_ATTEMPTS} times running this run "
+                                          f"(exit code {w.process.exitcode})"))
+                    else:
+                        pending.appendleft(task)
+                w.inflight.clear()
+                w.stop(terminate=True)
+                pool[pool.index(w)] = _Worker(ctx)
+    except BaseException:
+        for w in pool:
+            w.stop(terminate=True)
+        raise
+    for w in pool:
+        w.stop()
+
+
+def _receive(w: _Worker, on_row: OnRow) -> None:
+    while w.inflight:
+        try:
+            if not w.conn.poll():
+                return
+            row = w.conn.recv()
+        except (EOFError, OSError):
+            return
+        task = w.inflight.popleft()
+        assert row["run"] == task.index, (row["run"], task.index)
+        on_row(row)
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A ``dask.distributed.Client``: connected to ``scheduler``, or to a new
+    LocalCluster of ``workers`` single-threaded processes (closed on exit), logging quiet."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as e:
+        from ..errors import StudyError
+
+        raise StudyError(f"--engine dask: needs dask.distributed (pip install "
+                         f"'marine-pbc[study]'): {e}") from None
+    import dask
+
+    quiet = logging.CRITICAL
+    with dask.config.set({"distributed.logging.distributed": "error",
+                          "distributed.admin.system-monitor.gil.enabled": False}):
+        saved = {n: logging.getLogger(n).level for n in ("distributed", "tornado", "asyncio")}
+        for n in saved:
+            logging.getLogger(n).setLevel(logging.ERROR)
+        cluster = None
+        try:
+            if scheduler:
+                try:
+                    client = Client(scheduler, timeout="10s")
+                except OSError as e:
+                    from ..errors import StudyError
+
+                    raise StudyError(f"--scheduler: cannot connect to {scheduler!r} "
+                                     f"({' '.join(str(e).split())})") from None
+            else:
+                warm()  # same machine: compile the fast path once before the workers start
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.ERROR)
+                client = Client(cluster)
+            try:
+                yield client
+            finally:
+                for n in saved:  # shutdown heartbeats and closed-stream noise
+                    logging.getLogger(n).setLevel(quiet)
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        finally:
+            for n, level in saved.items():
+                logging.getLogger(n).setLevel(level)
+
+
+def run_dask(tasks: list[Task], on_row: OnRow, workers: int,
+             scheduler: str | None = None) -> None:
+    """Run ``tasks`` on Dask (see the module docstring)."""
+    from dask.distributed import as_completed
+
+    with dask_client(scheduler, workers) as client:
+        tag = uuid.uuid4().hex[:8]
+        futures = {client.submit(execute, t, key=f"marine-pbc-{tag}-{t.index}", pure=False): t
+                   for t in tasks}
+        try:
+            for fut in as_completed(futures):
+                task = futures[fut]
+                try:
+                    row = fut.result()
+                except Exception as e:  # noqa: BLE001 - KilledWorker, lost scheduler, ...
+                    row = failed_row(task, "error", f"dask: {type(e).__name__}: {e}")
+                on_row(row)
+                fut.release()
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+
+
+def start_method() -> str:
+    """``fork`` where it is safe and available (Linux: workers start in milliseconds with
+    everything imported and the fast path loaded), else ``spawn``."""
+    methods = multiprocessing.get_all_start_methods()
+    return "fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn"
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
