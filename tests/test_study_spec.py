@@ -64,7 +64,8 @@ def test_grid_times_random_order_and_common_draws(tmp_path):
     runs = study.runs()
     assert [r.index for r in runs] == list(range(12))
     # run i = g * n + r, the last grid key fastest; every grid point sees the same draws
-    assert runs[0].values["simulation.duration"] == 5 and runs[3].values["simulation.duration"] == 10
+    assert runs[0].values["simulation.duration"] == 5
+    assert runs[3].values["simulation.duration"] == 10
     assert runs[6].values["controller.gains.K_d"] == [0.3, 0.5, 0.1]
     for g in range(4):
         for r in range(3):

@@ -54,9 +54,9 @@ class Task:
 
 def warm() -> None:
     """Import the simulator and load (compiling once per machine, cached) the fast path."""
+    from .. import runner  # noqa: F401
     from ..adapter import _native
     from ..adapter._native import FastPathUnavailable
-    from .. import runner  # noqa: F401
 
     try:
         _native.load()
