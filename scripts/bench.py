@@ -200,6 +200,96 @@ def bench_end_to_end(reps: int) -> dict:
     out["target_fine_s"] = E2E_FINE_FACTOR * E2E_TARGET_S
     return out
 
+STUDY_TARGETS = {"local": 0.8, "dask": 0.7}
+"""Issue 11: study throughput / (workers × the rate of one warm in-process run)."""
+
+
+def bench_study(runs: int = 64, workers: int | None = None) -> dict:
+    """Study throughput on ``runs`` paper-scenario runs (150 s each, seeds differing) on
+    the local pool and a Dask LocalCluster, against the ideal: ``workers`` × the rate of
+    one warm in-process run of the same work (:func:`marine_pbc.study.worker.execute`:
+    validation, set-up, stepping, metrics). Rows go to a results file as in ``sweep``.
+    Dask's ``efficiency`` counts from the connected client to the last row (the cluster
+    start-up, a fixed cost whatever the study size, is ``startup_s`` and is included in
+    ``efficiency_with_startup``); the local pool's includes starting its workers."""
+    from marine_pbc.runner import run_scenario
+    from marine_pbc.study.engines import dask_client, run_dask, run_local
+    from marine_pbc.study.results import ResultsWriter
+    from marine_pbc.study.spec import load_study
+    from marine_pbc.study.worker import Task, execute, warm
+
+    workers = workers or os.cpu_count() or 1
+    out: dict = {"runs": runs, "workers": workers, "load_average": os.getloadavg()}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench_study.yaml"
+        path.write_text(f"base: {SCENARIOS / CONFIGS['planar']}\nseed: 1\nrandom: {{n: {runs}}}\n")
+        study = load_study(path)
+        tasks = [Task(r.index, r.seed, r.values, r.data, str(study.base_path))
+                 for r in study.runs()]
+        warm()
+        execute(tasks[0])
+        single, stepping = [], []
+        for t in tasks[1:6]:
+            t0 = time.perf_counter()
+            execute(t)
+            single.append(time.perf_counter() - t0)
+            stepping.append(run_scenario(t.scenario()).timings["stepping"])
+        per_run = statistics.median(single)
+        step_s = statistics.median(stepping)
+        ideal = workers / per_run
+        out.update(per_run_s=per_run, stepping_s=step_s, ideal_runs_per_s=ideal,
+                   in_worker_overhead=(per_run - step_s) / step_s)
+
+        def timed(engine: str, go) -> dict:
+            writer = ResultsWriter(Path(tmp) / f"{engine}.parquet", study, resume=False,
+                                   force=True)
+            t0 = time.perf_counter()
+            go(writer.add)
+            writer.close()
+            wall = time.perf_counter() - t0
+            assert len(writer.rows) == runs and all(r["status"] == "ok"
+                                                    for r in writer.rows.values())
+            rate = runs / wall
+            in_runs = sum(r["wall_time_s"] for r in writer.rows.values())
+            return {"wall_s": wall, "runs_per_s": rate, "efficiency": rate / ideal,
+                    "per_run_overhead": (workers * wall / runs - step_s) / step_s,
+                    # efficiency = utilisation / slowdown: the machinery's share (worker
+                    # time not spent in runs) and the CPU contention's (a run in a worker
+                    # against the same run alone), apart
+                    "utilisation": in_runs / (workers * wall),
+                    "slowdown": in_runs / runs / per_run,
+                    "target": STUDY_TARGETS[engine]}
+
+        out["local"] = timed("local", lambda add: run_local(tasks, add, workers))
+        t0 = time.perf_counter()
+        with dask_client(None, workers) as client:
+            client.wait_for_workers(workers)
+            client.run(warm)
+            startup = time.perf_counter() - t0
+            d = timed("dask", lambda add: run_dask(tasks, add, workers, client=client))
+        d["startup_s"] = startup
+        d["efficiency_with_startup"] = runs / (d["wall_s"] + startup) / ideal
+        out["dask"] = d
+    return out
+
+
+def report_study(s: dict) -> list[str]:
+    lines = [f"study throughput: {s['runs']} paper-scenario runs (150 s), {s['workers']} workers"
+             f" (load average {s['load_average'][0]:.1f} at the start)",
+             f"  one warm in-process run {s['per_run_s']:.3f} s (stepping {s['stepping_s']:.3f} s,"
+             f" set-up + validation + metrics +{100 * s['in_worker_overhead']:.0f} %): ideal "
+             f"{s['ideal_runs_per_s']:.2f} runs/s"]
+    for engine in ("local", "dask"):
+        e = s[engine]
+        extra = (f", cluster start-up {e['startup_s']:.1f} s (with it "
+                 f"{e['efficiency_with_startup']:.2f})" if engine == "dask" else "")
+        lines.append(f"  {engine:5s} {e['runs_per_s']:.2f} runs/s in {e['wall_s']:.1f} s: "
+                     f"efficiency {e['efficiency']:.2f} of ideal (target ≥ {e['target']:g}), "
+                     f"per-run overhead {100 * e['per_run_overhead']:.0f} % of stepping{extra}")
+        lines.append(f"        = utilisation {e['utilisation']:.2f} (worker time in runs) / "
+                     f"slowdown {e['slowdown']:.2f} (a run in a worker vs alone: contention)")
+    return lines
+
 
 def _fmt(s: dict, unit: str = "", prec: int = 2) -> str:
     return f"{s['median']:.{prec}f}{unit} [{s['min']:.{prec}f}–{s['max']:.{prec}f}]"
@@ -241,6 +331,8 @@ def report(results: dict) -> str:
                 f"set-up {s['timings']['setup']:.2f} s, "
                 f"stepping {s['timings']['stepping']:.2f} s, logging {s['logging']:.2f} s "
                 f"(path: {s['path'] or 'fast'})")
+    if results.get("study"):
+        lines += report_study(results["study"])
     return "\n".join(lines)
 
 
@@ -253,6 +345,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-end-to-end", action="store_true", help="only the in-process ratios")
     ap.add_argument("--skip-memory", action="store_true", help="skip the 1-hour memory run")
     ap.add_argument("--config", choices=list(CONFIGS), action="append", help="default: all")
+    ap.add_argument("--skip-study", action="store_true", help="skip the study throughput")
+    ap.add_argument("--study-runs", type=int, default=64, help="runs of the study section")
     args = ap.parse_args(argv)
     results: dict = {"python": sys.version.split()[0], "machine": os.uname().machine,
                      "cpus": os.cpu_count(), "load_average": os.getloadavg()}
@@ -262,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
         results["memory"] = bench_memory()
     if not args.skip_end_to_end:
         results["end_to_end"] = bench_end_to_end(max(3, args.reps // 2))
+    if not args.skip_study:
+        results["study"] = bench_study(args.study_runs)
     print(json.dumps(results, indent=2) if args.json else report(results))
     return 0
 

@@ -157,3 +157,14 @@ def test_unknown_keys_rejected_by_scenario_validation(tmp_path, capsys, grid, ke
     assert main(["sweep", str(p), "--out", str(tmp_path / "r.parquet")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "run 0" in err and key in err
+
+
+def test_bundled_example_studies_resolve():
+    from marine_pbc.scenario import SCENARIOS_DIR
+
+    files = sorted((SCENARIOS_DIR / "studies").glob("*.yaml"))
+    assert files
+    for f in files:
+        study = load_study(f)
+        runs = study.runs()
+        assert len(runs) == study.size > 1

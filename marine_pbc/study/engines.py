@@ -192,26 +192,34 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
 
 
 def run_dask(tasks: list[Task], on_row: OnRow, workers: int,
-             scheduler: str | None = None) -> None:
-    """Run ``tasks`` on Dask (see the module docstring)."""
+             scheduler: str | None = None, client: Any = None) -> None:
+    """Run ``tasks`` on Dask (see the module docstring); ``client``: an existing
+    ``Client`` to use instead of connecting to ``scheduler`` / starting a LocalCluster."""
+    if client is None:
+        with dask_client(scheduler, workers) as new:
+            _submit_all(new, tasks, on_row)
+    else:
+        _submit_all(client, tasks, on_row)
+
+
+def _submit_all(client: Any, tasks: list[Task], on_row: OnRow) -> None:
     from dask.distributed import as_completed
 
-    with dask_client(scheduler, workers) as client:
-        tag = uuid.uuid4().hex[:8]
-        futures = {client.submit(execute, t, key=f"marine-pbc-{tag}-{t.index}", pure=False): t
-                   for t in tasks}
-        try:
-            for fut in as_completed(futures):
-                task = futures[fut]
-                try:
-                    row = fut.result()
-                except Exception as e:  # noqa: BLE001 - KilledWorker, lost scheduler, ...
-                    row = failed_row(task, "error", f"dask: {type(e).__name__}: {e}")
-                on_row(row)
-                fut.release()
-        except BaseException:
-            client.cancel(list(futures))
-            raise
+    tag = uuid.uuid4().hex[:8]
+    futures = {client.submit(execute, t, key=f"marine-pbc-{tag}-{t.index}", pure=False): t
+               for t in tasks}
+    try:
+        for fut in as_completed(futures):
+            task = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as e:  # noqa: BLE001 - KilledWorker, lost scheduler, ...
+                row = failed_row(task, "error", f"dask: {type(e).__name__}: {e}")
+            on_row(row)
+            fut.release()
+    except BaseException:
+        client.cancel(list(futures))
+        raise
 
 
 def start_method() -> str:

@@ -70,7 +70,8 @@ def _grid_figure(plt, rows, grid_keys, x, metric):
         ax.errorbar(p[:, 0], p[:, 1], yerr=p[:, 2] if np.any(p[:, 2]) else None, marker="o",
                     capsize=3, label=label or None)
     if not numeric:
-        ax.set_xticks(range(len(xs_all)), [fmt_value(v) for v in xs_all])
+        ax.set_xticks(range(len(xs_all)), [fmt_value(v) for v in xs_all], rotation=20,
+                      ha="right")
     ax.set_xlabel(x)
     ax.set_ylabel(_metric_head(metric))
     ax.grid(True, alpha=0.3)

@@ -6,7 +6,8 @@ std, ``numpy.std``). Random studies (and the random part of grid × random):
 the 5th / 50th / 95th percentiles (``numpy.percentile``, linear) of each main
 metric over the ok runs, and the worst runs by the chosen metric. Failed runs
 (``diverged``, ``error``) are counted and listed, never averaged.
-Headings are shown in degrees; the file keeps radians.
+Headings are shown in degrees; the file keeps radians. A metric that is 0 in
+every ok run (typically the saturated time) gets one line instead of columns.
 """
 
 from __future__ import annotations
@@ -83,9 +84,22 @@ def _table(header: list[str], lines: list[list[str]]) -> list[str]:
     return out
 
 
-def _metric_head(metric: str) -> str:
+SHORT_NAMES = {"all/rms_position": "RMS pos", "all/max_position": "max pos",
+               "all/rms_heading": "RMS psi", "all/max_heading": "max psi",
+               "final/position_error": "final pos", "effort": "effort",
+               "saturated_time/total": "saturated"}
+"""Column headings of the tables (the file's column names elsewhere)."""
+
+
+def _metric_head(metric: str, short: bool = False) -> str:
     unit, _ = _unit(metric)
-    return f"{metric} [{unit}]" if unit else metric
+    name = SHORT_NAMES.get(metric, metric) if short else metric
+    return f"{name} [{unit}]" if unit else name
+
+
+def _never_nonzero(rows: list[dict[str, Any]], metric: str) -> bool:
+    x = metric_values(rows, metric)
+    return bool(x.size) and bool(np.all(x[np.isfinite(x)] == 0))
 
 
 def status_line(rows: list[dict[str, Any]], n_runs: int | None = None) -> str:
@@ -99,9 +113,11 @@ def grid_table(rows: list[dict[str, Any]], grid_keys: list[str],
                metrics: tuple[str, ...] = MAIN_METRICS) -> list[str]:
     groups = group_by(rows, grid_keys)
     single = all(len(g) == 1 for _, g in groups)
+    metrics = tuple(m for m in metrics if not _never_nonzero(rows, m))
     header = [*grid_keys, "runs", "failed"]
     for m in metrics:
-        header += [_metric_head(m)] if single else [f"{m} mean", "std", "max"]
+        head = _metric_head(m, short=True)
+        header += [head] if single else [f"{head} mean", "std", "max"]
     lines = []
     for vals, g in groups:
         failed = sum(r.get("status") != "ok" for r in g)
@@ -112,7 +128,7 @@ def grid_table(rows: list[dict[str, Any]], grid_keys: list[str],
             if single:
                 line.append(_num(float(x[0])) if x.size else "-")
             elif x.size:
-                line += [_num(float(x.mean())), _num(float(x.std())), _num(float(x.max()))]
+                line += [_num(float(x.mean())), f"{float(x.std()):.2g}", _num(float(x.max()))]
             else:
                 line += ["-", "-", "-"]
         lines.append(line)
@@ -166,6 +182,7 @@ def summary_text(rows: list[dict[str, Any]], meta: dict[str, Any],
         return "\n".join(lines)
     if grid_keys:
         lines += grid_table(rows, grid_keys, metrics)
+        lines += [f"{m}: 0 in every ok run" for m in metrics if _never_nonzero(rows, m)]
     if meta.get("random_n"):
         if not grid_keys:
             lines += percentile_table(rows, metrics)
