@@ -200,3 +200,35 @@ def test_report_random_study(tmp_path, capsys):
     png = tmp_path / "mc.png"
     assert main(["report", str(out), "--plot", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+class _Tty:
+    def __init__(self, tty):
+        self.text, self.tty = "", tty
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+@pytest.mark.parametrize("tty", [True, False])
+def test_progress_bar_on_a_tty_one_line_otherwise(tty):
+    from marine_pbc.study.cli import StudyProgress
+
+    stream = _Tty(tty)
+    p = StudyProgress(total=4, already=1, stream=stream)
+    for status in ("ok", "diverged", "ok"):
+        p({"status": status})
+    p.close()
+    lines = stream.text.strip("\n").split("\n")
+    assert lines[-1].startswith("3 runs in ") and "(4/4 done, 1 failed)" in lines[-1]
+    if tty:
+        assert "\r[" in stream.text and "4/4 runs, 1 failed" in stream.text and "ETA" in lines[0]
+        assert len(lines) == 2
+    else:
+        assert len(lines) == 1 and "\r" not in stream.text

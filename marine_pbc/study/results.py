@@ -27,7 +27,6 @@ ignored.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 import uuid
@@ -45,7 +44,11 @@ CONSOLIDATE_MIN_S = 5.0
 
 CONSOLIDATE_COST_FACTOR = 50.0
 """The interval is also at least this times the last rewrite's wall time, so the
-rewrites cost at most ~2 % of the parent's time however many rows there are."""
+rewrites cost at most ~2 % of the parent's time however many rows there are.
+Measured (46 columns, this machine): a rewrite takes 0.03 s at 1 000 rows, 0.4 s
+at 10 000, 2.6 s at 50 000 (building the Arrow table dominates), so the interval
+stays 5 s up to ~2 000 rows and grows to ~20 s at 10 000; appending a row to the
+journal takes ~0.1 ms."""
 
 FIXED_FIRST = ("run", "seed")
 FIXED_STATUS = ("status", "message")
@@ -218,6 +221,3 @@ class ResultsWriter:
         self._journal.close()
         journal_path(self.path).unlink(missing_ok=True)
 
-
-def is_nan(v: Any) -> bool:
-    return isinstance(v, float) and math.isnan(v)
