@@ -228,16 +228,19 @@ def bench_study(runs: int = 64, workers: int | None = None) -> dict:
                  for r in study.runs()]
         warm()
         execute(tasks[0])
-        single, stepping = [], []
+        single, single_cpu, stepping = [], [], []
         for t in tasks[1:6]:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             execute(t)
             single.append(time.perf_counter() - t0)
+            single_cpu.append(time.process_time() - c0)
             stepping.append(run_scenario(t.scenario()).timings["stepping"])
         per_run = statistics.median(single)
+        per_run_cpu = statistics.median(single_cpu)
         step_s = statistics.median(stepping)
         ideal = workers / per_run
-        out.update(per_run_s=per_run, stepping_s=step_s, ideal_runs_per_s=ideal,
+        out.update(per_run_s=per_run, per_run_cpu_s=per_run_cpu, stepping_s=step_s,
+                   ideal_runs_per_s=ideal,
                    in_worker_overhead=(per_run - step_s) / step_s)
 
         def timed(engine: str, go) -> dict:
@@ -258,6 +261,10 @@ def bench_study(runs: int = 64, workers: int | None = None) -> dict:
                     # against the same run alone), apart
                     "utilisation": in_runs / (workers * wall),
                     "slowdown": in_runs / runs / per_run,
+                    # CPU seconds of a run in a worker against alone: load-independent, so
+                    # utilisation / cpu_ratio is the efficiency with a free core per worker
+                    "cpu_ratio": sum(r["cpu_time_s"] for r in writer.rows.values()) / runs
+                    / per_run_cpu,
                     "target": STUDY_TARGETS[engine]}
 
         out["local"] = timed("local", lambda add: run_local(tasks, add, workers))
@@ -287,7 +294,9 @@ def report_study(s: dict) -> list[str]:
                      f"efficiency {e['efficiency']:.2f} of ideal (target ≥ {e['target']:g}), "
                      f"per-run overhead {100 * e['per_run_overhead']:.0f} % of stepping{extra}")
         lines.append(f"        = utilisation {e['utilisation']:.2f} (worker time in runs) / "
-                     f"slowdown {e['slowdown']:.2f} (a run in a worker vs alone: contention)")
+                     f"slowdown {e['slowdown']:.2f} (a run in a worker vs alone: contention); "
+                     f"CPU per run {e['cpu_ratio']:.2f}× alone, so with a free core per "
+                     f"worker ≈ {e['utilisation'] / e['cpu_ratio']:.2f}")
     return lines
 
 

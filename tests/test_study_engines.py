@@ -28,7 +28,7 @@ random:
 N_RUNS = 8
 DIVERGING = {4, 5, 6, 7}  # grid point 1 (the 1e12 N step), all four draws
 
-VOLATILE = ("wall_time_s",)
+VOLATILE = ("wall_time_s", "cpu_time_s")
 """The only columns allowed to differ between engines and worker counts."""
 
 

@@ -49,8 +49,9 @@ def full(tmp_path_factory):
 
 
 def metrics_equal(a, b):
-    keys = set(a) - {"wall_time_s"}
-    return keys == set(b) - {"wall_time_s"} and all(a[k] == b[k] for k in keys)
+    volatile = {"wall_time_s", "cpu_time_s"}
+    keys = set(a) - volatile
+    return keys == set(b) - volatile and all(a[k] == b[k] for k in keys)
 
 
 def test_file_contents(full):
@@ -59,8 +60,8 @@ def test_file_contents(full):
     names = table.schema.names
     assert names[:5] == ["run", "seed", "simulation.duration", "controller.gains.K_d",
                          "controller.gains.K_I"]
-    assert names[5:7] == ["status", "message"] and names[-3:] == ["wall_time_s", "simulator",
-                                                                  "version"]
+    assert names[5:7] == ["status", "message"]
+    assert names[-4:] == ["wall_time_s", "cpu_time_s", "simulator", "version"]
     import pyarrow as pa
 
     kd_type = table.schema.field("controller.gains.K_d").type

@@ -7,7 +7,9 @@ is stored as JSON text and listed in the metadata), ``status`` (``ok``,
 :func:`marine_pbc.study.worker.run_metrics` (``all/rms_position``,
 ``<window>/max_heading``, ``final/position_error``, ``effort``,
 ``saturated_time/total``, ...; null for a run that produced none),
-``wall_time_s``, ``simulator`` (:attr:`RunResult.path`), ``version``.
+``wall_time_s``, ``cpu_time_s`` (of the worker process during the run: unlike
+the wall time, not inflated by other processes competing for the cores; null
+for failed runs), ``simulator`` (:attr:`RunResult.path`), ``version``.
 Rows are sorted by ``run``. The schema metadata holds the study hash
 (``marine_pbc.study_hash``), which ``--resume`` checks, and a description of
 the study (``marine_pbc.study``: name, grid and random keys, number of runs).
@@ -52,7 +54,7 @@ journal takes ~0.1 ms."""
 
 FIXED_FIRST = ("run", "seed")
 FIXED_STATUS = ("status", "message")
-FIXED_LAST = ("wall_time_s", "simulator", "version")
+FIXED_LAST = ("wall_time_s", "cpu_time_s", "simulator", "version")
 META_HASH = b"marine_pbc.study_hash"
 META_STUDY = b"marine_pbc.study"
 META_JSON_COLUMNS = b"marine_pbc.json_columns"

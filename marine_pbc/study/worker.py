@@ -118,7 +118,7 @@ def execute(task: Task) -> dict[str, Any]:
     _maybe_crash(task.index)
     from ..runner import run_scenario
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         scenario = task.scenario()
         result = run_scenario(scenario)
@@ -130,8 +130,8 @@ def execute(task: Task) -> dict[str, Any]:
     except Exception as e:  # noqa: BLE001 - any failure is this run's row, not the study's end
         return failed_row(task, "error", f"{type(e).__name__}: {e}", time.perf_counter() - t0)
     return {**base_row(task), "status": "ok", "message": "", **metrics,
-            "wall_time_s": time.perf_counter() - t0, "simulator": result.path,
-            "version": __version__}
+            "wall_time_s": time.perf_counter() - t0, "cpu_time_s": time.process_time() - c0,
+            "simulator": result.path, "version": __version__}
 
 
 def run_file_stem(index: int) -> str:
