@@ -103,9 +103,13 @@ def test_resume_from_journal_of_a_killed_study(full, tmp_path):
     out = tmp_path / "killed.parquet"
     s = load_study(study)
     with open(journal_path(out), "w") as f:
-        f.write(json.dumps({"marine_pbc_journal": 1, "study_hash": s.hash}) + "\n")
+        f.write(json.dumps({"marine_pbc_journal": 1, "study_hash": s.hash,
+                            "study": study_description(s)}) + "\n")
         f.write(json.dumps({**rows[1], "wall_time_s": KEPT}) + "\n")
         f.write(json.dumps(rows[2])[:40])  # the line being written when killed
+    rows_j, meta_j, hash_j = read_results(out)  # what `report` sees of a killed study
+    assert [r["run"] for r in rows_j] == [1] and hash_j == s.hash
+    assert meta_j["grid_keys"] == list(s.grid)
     assert main(["sweep", str(study), "--out", str(out), "--workers", "2"]) == 2  # exists
     assert main(["sweep", str(study), "--out", str(out), "--resume", "--workers", "2"]) == 0
     got = read_results(out)[0]

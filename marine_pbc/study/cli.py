@@ -126,8 +126,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .worker import Task
 
     if args.scheduler and args.engine == "local":
-        raise StudyError("--scheduler: needs --engine dask")
-    engine = "dask" if args.scheduler else args.engine
+        raise StudyError("--scheduler: needs --engine dask (or no --engine)")
+    engine = "dask" if args.scheduler else (args.engine or "local")
     study = load_study(args.study)
     runs = study.runs()  # every run validated before any starts
     out = _out_path(args.out or f"{study.name}.parquet", "--out",
@@ -208,7 +208,7 @@ def add_study_commands(sub: argparse._SubParsersAction) -> None:
     sw.add_argument("--out", metavar="PATH",
                     help="results Parquet file (default: STUDY-NAME.parquet in the current "
                          "directory)")
-    sw.add_argument("--engine", choices=("local", "dask"), default="local",
+    sw.add_argument("--engine", choices=("local", "dask"),
                     help="local process pool (default) or dask.distributed (a new "
                          "LocalCluster unless --scheduler is given)")
     sw.add_argument("--workers", type=_positive_int, metavar="N",

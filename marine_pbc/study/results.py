@@ -21,7 +21,8 @@ temporary file, then renamed: never half-written) every
 :data:`CONSOLIDATE_MIN_S` seconds or more — at least
 :data:`CONSOLIDATE_COST_FACTOR` times the last rewrite's duration, so
 rewriting stays a small fraction of the parent's time on large studies — and
-at the end, when the journal is removed. Reading (resume, report) takes the
+at the end, when the journal is removed. A study that finished no run writes
+no file (and ``--force`` leaves the old one). Reading (resume, report) takes the
 Parquet rows and any journal rows, the journal's last, possibly cut, line
 ignored.
 """
@@ -110,11 +111,11 @@ def write_table(table: pa.Table, path: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
-def _read_journal(path: Path) -> tuple[str | None, list[dict[str, Any]]]:
+def _read_journal(path: Path) -> tuple[str | None, dict[str, Any], list[dict[str, Any]]]:
     jp = journal_path(path)
     if not jp.is_file():
-        return None, []
-    header, rows = None, []
+        return None, {}, []
+    header, meta, rows = None, {}, []
     with open(jp, encoding="utf-8") as f:
         for line in f:
             try:
@@ -122,10 +123,10 @@ def _read_journal(path: Path) -> tuple[str | None, list[dict[str, Any]]]:
             except json.JSONDecodeError:
                 continue  # the line being written when the study was killed
             if header is None and "marine_pbc_journal" in obj:
-                header = obj["study_hash"]
+                header, meta = obj["study_hash"], obj.get("study", {})
             elif isinstance(obj, dict) and "run" in obj:
                 rows.append(obj)
-    return header, rows
+    return header, meta, rows
 
 
 def read_results(path: str | Path) -> tuple[list[dict[str, Any]], dict[str, Any], str | None]:
@@ -151,7 +152,8 @@ def read_results(path: str | Path) -> tuple[list[dict[str, Any]], dict[str, Any]
                 if r.get(c) is not None:
                     r[c] = json.loads(r[c])
             rows[r["run"]] = r
-    jhash, jrows = _read_journal(path)
+    jhash, jmeta, jrows = _read_journal(path)
+    meta = meta or jmeta
     if jhash is not None:
         if digest is not None and jhash != digest:
             raise StudyError(f"{journal_path(path)}: belongs to another study than {path}; "
@@ -184,12 +186,12 @@ class ResultsWriter:
                                  f"(hash {digest}, this study {self.study_hash}: the study or "
                                  "its base scenario changed); use --force to start over")
             self.rows = {r["run"]: r for r in rows}
-        elif exists:  # --force
-            self.path.unlink(missing_ok=True)
+        elif exists:  # --force: the old file stays until the first rewrite replaces it
             jp.unlink(missing_ok=True)
         self._journal = open(jp, "a", encoding="utf-8")  # noqa: SIM115 - closed in close()
         if self._journal.tell() == 0:
-            self._write_line({"marine_pbc_journal": 1, "study_hash": self.study_hash})
+            self._write_line({"marine_pbc_journal": 1, "study_hash": self.study_hash,
+                              "study": self.meta})
         self._last = time.monotonic()
         self._interval = CONSOLIDATE_MIN_S
         self.rewrite_seconds: list[float] = []
@@ -217,8 +219,9 @@ class ResultsWriter:
         self._interval = max(CONSOLIDATE_MIN_S, CONSOLIDATE_COST_FACTOR * cost)
 
     def close(self) -> None:
-        """Write the final file and remove the journal."""
-        if self.rows or not self.path.exists():
+        """Write the final file and remove the journal (no rows at all: no file written,
+        an existing one left as it was)."""
+        if self.rows:
             self.consolidate()
         self._journal.close()
         journal_path(self.path).unlink(missing_ok=True)
