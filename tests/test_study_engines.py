@@ -75,7 +75,15 @@ def test_rows_and_statuses(one_worker):
     assert len({r["seed"] for r in rows}) == N_RUNS
 
 
-def test_local_two_workers_same_rows(one_worker, tmp_path):
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_local_two_workers_same_rows(one_worker, tmp_path, monkeypatch, method):
+    import multiprocessing
+
+    from marine_pbc.study import engines
+
+    if method not in multiprocessing.get_all_start_methods():
+        pytest.skip(f"no {method} start method here")
+    monkeypatch.setattr(engines, "start_method", lambda: method)
     assert_same_rows(one_worker, sweep(tmp_path, "w2", "--workers", "2"))
 
 

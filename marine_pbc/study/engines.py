@@ -33,6 +33,7 @@ import multiprocessing.connection
 import os
 import signal
 import sys
+import threading
 import uuid
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -223,10 +224,12 @@ def _submit_all(client: Any, tasks: list[Task], on_row: OnRow) -> None:
 
 
 def start_method() -> str:
-    """``fork`` where it is safe and available (Linux: workers start in milliseconds with
+    """``fork`` where it is safe and available (Linux, and this process has no other
+    thread, e.g. none left by a Dask client: workers then start in milliseconds with
     everything imported and the fast path loaded), else ``spawn``."""
     methods = multiprocessing.get_all_start_methods()
-    return "fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn"
+    linux = sys.platform.startswith("linux") and "fork" in methods
+    return "fork" if linux and threading.active_count() == 1 else "spawn"
 
 
 def default_workers() -> int:
