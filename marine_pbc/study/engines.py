@@ -48,6 +48,23 @@ MAX_ATTEMPTS = 3
 
 OnRow = Callable[[dict[str, Any]], None]
 
+DASK_CONFIG = {
+    "distributed.logging.distributed": "error",
+    # A worker's statistical profiler (a stack sample every 10 ms) and GIL monitor cost
+    # CPU in the worker process beside the run (measured: 1.3x the CPU seconds of the
+    # same run in a plain process with them on); a study does not need them.
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+    # housekeeping wake-ups of each worker's event loop (defaults 20 ms, 100 ms, 500 ms):
+    # a study's tasks last ~0.1-1 s, so coarser ticks lose nothing
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+"""Dask settings for the clusters we start (LocalCluster workers inherit them); for an
+existing cluster set them when starting its workers, e.g.
+``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker ADDRESS``."""
+
 
 def _worker_main(conn: multiprocessing.connection.Connection) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to all)
@@ -159,8 +176,7 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
     import dask
 
     quiet = logging.CRITICAL
-    with dask.config.set({"distributed.logging.distributed": "error",
-                          "distributed.admin.system-monitor.gil.enabled": False}):
+    with dask.config.set(DASK_CONFIG):
         saved = {n: logging.getLogger(n).level for n in ("distributed", "tornado", "asyncio")}
         for n in saved:
             logging.getLogger(n).setLevel(logging.ERROR)
