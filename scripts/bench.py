@@ -18,6 +18,10 @@ imports / set-up / stepping / logging measured by a driver subprocess that does
 what the CLI does.  Last, the memory of a 1-hour simulated run (peak traced allocation
 against the size of its preallocated record).
 
+Study throughput (issue 11, :func:`bench_study`): 64 paper-scenario runs on the local
+pool and on a Dask LocalCluster against the ideal (workers × the rate of one warm
+in-process run); ``--json`` keys ``study.local.efficiency``, ``study.dask.efficiency``.
+
     /work/venv/bin/python scripts/bench.py [--reps 7] [--json] [--skip-end-to-end] [--skip-memory]
 """
 
