@@ -110,3 +110,18 @@ def test_lost_dask_worker_runs_are_retried(one_worker, tmp_path, monkeypatch):
     rows = sweep(tmp_path, "killed-dask", "--engine", "dask", "--workers", "2")
     assert marker.exists()
     assert_same_rows(one_worker, rows)
+
+
+def test_a_run_that_always_kills_its_worker_becomes_an_error_row(one_worker, tmp_path,
+                                                                 monkeypatch):
+    from marine_pbc.study.engines import MAX_ATTEMPTS
+
+    monkeypatch.setenv(CRASH_ENV, "3:always")
+    rows = sweep(tmp_path, "always", "--workers", "2")
+    assert [r["run"] for r in rows] == list(range(N_RUNS))
+    bad = rows[3]
+    assert bad["status"] == "error"
+    assert f"died {MAX_ATTEMPTS} times" in bad["message"] and "exit code 17" in bad["message"]
+    for r, ref in zip(rows, one_worker, strict=True):
+        if r["run"] != 3:
+            assert all(same(r[k], ref[k]) for k in ref if k not in VOLATILE)

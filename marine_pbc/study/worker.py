@@ -24,8 +24,8 @@ from ..scenario import Scenario, scenario_from_data
 CRASH_ENV = "_MARINE_PBC_STUDY_CRASH"
 """Test-only hook: ``"INDEX:MARKER"`` makes the worker process running run
 INDEX exit at once (``os._exit``), the first time only (it creates the file
-MARKER first; a retried run finds it and runs normally). Used by the tests to
-kill a worker mid-study."""
+MARKER first; a retried run finds it and runs normally); ``"INDEX:always"``
+exits every time. Used by the tests to kill a worker mid-study."""
 
 STATUSES = ("ok", "diverged", "error")
 
@@ -71,6 +71,8 @@ def _maybe_crash(index: int) -> None:
     target, _, marker = spec.partition(":")
     if str(index) != target:
         return
+    if marker == "always":
+        os._exit(17)
     try:
         fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
     except FileExistsError:
