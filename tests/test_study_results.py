@@ -145,12 +145,15 @@ def test_force_replaces(full, tmp_path):
     assert rec.meta["study_run"] == 4 and rec.meta["seed"] == got[4]["seed"]
 
 
-def test_ctrl_c_keeps_finished_rows_and_says_how_to_resume(tmp_path):
+@pytest.mark.parametrize("engine", ["local", "dask"])
+def test_ctrl_c_keeps_finished_rows_and_says_how_to_resume(tmp_path, engine):
+    if engine == "dask":
+        pytest.importorskip("dask.distributed")
     study = tmp_path / "long.yaml"
     study.write_text(STUDY.replace("[3]", "[60]") + "random: {n: 4}\n")
     out = tmp_path / "long.parquet"
     argv = [sys.executable, "-m", "marine_pbc", "sweep", str(study), "--out", str(out),
-            "--workers", "2"]
+            "--workers", "2", "--engine", engine]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 120

@@ -163,6 +163,21 @@ def _receive(w: _Worker, on_row: OnRow) -> None:
 
 
 @contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while child processes start (they keep it ignored, and Python and
+    asyncio leave an ignored SIGINT alone), so a terminal's Ctrl-C, sent to the whole
+    process group, reaches only us; we then shut the workers down."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
     """A ``dask.distributed.Client``: connected to ``scheduler``, or to a new
     LocalCluster of ``workers`` single-threaded processes (closed on exit), logging quiet."""
@@ -192,8 +207,10 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
                                      f"({' '.join(str(e).split())})") from None
             else:
                 warm()  # same machine: compile the fast path once before the workers start
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                with _sigint_ignored():  # inherited: Ctrl-C stops the study, not the workers
+                    cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           silence_logs=logging.ERROR)
                 client = Client(cluster)
             try:
                 yield client
