@@ -68,6 +68,7 @@ existing cluster set them when starting its workers, e.g.
 
 def _worker_main(conn: multiprocessing.connection.Connection) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to all)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # its SIGTERM ends us (not the CLI's handler)
     warm()
     while True:
         try:
