@@ -44,7 +44,7 @@ except ImportError:  # pragma: no cover
     _pa = _pacsv = None
 
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import CURRENT_NAMES, POSE_NAMES, VELOCITY_NAMES, RunRecord
+from marine_pbc.record import CURRENT_NAMES, POSE_NAMES, VELOCITY_NAMES, RunRecord, json_default
 
 DELIMITER = ","
 COMMENT = "# "
@@ -116,26 +116,12 @@ def _table(blocks: list[tuple[np.ndarray, int | None]], s: int, e: int) -> np.nd
                       for a, w in blocks])
 
 
-def _json_default(obj: Any) -> Any:
-    """JSON form of numpy values and paths (as in the recording's ``info/meta``);
-    anything else as its ``repr``. (Here rather than imported from the recording
-    writer, which would import rerun.)"""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, (set, frozenset)):
-        return sorted(obj, key=repr)
-    if isinstance(obj, Path):
-        return str(obj)
-    return repr(obj)
-
 
 def meta_lines(meta: dict[str, Any]) -> list[str]:
     """The ``# key: value`` lines of ``meta`` (sorted keys, JSON values on one line)."""
     lines = []
     for key in sorted(meta, key=str):
-        value = json.dumps(meta[key], sort_keys=True, default=_json_default, ensure_ascii=True)
+        value = json.dumps(meta[key], sort_keys=True, default=json_default, ensure_ascii=True)
         name = json.dumps(str(key))[1:-1]  # escapes newlines; ASCII
         lines.append(f"{COMMENT}{name}: {value}")
     return lines

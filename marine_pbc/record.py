@@ -7,6 +7,7 @@ The simulator fills one row per step (row ``k`` holds the values at
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -149,3 +150,18 @@ class RunRecord:
         R = np.array([rotation(*e[3:6]) for e in self.eta])  # (N, 3, 3)
         out[:, :3] -= np.einsum("kji,kj->ki", R, v)  # Rᵀ v_c^n
         return out
+
+
+def json_default(obj: Any) -> Any:
+    """JSON form of what a record's ``meta`` may hold (``json.dumps(default=...)``): numpy
+    arrays as lists, numpy scalars as numbers, sets sorted, paths as strings, anything
+    else as its ``repr`` (the recording's ``info/meta`` and the CSV's ``#`` lines)."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj, key=repr)
+    if isinstance(obj, Path):
+        return str(obj)
+    return repr(obj)

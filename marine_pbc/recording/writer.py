@@ -17,7 +17,7 @@ import rerun_bindings as bindings
 
 from marine_pbc import __version__
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord
+from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord, json_default
 from marine_pbc.recording.layout import (
     END_ENTITY,
     META_ENTITY,
@@ -105,22 +105,11 @@ def _time_ns(t: np.ndarray) -> np.ndarray:
     return ns
 
 
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, (set, frozenset)):
-        return sorted(obj, key=repr)
-    if isinstance(obj, Path):
-        return str(obj)
-    return repr(obj)
-
 
 def meta_json(meta: dict[str, Any]) -> str:
     """``meta`` as deterministic JSON (sorted keys; numpy values as lists/numbers;
     anything else not JSON-serializable as its ``repr``)."""
-    return json.dumps(meta, sort_keys=True, indent=2, default=_json_default)
+    return json.dumps(meta, sort_keys=True, indent=2, default=json_default)
 
 
 def _recording_id(application_id: str, scenario_text: str | None, meta_text: str) -> str:
