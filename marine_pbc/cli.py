@@ -52,6 +52,8 @@ EXIT_INTERRUPTED = 130
 """128 + SIGINT."""
 EXIT_TERMINATED = 143
 """128 + SIGTERM."""
+EXIT_BROKEN_PIPE = 141
+"""128 + SIGPIPE: the output's reader went away (``marine-pbc list | head``), as a shell tool."""
 
 
 class _UsageError(Exception):
@@ -373,6 +375,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # `marine-pbc list | head`: the reader left; no traceback
+        try:  # later writes (and the interpreter's final flush) go nowhere
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
     finally:
         restore_signal_handlers(previous)
 

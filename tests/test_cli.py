@@ -411,3 +411,22 @@ def test_cli_module_imports_only_the_standard_library(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
                        capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
+def test_a_closed_output_pipe_is_not_a_traceback():
+    """`marine-pbc list | head -1`: the reader has left; exit 141 (128 + SIGPIPE), one
+    quiet exit, no traceback. The read end is closed before the child writes anything."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)  # nobody will read: the child's first flush fails with EPIPE
+    try:
+        proc = subprocess.run([sys.executable, "-m", "marine_pbc", "list"], stdout=w,
+                              stderr=subprocess.PIPE, timeout=60)
+    finally:
+        os.close(w)
+    err = proc.stderr.decode()
+    assert proc.returncode == 141, err
+    assert "Traceback" not in err and "BrokenPipe" not in err
