@@ -203,13 +203,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                             rrd=rrd, csv=csv, force=args.force)
 
     if not args.quiet:
-        from .metrics import disturbance_windows, format_summary, summarize
+        from .metrics import disturbance_windows, fault_lines, format_summary, summarize
 
         with _quiet_numerics():
             summary = summarize(record, disturbance_windows(scenario))
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
               f"{scenario.reference.kind} reference, seed {scenario.seed}")
         print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))
+        for line in fault_lines(scenario):
+            print(line)
         print(f"simulator: {result.path}")
         for p in written:
             print(f"wrote {p}")

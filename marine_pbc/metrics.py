@@ -160,14 +160,14 @@ def _fmt_time(x: float) -> str:
 
 
 def disturbance_windows(scenario) -> list[tuple[str, float, float]]:
-    """Windows between the disturbance switching times, then ``"all"``.
+    """Windows between the disturbance and thruster-fault switching times, then ``"all"``.
 
-    Boundaries are 0, the duration and every disturbance start/end strictly
-    inside (0, duration); labels read like ``"20–70 s"``.
+    Boundaries are 0, the duration and every disturbance or fault (``faults:``)
+    start/end strictly inside (0, duration); labels read like ``"20–70 s"``.
     """
     T = float(scenario.simulation.duration)
     bounds = {0.0, round(T, BOUNDARY_DECIMALS)}
-    for d in scenario.disturbances:
+    for d in (*scenario.disturbances, *getattr(scenario, "faults", ())):
         for b in (d.start, d.end):
             if 0.0 < b < T:
                 bounds.add(round(float(b), BOUNDARY_DECIMALS))
@@ -177,6 +177,20 @@ def disturbance_windows(scenario) -> list[tuple[str, float, float]]:
     if len(out) == 1:
         return [("all", 0.0, T)]
     out.append(("all", 0.0, T))
+    return out
+
+
+def fault_lines(scenario) -> list[str]:
+    """One line per thruster fault of the scenario (``faults:``), for the run summary."""
+    out = []
+    for f in getattr(scenario, "faults", ()):
+        what = f.kind if f.value is None else f"{f.kind} {f.value:g}" + (" N" if f.kind == "stuck" else "")
+        until = "on" if f.end == math.inf else f"to {_fmt_time(f.end)} s"
+        out.append(f"fault: T{f.thruster} {what} from {_fmt_time(f.start)} s {until}")
+    if out:
+        aware = scenario.allocation.fault_aware
+        out.append("allocation " + ("re-allocates around the faults (fault_aware)" if aware
+                                    else "does not know of the faults"))
     return out
 
 

@@ -22,6 +22,7 @@ from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.disturbances import BodyStep, DisturbanceSum
+from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.errors import ModelError, ScenarioError, SingularityError, ThrusterError
 from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
@@ -80,6 +81,8 @@ class Setup:
     thrusters: ThrusterModel | None = None
     current: object = None
     """The ocean current (:mod:`marine_pbc.currents`), None in still water."""
+    faults: object = None
+    """The thruster faults (:class:`~marine_pbc.faults.FaultSet`), None if healthy."""
 
 
 def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:
@@ -188,6 +191,11 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     if thrusters is not None and np.any(np.isfinite(thrusters.force_range)):
         limits = thrusters.force_range  # what the thrusters can give, through their curve
     allocator = Allocator(vehicle.B, limits=limits, mode=scenario.allocation.mode)
+    faults = None
+    if scenario.faults:
+        faults = FaultSet([f.build(vehicle.m) for f in scenario.faults], vehicle.m)
+        if scenario.allocation.fault_aware:
+            allocator = FaultAwareAllocator(allocator, faults)
     disturbance = DisturbanceSum.of([d.build() for d in scenario.disturbances], n=n)
     rng = np.random.default_rng(scenario.seed)
     noise = None
@@ -207,12 +215,12 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     if scenario.current is not None:  # its own Generator: the noise draws do not change
         current = scenario.current.build(scenario.seed, scenario.simulation.dt)
     simulator, reason = make_simulator(vehicle, hook, disturbance, fast=fast, notify=notify,
-                                       thrusters=thrusters, current=current)
+                                       thrusters=thrusters, current=current, faults=faults)
     init = scenario.initial
     simulator.reset(init.eta, init.nu, init.zeta)
     path = "fast" if reason is None else f"clean ({reason})"
     return Setup(vehicle, controller, hook, disturbance, simulator, path, reason, thrusters,
-                 current)
+                 current, faults)
 
 
 def design_plant(scenario: Scenario, vehicle) -> Plant:
@@ -259,6 +267,8 @@ def run_meta(scenario: Scenario) -> dict:
         "controller_mode": scenario.controller.mode,
         "controller_model": ("plant" if scenario.controller.model is None
                              else scenario.controller.model.describe()),
+        **({"faults": [f.as_dict() for f in scenario.faults],
+            "fault_aware": scenario.allocation.fault_aware} if scenario.faults else {}),
         "marine_pbc_version": __version__,
     }
 

@@ -3,15 +3,19 @@
 Copies the :class:`~marine_pbc.allocation.Allocator`'s constants (B, B⁺, the limits, the
 null-space basis N, the tolerances) and numpy's pseudo-inverse of every subset of free
 thrusters (``saturate`` mode), and the :class:`~marine_pbc.thrusters.ThrusterModel`'s
-curve, ranges, dead band and rate limit into the structure the native callback reads.
+curve, ranges, dead band and rate limit into the structure the native callback reads;
+the thruster faults (:mod:`marine_pbc.faults`) and the Allocator of every fault state.
 """
 
 from __future__ import annotations
+
+import ctypes
 
 import numpy as np
 
 from marine_pbc.adapter import _native
 from marine_pbc.allocation import KKT_RTOL, Allocator
+from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
 
 
@@ -70,3 +74,54 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     a.rate_limit = th.rate_limit if th.rate_limit is not None else 0.0
     _fill(a.rate_state, th.state)
     return a, tab
+
+
+_KIND = {"lost": 0, "stuck": 1, "efficiency": 2}
+
+
+def make_faults(act, faults: FaultSet, aware: FaultAwareAllocator | None, n: int, m: int):
+    """Attach the C ``mpbc_faults`` of ``faults`` to ``act``; return what must stay alive.
+
+    ``aware``: the fault-aware allocator whose per-state Allocators are copied (each with
+    :func:`make_act`), or ``None`` (the allocator does not know of the faults).
+    """
+    F = _native.Faults()
+    F.n_f = len(faults.faults)
+    for i, f in enumerate(faults.faults):
+        F.thr[i], F.kind[i] = f.thruster, _KIND[f.kind]
+        F.has_value[i] = int(f.value is not None)
+        F.value[i] = 0.0 if f.value is None else float(f.value)
+        F.start[i], F.end[i] = float(f.start), float(f.end)
+    keep: list = [F]
+    if aware is not None:
+        F.aware = 1
+        _fill(act.B, aware.base.B)  # τ − B_k f_s (B is otherwise read in saturate mode only)
+        F.n_states = len(aware.states)
+        arr = (_native.Act * F.n_states)()
+        for s, (key, alloc) in enumerate(zip(aware.states, aware.allocators)):
+            F.state_mask[s] = sum(1 << i for i, on in enumerate(key) if on)
+            a, tab = make_act(alloc, None, n, m)
+            arr[s] = a
+            keep.append(tab)
+        F.alloc = ctypes.addressof(arr)
+        keep.append(arr)
+    act.faults = ctypes.addressof(F)
+    return keep
+
+
+def faults_to_c(F, faults: FaultSet) -> None:
+    """Copy the Python fault state (flags, stuck forces, last applied force) into C."""
+    for i in range(len(faults.faults)):
+        F.flags[i] = int(faults.flags[i])
+        F.latched[i] = int(faults._latched[i])
+        F.held[i] = float(faults.held[i])
+    F.last[: faults.m] = [float(v) for v in faults.last]
+
+
+def faults_from_c(F, faults: FaultSet) -> None:
+    """Copy the C fault state back (the clean simulator continues from it)."""
+    nf = len(faults.faults)
+    faults.flags = tuple(bool(F.flags[i]) for i in range(nf))
+    faults._latched = [bool(F.latched[i]) for i in range(nf)]
+    faults.held[:] = F.held[:nf]
+    faults.last[:] = F.last[: faults.m]

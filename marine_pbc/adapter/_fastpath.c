@@ -43,6 +43,7 @@
 
 #include "_thrusters.c"  /* mpbc_act: thruster model (curves, dead band, rate limit) */
 #include "_allocation.c" /* allocate(): pseudo_inverse and saturate (box least squares) */
+#include "_faults.c"     /* thruster faults, fault-aware allocation */
 
 enum {
   ST_OK = 0,
@@ -469,6 +470,8 @@ void mpbc_callback(const mjModel *m, mjData *d) {
   for (int i = 0; i < n; i++) nu[i] = nu6[c->dofs[i]];
   const double *w = c->tab_noise + r * 2 * n;
 
+  if (first) fault_begin(c->act, t); /* fault flags of this step, before the allocation */
+
   /* 2. controller and allocation */
   if (!c->sampled) {
     double em[6] = {0.0}, num[6] = {0.0};
@@ -481,7 +484,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     for (int i = 0; i < n; i++) { em[i] = eta[i] + c->noise_eta[i]; num[i] = nu[i] + c->noise_nu[i]; }
     int st = controller(c, em, num, zeta, ref, tau, zdot);
     if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
-    allocate(c->act, n, c->m, tau, u); /* u = B⁺ τc, or the box least squares */
+    fault_allocate(c->act, n, c->m, tau, u); /* u = B⁺ τc, or the box least squares */
   } else {
     if (first && c->row % c->every == 0) { /* a sample: measure, compute, hold */
       double em[6] = {0.0}, num[6] = {0.0};
@@ -492,7 +495,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       }
       int st = controller(c, em, num, zeta, ref, tau, zdot);
       if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
-      allocate(c->act, n, c->m, tau, c->u_held);
+      fault_allocate(c->act, n, c->m, tau, c->u_held);
       for (int i = 0; i < n; i++) {
         c->tau_held[i] = tau[i];
         c->held_zeta[i] = zeta[i];
@@ -511,14 +514,15 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     if (!isfinite(zdot[i])) { fail_at(c, ST_COMMAND, t, zdot[i], eta, nu, u); mju_zero(d->qfrc_applied, nv); return; }
   double cmd[MPBC_MAXM];
   if (first) c->act->step_t = t;
+  double force[MPBC_MAXM];
   if (c->act->model) { /* thruster curve, limits, dead band, rate limit: ctrl = applied force */
-    double force[MPBC_MAXM];
     thr_apply(c->act, c->m, u, first, t - c->act->step_t, c->h, cmd, force);
-    for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = force[k];
   } else {
     memcpy(cmd, u, sizeof(double) * c->m);
-    for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = u[k];
+    memcpy(force, u, sizeof(double) * c->m);
   }
+  fault_apply(c->act, c->m, first, force); /* lost / stuck / efficiency */
+  for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = force[k];
   for (int i = 0; i < c->n_int; i++) d->ctrl[c->int_id[i]] = zdot[i];
   mj_fwdActuation(m, d);
 
@@ -624,6 +628,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
 void mpbc_set_ctx(mpbc_ctx *c) { G = c; }
 long mpbc_ctx_size(void) { return (long)sizeof(mpbc_ctx); }
 long mpbc_act_size(void) { return (long)sizeof(mpbc_act); }
+long mpbc_faults_size(void) { return (long)sizeof(mpbc_faults); }
 void *mpbc_installed(void) { return (void *)mjcb_control; }
 void *mpbc_callback_address(void) { return (void *)&mpbc_callback; }
 

@@ -103,7 +103,24 @@ class Act(ctypes.Structure):
         ("tab_f", c_double * MAXPTS), ("cmd_lo", c_double * MAXM), ("cmd_hi", c_double * MAXM),
         ("frc_lo", c_double * MAXM), ("frc_hi", c_double * MAXM), ("dead_band", c_double),
         ("has_rate", c_int), ("rate_limit", c_double), ("rate_state", c_double * MAXM),
-        ("commit", c_int), ("step_t", c_double), ("rec_cmd", _D),
+        ("commit", c_int), ("step_t", c_double), ("rec_cmd", _D), ("faults", c_void_p),
+    ]
+
+
+MAXF = 16
+"""Most faults of one run on the fast path (``MPBC_MAXF`` in ``_faults.c``)."""
+
+
+class Faults(ctypes.Structure):
+    """Mirror of ``mpbc_faults`` in ``_faults.c``: fault windows, state, fault-aware allocators."""
+
+    _fields_ = [
+        ("n_f", c_int), ("thr", c_int * MAXF), ("kind", c_int * MAXF),
+        ("has_value", c_int * MAXF), ("value", c_double * MAXF), ("start", c_double * MAXF),
+        ("end", c_double * MAXF), ("flags", c_int * MAXF), ("latched", c_int * MAXF),
+        ("held", c_double * MAXF), ("last", c_double * MAXM), ("aware", c_int),
+        ("n_states", c_int), ("state", c_int), ("state_mask", c_int * (2 * MAXF + 1)),
+        ("alloc", c_void_p),
     ]
 
 
@@ -142,6 +159,13 @@ class Native:
             raise FastPathUnavailable(
                 f"fast-path allocation/thruster layout mismatch (C {lib.mpbc_act_size()} bytes, "
                 f"Python {ctypes.sizeof(Act)}): rebuild with "
+                "marine_pbc.adapter._native.build(force=True)"
+            )
+        lib.mpbc_faults_size.restype = c_long
+        if lib.mpbc_faults_size() != ctypes.sizeof(Faults):
+            raise FastPathUnavailable(
+                f"fast-path fault layout mismatch (C {lib.mpbc_faults_size()} bytes, "
+                f"Python {ctypes.sizeof(Faults)}): rebuild with "
                 "marine_pbc.adapter._native.build(force=True)"
             )
         lib.mpbc_set_ctx.argtypes = [c_void_p]

@@ -13,6 +13,8 @@
 #define MPBC_MAXPTS 64     /* points of a user thrust table (thrusters.T200_TABLE_POINTS_MAX) */
 #define MPBC_INV_ITER 200  /* thrusters.INVERSE_MAX_ITER */
 
+typedef struct mpbc_faults_s mpbc_faults; /* _faults.c */
+
 enum { THR_NONE = 0, THR_IDEAL = 1, THR_T200 = 2, THR_TABLE = 3 };
 
 typedef struct {
@@ -39,6 +41,7 @@ typedef struct {
   int commit;                       /* 0 while evaluating the final row */
   double step_t;                    /* start time of the current step */
   double *rec_cmd;                  /* (rows, m) record of the commands */
+  mpbc_faults *faults;              /* thruster faults (_faults.c), NULL: none */
 } mpbc_act;
 
 static double t200_force(double V) {

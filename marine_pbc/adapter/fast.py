@@ -36,7 +36,7 @@ import mujoco
 import numpy as np
 
 from marine_pbc.adapter import _native, _tables
-from marine_pbc.adapter._actuation import make_act
+from marine_pbc.adapter._actuation import faults_from_c, faults_to_c, make_act, make_faults
 from marine_pbc.adapter._native import FastPathUnavailable
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
@@ -44,6 +44,7 @@ from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.currents import ConstantCurrent, GaussMarkovCurrent
+from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
 from marine_pbc.joints import FreeJoints, PlanarJoints
 from marine_pbc.noise import MeasurementNoise
@@ -68,7 +69,8 @@ _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT
 
 
 def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
-                       thrusters: ThrusterModel | None = None, current=None) -> str | None:
+                       thrusters: ThrusterModel | None = None, current=None,
+                       faults: FaultSet | None = None) -> str | None:
     """Why the fast path cannot run this configuration, or ``None`` if it can."""
     if current is not None and type(current) not in (ConstantCurrent, GaussMarkovCurrent):
         return (f"current of type {type(current).__name__} (the fast path tabulates "
@@ -82,6 +84,13 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
         return "the controller's design model is not a marine_pbc.vehicle.Plant of the same DOFs"
     if vehicle.joints not in (PlanarJoints, FreeJoints):
         return f"joint set {vehicle.joints.__name__} is not supported"
+    if type(alloc) is FaultAwareAllocator:  # one Allocator per fault state
+        if alloc.fault_set is not faults:
+            return "the fault-aware allocator does not watch the simulated faults"
+        alloc = alloc.base
+    if faults is not None and (type(faults) is not FaultSet or faults.m != vehicle.m
+                               or len(faults.faults) > _native.MAXF):
+        return f"faults {faults!r} are not supported (up to {_native.MAXF} on the vehicle's thrusters)"
     if type(alloc) is not Allocator:
         return f"allocation {type(alloc).__name__} is not supported (the fast path runs Allocator)"
     if alloc.mode == "saturate" and alloc.limits is not None and alloc.m > SATURATE_MAXM:
@@ -111,7 +120,7 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
                    fast: bool | None = None,
                    notify: Callable[[str], None] | None = None,
                    thrusters: ThrusterModel | None = None,
-                   current=None) -> tuple[Simulator, str | None]:
+                   current=None, faults: FaultSet | None = None) -> tuple[Simulator, str | None]:
     """A :class:`FastSimulator` if this configuration and machine allow it, else the clean one.
 
     Returns ``(simulator, reason)``: ``reason`` is ``None`` for the fast path,
@@ -120,15 +129,16 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     the environment variable ``MARINE_PBC_FAST=0`` when ``fast`` is ``None``)
     forces the clean path.  ``notify`` receives the one-line notes of
     :func:`._native.load` (the compile announcement, cache warnings).  ``current``: an
-    ocean current (:mod:`marine_pbc.currents`) or ``None`` (still water).
+    ocean current (:mod:`marine_pbc.currents`) or ``None`` (still water); ``faults``: the
+    thruster faults (:class:`~marine_pbc.faults.FaultSet`) or ``None``.
     """
     if fast is False:
-        return (Simulator(vehicle, hook, disturbance, thrusters, current=current),
+        return (Simulator(vehicle, hook, disturbance, thrusters, current=current, faults=faults),
                 "fast path disabled (fast=False)")
     if fast is None and os.environ.get("MARINE_PBC_FAST", "").strip() == "0":
-        return (Simulator(vehicle, hook, disturbance, thrusters, current=current),
+        return (Simulator(vehicle, hook, disturbance, thrusters, current=current, faults=faults),
                 "fast path disabled (MARINE_PBC_FAST=0)")
-    reason = unsupported_reason(vehicle, hook, disturbance, thrusters, current)
+    reason = unsupported_reason(vehicle, hook, disturbance, thrusters, current, faults)
     native = None
     if reason is None:
         try:
@@ -137,10 +147,10 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
             reason = str(exc)
     if reason is None:
         return FastSimulator(vehicle, hook, disturbance, thrusters, native=native,
-                             current=current), None
+                             current=current, faults=faults), None
     if fast:
         raise FastPathUnavailable(f"fast path unavailable: {reason}")
-    return Simulator(vehicle, hook, disturbance, thrusters, current=current), reason
+    return Simulator(vehicle, hook, disturbance, thrusters, current=current, faults=faults), reason
 
 
 def _fill(arr: ctypes.Array, values) -> None:
@@ -171,9 +181,10 @@ class FastSimulator(Simulator):
 
     def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None,
                  thrusters: ThrusterModel | None = None, *,
-                 native: _native.Native | None = None, current=None) -> None:
-        super().__init__(vehicle, hook, disturbance, thrusters, current=current)
-        reason = unsupported_reason(vehicle, hook, disturbance, thrusters, current)
+                 native: _native.Native | None = None, current=None,
+                 faults: FaultSet | None = None) -> None:
+        super().__init__(vehicle, hook, disturbance, thrusters, current=current, faults=faults)
+        reason = unsupported_reason(vehicle, hook, disturbance, thrusters, current, faults)
         if reason is not None:
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
@@ -239,8 +250,15 @@ class FastSimulator(Simulator):
         _fill(c.B_pinv, hook.allocator.B_pinv)
         c.divergence = DIVERGENCE_SPEED
         c.data = self.data._address
-        self._act, self._pinv_tab = make_act(hook.allocator, self.thrusters, n, v.m)
+        alloc = hook.allocator
+        aware = alloc if type(alloc) is FaultAwareAllocator else None
+        self._act, self._pinv_tab = make_act(alloc if aware is None else aware.base,
+                                             self.thrusters, n, v.m)
         c.act = ctypes.addressof(self._act)
+        self._faults_c = None
+        if self.faults is not None:
+            self._faults_keep = make_faults(self._act, self.faults, aware, n, v.m)
+            self._faults_c = self._faults_keep[0]
 
     # -- tables --------------------------------------------------------------------------
     def _tables_for(self, k0: int, steps: int, rows: int) -> None:
@@ -283,6 +301,8 @@ class FastSimulator(Simulator):
         self._act.rec_cmd = _ptr(rec.command)
         if self.thrusters is not None:
             _fill(self._act.rate_state, self.thrusters.state)
+        if self.faults is not None:
+            faults_to_c(self._faults_c, self.faults)
         c.rec_cur = None if rec.current is None else _ptr(rec.current)
         c.n_cur = 0 if rec.current is None else rec.current.shape[1]
         c.rec_rows, c.row, c.stage, c.status, c.calls, c.written = rows, 0, 0, 0, 0, 0
@@ -303,6 +323,8 @@ class FastSimulator(Simulator):
                 self._eta_prev = np.array(c.eta_prev[:n])
                 if self.thrusters is not None:  # the clean model keeps its rate-limit state
                     self.thrusters.state[:] = self._act.rate_state[: self.vehicle.m]
+                if self.faults is not None:  # and its fault state
+                    faults_from_c(self._faults_c, self.faults)
                 if hook.mode == "sampled" and c.have_u:  # the clean hook keeps its ζ
                     hook._zeta = np.array(c.zeta[:n])
                     hook._held_zeta = np.array(c.held_zeta[:n])

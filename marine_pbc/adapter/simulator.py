@@ -38,6 +38,7 @@ from marine_pbc.currents import Current
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.joints import E_dot_qdot
 from marine_pbc.record import RunRecord
+from marine_pbc.faults import FaultSet
 from marine_pbc.thrusters import ThrusterModel
 
 DIVERGENCE_SPEED = 1e3
@@ -193,6 +194,7 @@ class Simulator:
         disturbance: Disturbance | None = None,
         thrusters: ThrusterModel | None = None,
         current: Current | None = None,
+        faults: FaultSet | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.model = vehicle.model
@@ -205,6 +207,7 @@ class Simulator:
             )
         self.disturbance = disturbance
         self.current = current
+        self.faults = faults
         self.joints = vehicle.joints
         self.n = vehicle.n
         self.dt = float(self.model.opt.timestep)
@@ -250,6 +253,8 @@ class Simulator:
         self.hook.reset(z)
         if self.thrusters is not None:
             self.thrusters.reset()
+        if self.faults is not None:
+            self.faults.reset()
         qpos, qvel = self.joints.qpos_qvel(np.asarray(eta, float), np.asarray(nu, float))
         self.data.qpos[:] = qpos
         self.data.qvel[:] = qvel
@@ -277,6 +282,8 @@ class Simulator:
         nu6 = E @ qvel  # (6,) body velocity
         nu = nu6[self._dofs]
         t = d.time
+        if self.faults is not None and self._row is not None:
+            self.faults.begin_step(self._t_step)  # before the hook: a fault-aware allocator reads it
 
         u, zdot = self.hook(t, eta, nu, d.act[self._int_act])
         if not (np.all(np.abs(u) < DIVERGENCE_COMMAND) and np.all(np.isfinite(zdot))):
@@ -291,10 +298,11 @@ class Simulator:
             cmd, force = self.thrusters.apply(u, first=self._row is not None,
                                               elapsed=t - self._t_step, h=self.dt,
                                               commit=self._commit)
-            d.ctrl[self._thr] = force
         else:
-            cmd = u
-            d.ctrl[self._thr] = u
+            cmd = force = u
+        if self.faults is not None:  # lost / stuck / efficiency on the applied force
+            force = self.faults.apply(force, first=self._row is not None, commit=self._commit)
+        d.ctrl[self._thr] = force
         if self._row is not None:
             self._cmd = np.array(cmd, dtype=float)
         if len(self._int):

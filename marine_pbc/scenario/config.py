@@ -308,6 +308,9 @@ class AllocationConfig:
 
     mode: str = "pseudo_inverse"
     """``"pseudo_inverse"`` or ``"saturate"`` (needs thruster limits)."""
+    fault_aware: bool = False
+    """True: the allocator re-allocates around the faulted thrusters from the fault time
+    (:class:`~marine_pbc.faults.FaultAwareAllocator`); False: it does not know."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -355,6 +358,8 @@ class Scenario:
     """The raw YAML text (stored in recordings)."""
     current: Any = None
     """``current:`` as a :class:`~marine_pbc.scenario.water.CurrentConfig`; None = still water."""
+    faults: tuple = ()
+    """``faults:`` as :class:`~marine_pbc.scenario.faults.FaultConfig` entries; () = healthy."""
 
     @property
     def n(self) -> int:

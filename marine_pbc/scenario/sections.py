@@ -41,6 +41,7 @@ from .config import (
     _frozen_array,
 )
 from .motion import _parse_disturbance, _parse_reference, _pose
+from .faults import parse_faults
 from .water import parse_current
 
 # ---------------------------------------------------------------------------
@@ -49,7 +50,7 @@ from .water import parse_current
 
 TOP_KEYS = ("name", "description", "seed", "model", "simulation", "controller", "reference",
             "disturbances", "noise", "thrusters", "allocation", "initial", "output",
-            "current")
+            "current", "faults")
 
 
 def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
@@ -308,14 +309,18 @@ def _parse_allocation(v: Any, thrusters: ThrusterConfig) -> AllocationConfig:
         return AllocationConfig()
     path = "allocation"
     d = _mapping(v, path, "a mapping with mode")
-    _check_keys(d, path, ("mode",))
+    _check_keys(d, path, ("mode", "fault_aware"))
     mode = _choice(d.get("mode", "pseudo_inverse"), "allocation.mode", ALLOCATION_MODES)
+    aware = d.get("fault_aware", False)
+    if not isinstance(aware, bool):
+        raise ScenarioError("allocation.fault_aware", aware,
+                            "true or false (does the allocator know of the thruster faults)")
     if mode == "saturate" and thrusters.limits is None and not thrusters.from_model \
             and thrusters.model == "ideal":
         raise ScenarioError("allocation.mode", mode,
                             "pseudo_inverse when thrusters.limit is null with ideal thrusters "
                             "(saturate needs thruster limits or a thrust curve)")
-    return AllocationConfig(mode=mode)
+    return AllocationConfig(mode=mode, fault_aware=aware)
 
 
 def _parse_initial(v: Any, n: int) -> InitialConfig:
@@ -399,6 +404,7 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
                          for i, x in enumerate(dist_v))
 
     current = parse_current(d.get("current"), n)
+    faults = parse_faults(d.get("faults"))
     noise = _parse_noise(d.get("noise"), n)
     thrusters = _parse_thrusters(d.get("thrusters"))
     allocation = _parse_allocation(d.get("allocation"), thrusters)
@@ -409,7 +415,8 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
                     simulation=simulation, controller=controller, reference=reference,
                     disturbances=disturbances, noise=noise, thrusters=thrusters,
                     allocation=allocation, initial=initial, output=output,
-                    source_path=source_path, text=text, current=current)
+                    source_path=source_path, text=text, current=current,
+                    faults=faults)
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None,
