@@ -185,6 +185,9 @@ class Simulator:
         ``None``: ideal thrusters, ``ctrl`` = the hook's forces (MuJoCo clamps to ctrlrange).
     current : ocean current (:mod:`marine_pbc.currents`), ``None`` = still water; the record
         then has a ``current`` series.
+    faults : thruster faults (:class:`~marine_pbc.faults.FaultSet`) applied to the thrusters'
+        forces, its state set at each step's first call before the hook (a fault-aware
+        allocator in the hook reads it); ``None``: healthy thrusters.
     """
 
     def __init__(

@@ -63,7 +63,11 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
                  rate_limit null | > 0 [N/s] on each thruster's force [null]
                  (see marine_pbc.thrusters: F⁻¹ exact, command clipped to the range the
                  limits leave, applied force F(command); t200 commands |V| <= 0.97166)
-    allocation:  mode pseudo_inverse | saturate (needs a limit or a curve) [pseudo_inverse]
+    allocation:  mode pseudo_inverse | saturate (needs a limit or a curve) [pseudo_inverse],
+                 fault_aware false | true (re-allocate around the faults) [false]
+    faults:      (omit/null: none) list of {thruster K (1-based), type lost | stuck |
+                 efficiency, value (stuck: force [N], optional; efficiency: in [0, 1]),
+                 start [0], end [forever]} (see marine_pbc.faults); windows switch on steps
     initial:     position (pos), attitude_deg (att), velocity (n), zeta (n) [zeros]
     output:      rrd, csv: default CLI output paths (relative to the cwd, no NUL) [null]
 
