@@ -50,10 +50,17 @@ from marine_pbc import resources
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = resources.scenarios_dir()
 CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml",
-           "saturate": "station_keeping_saturation.yaml"}
-TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0}
+           "saturate": "station_keeping_saturation.yaml",
+           "bluerov2": "bluerov2_survey_gauss_markov.yaml"}
+TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "bluerov2": 5.0}
 """Issue 5: closed loop / bare step, per configuration (issue 9: saturate allocation with
-limited, lagged thrusters on the planar vehicle, planar target)."""
+limited, lagged thrusters on the planar vehicle, planar target; the BlueROV2 with a
+Gauss–Markov current, the T200 curve, saturate allocation and a fault, 6-DOF target)."""
+EDITS = {"bluerov2": (("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n"),
+                      ("initial:\n", "faults:\n  - {thruster: 3, type: efficiency, value: 0.5, "
+                                     "start: 20}\ninitial:\n"))}
+"""Text edits of a configuration's scenario (the BlueROV2 survey gets a thruster at half
+efficiency from 20 s and a fault-aware allocator)."""
 MEMORY_RATIO_TARGET = 1.5
 """Issue 8: peak RSS with outputs / without, 1-hour run."""
 E2E_TARGET_S = 2.0
@@ -70,9 +77,13 @@ def bench_config(name: str, reps: int, fast_steps: int, clean_steps: int) -> dic
 
     from marine_pbc.adapter.fast import FastSimulator
     from marine_pbc.runner import build
-    from marine_pbc.scenario import load_scenario
+    from marine_pbc.scenario import parse_scenario_text
 
-    scenario = load_scenario(SCENARIOS / CONFIGS[name])
+    text = (SCENARIOS / CONFIGS[name]).read_text()
+    for old, new in EDITS.get(name, ()):
+        assert text.count(old) == 1, (name, old)
+        text = text.replace(old, new)
+    scenario = parse_scenario_text(text, base_dir=SCENARIOS)
     t0 = time.perf_counter()
     fast = build(scenario, fast=True)
     setup_s = time.perf_counter() - t0
