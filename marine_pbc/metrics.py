@@ -184,7 +184,8 @@ def fault_lines(scenario) -> list[str]:
     """One line per thruster fault of the scenario (``faults:``), for the run summary."""
     out = []
     for f in getattr(scenario, "faults", ()):
-        what = f.kind if f.value is None else f"{f.kind} {f.value:g}" + (" N" if f.kind == "stuck" else "")
+        unit = " N" if f.kind == "stuck" else ""
+        what = f.kind if f.value is None else f"{f.kind} {f.value:g}{unit}"
         until = "on" if f.end == math.inf else f"to {_fmt_time(f.end)} s"
         out.append(f"fault: T{f.thruster} {what} from {_fmt_time(f.start)} s {until}")
     if out:

@@ -22,8 +22,8 @@ from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.disturbances import BodyStep, DisturbanceSum
-from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.errors import ModelError, ScenarioError, SingularityError, ThrusterError
+from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario

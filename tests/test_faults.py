@@ -85,7 +85,8 @@ def test_stuck_latches_once_and_not_on_later_stages():
 
 def test_windows_switch_on_step_boundaries():
     """A fault from 0.505 s (between steps) acts from the step at 0.51 s, for all stages."""
-    text = _planar_text(duration=1.0, faults="  - {thruster: 2, type: lost, start: 0.505, end: 0.805}\n")
+    text = _planar_text(duration=1.0,
+                        faults="  - {thruster: 2, type: lost, start: 0.505, end: 0.805}\n")
     sc = parse_scenario_text(text, base_dir=SCENARIOS)
     for fast in (False, True):
         st = build(sc, fast=fast)

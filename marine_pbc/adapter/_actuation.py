@@ -98,7 +98,7 @@ def make_faults(act, faults: FaultSet, aware: FaultAwareAllocator | None, n: int
         _fill(act.B, aware.base.B)  # τ − B_k f_s (B is otherwise read in saturate mode only)
         F.n_states = len(aware.states)
         arr = (_native.Act * F.n_states)()
-        for s, (key, alloc) in enumerate(zip(aware.states, aware.allocators)):
+        for s, (key, alloc) in enumerate(zip(aware.states, aware.allocators, strict=True)):
             F.state_mask[s] = sum(1 << i for i, on in enumerate(key) if on)
             a, tab = make_act(alloc, None, n, m)
             arr[s] = a

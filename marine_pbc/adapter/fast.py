@@ -44,8 +44,8 @@ from marine_pbc.allocation import Allocator
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.currents import ConstantCurrent, GaussMarkovCurrent
-from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
+from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.joints import FreeJoints, PlanarJoints
 from marine_pbc.noise import MeasurementNoise
 from marine_pbc.record import RunRecord
@@ -90,7 +90,8 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
         alloc = alloc.base
     if faults is not None and (type(faults) is not FaultSet or faults.m != vehicle.m
                                or len(faults.faults) > _native.MAXF):
-        return f"faults {faults!r} are not supported (up to {_native.MAXF} on the vehicle's thrusters)"
+        return (f"faults {faults!r} are not supported (up to {_native.MAXF} on the "
+                "vehicle's thrusters)")
     if type(alloc) is not Allocator:
         return f"allocation {type(alloc).__name__} is not supported (the fast path runs Allocator)"
     if alloc.mode == "saturate" and alloc.limits is not None and alloc.m > SATURATE_MAXM:

@@ -36,9 +36,9 @@ from marine_pbc import hydrodynamics as hd
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.currents import Current
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
+from marine_pbc.faults import FaultSet
 from marine_pbc.joints import E_dot_qdot
 from marine_pbc.record import RunRecord
-from marine_pbc.faults import FaultSet
 from marine_pbc.thrusters import ThrusterModel
 
 DIVERGENCE_SPEED = 1e3
@@ -286,7 +286,7 @@ class Simulator:
         nu = nu6[self._dofs]
         t = d.time
         if self.faults is not None and self._row is not None:
-            self.faults.begin_step(self._t_step)  # before the hook: a fault-aware allocator reads it
+            self.faults.begin_step(self._t_step)  # before the hook (a fault-aware allocator)
 
         u, zdot = self.hook(t, eta, nu, d.act[self._int_act])
         if not (np.all(np.abs(u) < DIVERGENCE_COMMAND) and np.all(np.isfinite(zdot))):

@@ -40,8 +40,8 @@ from .config import (
     ThrusterConfig,
     _frozen_array,
 )
-from .motion import _parse_disturbance, _parse_reference, _pose
 from .faults import parse_faults
+from .motion import _parse_disturbance, _parse_reference, _pose
 from .water import parse_current
 
 # ---------------------------------------------------------------------------
