@@ -28,7 +28,8 @@ SCENARIOS = ROOT / "scenarios"
 SAME_RTOL = 1e-10
 """Fast vs clean, relative to each series' largest value: the issue's agreement bound
 (tests/test_fastpath.py); the C code repeats numpy's operations, so the paths differ by
-round-off (measured ≤ 2e-14 relative over these 60 s runs)."""
+round-off (measured: 1.4e-14 relative on the thrusts of the 120 s
+bluerov2_helix_lost_thruster run, 3.5e-16 on the pose)."""
 
 EXACT_RTOL = 1e-12
 """B_f u = τ for the reduced pseudo-inverse, relative to ‖τ‖ + ‖B‖ ‖u‖: the rounding of an
@@ -97,6 +98,29 @@ def test_windows_switch_on_step_boundaries():
         assert np.all(T2[~on] != 0.0)
 
 
+def test_rk4_stages_use_the_step_start(monkeypatch):
+    """Every RK4 stage of a step sees the fault state of the step's start t_k: the step at
+    0.50 s (stages at 0.50, 0.505, 0.505, 0.51 s) is healthy although a fault starts at
+    0.505 s; all four calls of the step at 0.51 s are faulted."""
+    calls = []
+    orig = FaultSet.apply
+
+    def spy(self, force, *, first, commit=True):
+        out = orig(self, force, first=first, commit=commit)
+        calls.append((first, float(out[1])))
+        return out
+
+    monkeypatch.setattr(FaultSet, "apply", spy)
+    text = _planar_text(duration=0.52,
+                        faults="  - {thruster: 2, type: lost, start: 0.505}\n")
+    sc = parse_scenario_text(text, base_dir=SCENARIOS)
+    build(sc, fast=False).simulator.run(0.52)
+    starts = [i for i, (first, _) in enumerate(calls) if first]
+    step_050, step_051 = calls[starts[50]:starts[51]], calls[starts[51]:starts[52]]
+    assert len(step_050) == len(step_051) == 4
+    assert all(f != 0.0 for _, f in step_050) and all(f == 0.0 for _, f in step_051)
+
+
 def test_fault_set_validates():
     with pytest.raises(ValueError):
         Fault(0, "broken")
@@ -159,8 +183,11 @@ def test_saturate_fixes_the_lost_thruster():
 
 
 # ----------------------------------------------------------------------------- scenarios
-def _planar_text(*, duration=60.0, faults="", aware=False, mode="pseudo_inverse", limit="null"):
+def _planar_text(*, duration=60.0, faults="", aware=False, mode="pseudo_inverse", limit="null",
+                 sampled=False):
     text = (SCENARIOS / "paper_circle_clean.yaml").read_text()
+    if sampled:
+        text = text.replace("  mode: continuous\n", "  mode: sampled\n  rate_hz: 25\n")
     text = text.replace("duration: 150.0", f"duration: {duration}")
     text = text.replace("  limit: null", f"  limit: {limit}")
     text = text.replace("allocation:\n  mode: pseudo_inverse",
@@ -199,15 +226,18 @@ def _assert_same(clean, fast):
 
 
 PLANAR_FAULTS = ("  - {thruster: 1, type: lost, start: 30}\n"
-                 "  - {thruster: 2, type: efficiency, value: 0.6, start: 10, end: 45}\n"
-                 "  - {thruster: 3, type: stuck, start: 50}\n")
+                 "  - {thruster: 2, type: efficiency, value: 0.6, start: 10.005, end: 45}\n"
+                 "  - {thruster: 3, type: stuck, start: 50.005}\n")
+"""Starts at 10.005 and 50.005 s: between steps, at RK4 stage times (t_k + dt/2)."""
 
 
-@pytest.mark.parametrize("aware,mode,limit", [(False, "pseudo_inverse", "null"),
-                                              (True, "pseudo_inverse", "null"),
-                                              (True, "saturate", 150)])
-def test_planar_fast_equals_clean(aware, mode, limit):
-    clean, fast = _both(_planar_text(faults=PLANAR_FAULTS, aware=aware, mode=mode, limit=limit))
+@pytest.mark.parametrize("aware,mode,limit,sampled", [(False, "pseudo_inverse", "null", False),
+                                                      (True, "pseudo_inverse", "null", False),
+                                                      (True, "saturate", 150, False),
+                                                      (True, "pseudo_inverse", "null", True)])
+def test_planar_fast_equals_clean(aware, mode, limit, sampled):
+    clean, fast = _both(_planar_text(faults=PLANAR_FAULTS, aware=aware, mode=mode, limit=limit,
+                                     sampled=sampled))
     _assert_same(clean, fast)
     if mode == "saturate":  # the box least squares with the failed thrusters fixed runs
         assert clean.saturated.any()
@@ -260,14 +290,14 @@ def test_paper_vehicle_heading_after_losing_a_thruster(aware):
 def test_summary_windows_and_meta():
     sc = parse_scenario_text(_planar_text(faults=PLANAR_FAULTS), base_dir=SCENARIOS)
     edges = {(a, b) for _, a, b in disturbance_windows(sc)}
-    assert (20.0, 30.0) in edges and (45.0, 50.0) in edges  # fault starts / ends split windows
+    assert (20.0, 30.0) in edges and (45.0, 50.005) in edges  # fault times split windows
     lines = fault_lines(sc)
     assert lines[0] == "fault: T1 lost from 30 s on"
-    assert lines[1] == "fault: T2 efficiency 0.6 from 10 s to 45 s"
+    assert lines[1] == "fault: T2 efficiency 0.6 from 10.005 s to 45 s"
     from marine_pbc.runner import run_meta
     meta = run_meta(sc)
-    assert meta["faults"][2] == {"thruster": 3, "type": "stuck", "value": None, "start": 50.0,
-                                 "end": None}
+    assert meta["faults"][2] == {"thruster": 3, "type": "stuck", "value": None,
+                                 "start": 50.005, "end": None}
 
 
 @pytest.mark.parametrize("entry,key", [
