@@ -256,6 +256,23 @@ def test_bluerov2_fast_equals_clean(aware, mode):
     assert np.all(clean.thrust[clean.t >= 20.0, 0] == 0.0)
 
 
+def test_bluerov2_everything_combined_fast_equals_clean():
+    """Faults with a Gauss–Markov current, the T200 curve, a rate limit and saturate
+    fault-aware allocation (bluerov2_survey_gauss_markov.yaml), 60 s.
+
+    No dead band here: this survey with ``dead_band: 0.02`` and no faults at all already
+    differs by 2.5e-10 relative between the paths after 25 s (a round-off difference
+    amplified by a threshold; outside the fault code, reported to the lead)."""
+    text = (SCENARIOS / "bluerov2_survey_gauss_markov.yaml").read_text()
+    text = text.replace("duration: 170.0", "duration: 60.0")
+    text = text.replace("  model: t200\n", "  model: t200\n  rate_limit: 200\n")
+    text = text.replace("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n")
+    text += "faults:\n" + ROV_FAULTS.replace("start: 20", "start: 5.005")
+    clean, fast = _both(text)
+    _assert_same(clean, fast)
+    assert clean.current is not None and np.all(clean.thrust[clean.t >= 5.01, 0] == 0.0)
+
+
 # ----------------------------------------------------------------------------- outcomes
 def test_bluerov2_keeps_tracking_after_losing_a_thruster():
     sc = parse_scenario_text((SCENARIOS / "bluerov2_helix_lost_thruster.yaml").read_text(),
