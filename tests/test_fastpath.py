@@ -298,7 +298,13 @@ def test_runner_paths_agree():
     Sinusoid(0.3, -0.5, 20.0, start=(1, 2), start_heading=0.7, n=6, depth=2),
     Sinusoid(0.2, 1.2, 30.0, heading=0.2), ConstantPose((1.0, 2.0, 0.5)),
     Waypoints(((0, 0), (5, 0), (5, 5)), (0, 30, 60)),
-], ids=lambda r: type(r).__name__)
+    # held before the first and after the last time, a pause, given heading, 6 DOF
+    Waypoints(((0, 0, 0.1), (4, 1, 1.0), (4, 1, 1.0), (-2, 3, -2.0)), (5, 15, 20, 32),
+              heading="given"),
+    Waypoints(((0, 0, 1), (10, 0, 2), (10, 3, 2), (0, 3, 1)), (3, 13, 20, 34), n=6),
+    Waypoints(((0, 0, 1, 0, 0, 0), (5, 2, 2, 0.1, -0.1, 1.0), (1, 6, 1, 0, 0, 2.0)),
+              (2, 18, 36), heading="given", n=6),
+], ids=lambda r: f"{type(r).__name__}")
 def test_reference_table_equals_evaluate(ref):
     t = _tables.stage_times(0.0, 0.01, 0, 4000, True)
     out = np.empty((len(t), 3, ref.n))
