@@ -84,6 +84,7 @@ class BacksteppingController:
         self.gains = gains
         self.n = int(plant.n)
         self.n_states = self.n if gains.integral else 0
+        self.anti_windup = False  # the Lyapunov argument needs the true integral
         self.M = np.array(plant.M, dtype=float)
 
     def _errors(self, eta, nu, z, eta_ref, eta_ref_dot):
@@ -149,8 +150,9 @@ class BacksteppingController:
         _, _, e, e_dot, _, _, _ = self._errors(eta, nu, z, eta_ref, eta_ref_dot)
         return e_dot + self.gains.Lambda @ e
 
-    def energy(self, eta, nu, z, eta_ref, eta_ref_dot) -> float:
-        """Lyapunov function V = ½ sᵀ M*(η) s + ½ eᵀ K_p e (logged where IDA-PBC logs H_d)."""
+    def energy(self, eta, nu, z, eta_ref, eta_ref_dot, d_bar=None) -> float:
+        """Lyapunov function V = ½ sᵀ M*(η) s + ½ eᵀ K_p e (logged where IDA-PBC logs H_d;
+        ``d_bar`` is not used)."""
         _, _, e, e_dot, _, J_inv, _ = self._errors(eta, nu, z, eta_ref, eta_ref_dot)
         s = e_dot + self.gains.Lambda @ e
         s_nu = J_inv @ s  # J⁻¹ s, so ½ sᵀ M* s = ½ s_νᵀ M s_ν

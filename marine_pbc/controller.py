@@ -242,6 +242,8 @@ class IdaPbcController:
         self.plant = plant
         self.gains = gains
         self.n = n
+        self.n_states = n  # ζ, the integral action (40)
+        self.anti_windup = False  # ζ̇ (40) is part of the closed loop (41) as it is
         self.singularity_margin = float(singularity_margin)
         self._sin_margin = sin(self.singularity_margin)
 
@@ -361,6 +363,16 @@ class IdaPbcController:
         (n,) α.
         """
         return self._alpha_matrix @ d_bar
+
+    def energy(self, eta, nu, zeta, eta_ref, eta_ref_dot, d_bar=None) -> float:
+        """The closed-loop energy H_d (42) with α = α(d̄) (49), d̄ = 0 if ``None``: what the
+        closed loop logs as the controller's energy function."""
+        d_bar = np.zeros(self.n) if d_bar is None else d_bar
+        return self.Hd(eta, nu, zeta, eta_ref, eta_ref_dot, self.alpha(d_bar))
+
+    def integrator_rate(self, z_dot, z, saturated, eta) -> np.ndarray:
+        """ζ̇ as computed by :meth:`evaluate` (no anti-windup: ``anti_windup`` is False)."""
+        return z_dot
 
     def p_star(
         self,

@@ -50,18 +50,22 @@ def _spd(name: str, K: np.ndarray, n: int, *, semi: bool = False) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class PidGains:
-    """K_p, K_d (n × n, SPD), K_i (n × n, SPSD: zero for a PD law), feed-forward flag."""
+    """K_p, K_d (n × n, SPD), K_i (n × n, SPSD: zero for a PD law), feed-forward and
+    anti-windup flags (the closed loop applies :meth:`PidController.integrator_rate` while
+    the thrusters saturate when ``anti_windup``)."""
 
     K_p: np.ndarray
     K_d: np.ndarray
     K_i: np.ndarray
     feed_forward: bool = False
+    anti_windup: bool = False
 
     @classmethod
-    def from_diagonals(cls, K_p, K_d, K_i, feed_forward: bool = False) -> PidGains:
+    def from_diagonals(cls, K_p, K_d, K_i, feed_forward: bool = False,
+                       anti_windup: bool = False) -> PidGains:
         n = len(K_p)
         return cls(_spd("K_p", K_p, n), _spd("K_d", K_d, n), _spd("K_i", K_i, n, semi=True),
-                   bool(feed_forward))
+                   bool(feed_forward), bool(anti_windup))
 
     def __post_init__(self) -> None:
         n = np.shape(self.K_p)[0]
@@ -92,6 +96,7 @@ class PidController:
         self.gains = gains
         self.n = int(plant.n)
         self.n_states = self.n
+        self.anti_windup = bool(gains.anti_windup)
         self.M = np.array(plant.M, dtype=float)
 
     def evaluate(
@@ -129,6 +134,6 @@ class PidController:
         grows = np.sign(eta_tilde) == np.sign(self.gains.K_i @ z)
         return np.where(grows, 0.0, eta_tilde)
 
-    def energy(self, eta, nu, z, eta_ref, eta_ref_dot) -> float:
+    def energy(self, eta, nu, z, eta_ref, eta_ref_dot, d_bar=None) -> float:
         """PID has no closed-loop energy function: NaN (logged where IDA-PBC logs H_d)."""
         return float("nan")
