@@ -35,7 +35,7 @@ import numpy as np
 
 from . import kinematics as kin
 from .errors import GainError
-from .pid import _spd
+from .pid import DEFAULT_OMEGA_N, _spd
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +54,25 @@ class BacksteppingGains:
         KpL = self.K_p @ self.Lambda
         if not np.allclose(KpL, KpL.T, rtol=0, atol=1e-12 * max(1.0, np.abs(KpL).max())):
             raise GainError("K_p", "K_p Λ must be symmetric (e.g. both diagonal) for V̇ ≤ 0")
+
+    @classmethod
+    def tuned(cls, plant: Any, *, omega_n: float | None = None, **given: Any
+              ) -> BacksteppingGains:
+        """Defaults tuned on the design model: with mᵢ = Mᵢᵢ and ω_n
+        (:data:`marine_pbc.pid.DEFAULT_OMEGA_N`),
+
+            Λ = ω_n I,   K_d = 2 ω_n diag(mᵢ),   K_p = ω_n² diag(mᵢ),
+
+        so each decoupled axis of mᵢ ṡ = −(dᵢ + K_d) s − K_p e, ė = s − Λe has its poles
+        near −ω_n (Λ and K_p diagonal: K_p Λ symmetric).  ``given`` (Lambda, K_d, K_p,
+        integral) overrides the defaults.
+        """
+        w = DEFAULT_OMEGA_N if omega_n is None else omega_n
+        m = np.diag(np.asarray(plant.M, dtype=float))
+        mats = {"Lambda": w * np.eye(len(m)), "K_d": np.diag(2.0 * w * m),
+                "K_p": np.diag(w**2 * m)}
+        mats.update(given)
+        return cls(**mats)
 
     @classmethod
     def from_diagonals(cls, Lambda, K_d, K_p, integral: bool = False) -> BacksteppingGains:

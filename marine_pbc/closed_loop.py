@@ -83,7 +83,8 @@ class ClosedLoop:
     Parameters
     ----------
     controller : a :class:`Controller` (:class:`marine_pbc.controller.IdaPbcController`,
-        :class:`marine_pbc.pid.PidController`, :class:`marine_pbc.backstepping.BacksteppingController`).
+        :class:`marine_pbc.pid.PidController`,
+        :class:`marine_pbc.backstepping.BacksteppingController`).
     reference : object with ``evaluate(t) -> (η*, η̇*, η̈*)``.
     allocator : object with ``allocate(τc) -> (u, feasible)``.
     mode : ``"continuous"`` or ``"sampled"``.
@@ -96,8 +97,8 @@ class ClosedLoop:
     With ``controller.anti_windup`` the allocator's saturation flag (``not feasible``)
     goes to ``controller.integrator_rate``, which gives the ż used.
 
-    The initial z (its first ``n_states`` entries) is given to :meth:`Simulator.reset`, which passes it to
-    :meth:`reset` (sampled mode) or to MuJoCo's integrator states (continuous).
+    The initial z (its first ``n_states`` entries) is given to :meth:`Simulator.reset`,
+    which passes it to :meth:`reset` (sampled mode) or to MuJoCo's integrator states (continuous).
     """
 
     def __init__(

@@ -29,6 +29,12 @@ import numpy as np
 from . import kinematics as kin
 from .errors import GainError
 
+DEFAULT_OMEGA_N = 1.0
+"""Natural frequency [rad/s] of the tuned default gains of PID and backstepping: well
+above the paper's references (circle of period 75 s: 0.08 rad/s; sinusoid of period
+20 s: 0.31 rad/s), so they are tracked, while a 1 m error asks only M·ω_n²·1 m of force
+(≈ the vehicle's mass in newtons)."""
+
 
 def _spd(name: str, K: np.ndarray, n: int, *, semi: bool = False) -> np.ndarray:
     K = np.array(K, dtype=float)
@@ -66,6 +72,26 @@ class PidGains:
         n = len(K_p)
         return cls(_spd("K_p", K_p, n), _spd("K_d", K_d, n), _spd("K_i", K_i, n, semi=True),
                    bool(feed_forward), bool(anti_windup))
+
+    @classmethod
+    def tuned(cls, plant: Any, *, omega_n: float | None = None, zeta: float = 1.0,
+              **given: Any) -> PidGains:
+        """Defaults by pole placement on each decoupled axis of the design model
+        (Fossen 2021, §15.3): with mᵢ = Mᵢᵢ, natural frequency ω_n and relative damping ζ,
+
+            K_p = mᵢ ω_n²,   K_d = 2 ζ ω_n mᵢ,   K_i = (ω_n / 10) K_p,
+
+        so the linearized axis mᵢ ẍ + (dᵢ + K_d) ẋ + K_p x + K_i ∫x = 0 has its PD part
+        critically damped (or more, by the vehicle's own damping dᵢ) and a slow integrator.
+        ``given`` (K_p, K_d, K_i, feed_forward, anti_windup) overrides the defaults.
+        """
+        w = DEFAULT_OMEGA_N if omega_n is None else omega_n
+        m = np.diag(np.asarray(plant.M, dtype=float))
+        K_p = m * w**2
+        mats = {"K_p": np.diag(K_p), "K_d": np.diag(2.0 * zeta * w * m),
+                "K_i": np.diag(w / 10.0 * K_p)}
+        mats.update(given)
+        return cls(**mats)
 
     def __post_init__(self) -> None:
         n = np.shape(self.K_p)[0]

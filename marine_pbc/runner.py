@@ -8,6 +8,7 @@ disturbances, the ocean current and the measurement noise.  The CLI writes the o
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,10 +20,12 @@ from marine_pbc.adapter import CompiledVehicle, Simulator, load_vehicle
 from marine_pbc.adapter.fast import make_simulator
 from marine_pbc.adapter.simulator import mujoco_warnings_collected
 from marine_pbc.allocation import Allocator
-from marine_pbc.closed_loop import ClosedLoop
+from marine_pbc.backstepping import BacksteppingController, BacksteppingGains
+from marine_pbc.closed_loop import ClosedLoop, Controller
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.disturbances import BodyStep, DisturbanceSum
-from marine_pbc.errors import ModelError, ScenarioError, SingularityError, ThrusterError
+from marine_pbc.errors import GainError, ModelError, ScenarioError, SingularityError, ThrusterError
+from marine_pbc.pid import PidController, PidGains
 from marine_pbc.record import RunRecord
 from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario
@@ -71,7 +74,7 @@ class Setup:
     """Everything built from a scenario, ready to run."""
 
     vehicle: CompiledVehicle
-    controller: IdaPbcController
+    controller: Controller
     hook: ClosedLoop
     disturbance: DisturbanceSum
     simulator: Simulator
@@ -150,7 +153,7 @@ def build(scenario: Scenario, *, fast: bool | None = None,
             scenario.model.joints,
             thruster_limits=thruster_limits(scenario),
             thruster_time_constant=scenario.thrusters.time_constant,
-            n_integrators=n if continuous else 0,
+            n_integrators=controller_states(ctrl_cfg, n) if continuous else 0,
             integrator=scenario.simulation.integrator,
             timestep=scenario.simulation.dt,
         )
@@ -166,14 +169,11 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     except ModelError as exc:
         raise ModelError(f"model.file: {exc}") from exc
     try:
-        controller = IdaPbcController(
-            design_plant(scenario, vehicle), ctrl_cfg.gains(),
-            singularity_margin=ctrl_cfg.singularity_margin,
-        )
+        controller = make_controller(ctrl_cfg, design_plant(scenario, vehicle))
     except ModelError as exc:
         raise ModelError(f"controller.model: {exc}") from exc
     try:
-        controller.check_singularity(scenario.initial.eta)
+        check_singularity(controller, ctrl_cfg, scenario.initial.eta)
     except SingularityError as exc:
         raise ScenarioError(
             "initial.attitude_deg",
@@ -213,6 +213,43 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     path = "fast" if reason is None else f"clean ({reason})"
     return Setup(vehicle, controller, hook, disturbance, simulator, path, reason, thrusters,
                  current)
+
+
+def controller_states(cfg, n: int) -> int:
+    """Size of the controller's own state z: n, or 0 for backstepping without integral."""
+    if cfg.type == "backstepping" and not cfg.baseline["integral"]:
+        return 0
+    return n
+
+
+def make_controller(cfg, plant: Plant) -> Controller:
+    """The controller of ``controller.type`` on the design model ``plant``; baseline gain
+    matrices left out of the scenario take their tuned defaults (``PidGains.tuned``,
+    ``BacksteppingGains.tuned``)."""
+    try:
+        if cfg.type == "pid":
+            return PidController(plant, PidGains.tuned(plant, **cfg.baseline))
+        if cfg.type == "backstepping":
+            return BacksteppingController(plant, BacksteppingGains.tuned(plant, **cfg.baseline))
+    except GainError as exc:  # only together with a tuned default (each given gain is checked)
+        raise ScenarioError(f"controller.gains.{exc.matrix}", "(with the tuned defaults)",
+                            f"gains valid together with the tuned ones ({exc})") from None
+    return IdaPbcController(plant, cfg.gains(), singularity_margin=cfg.singularity_margin)
+
+
+def check_singularity(controller, cfg, eta: np.ndarray) -> None:
+    """Raise :class:`SingularityError` if the pose is within ``controller.singularity_margin``
+    of θ = ±90° (6 DOF; every controller uses J⁻¹(η)): IDA-PBC's own check, the same
+    test and message for the baselines."""
+    if isinstance(controller, IdaPbcController):
+        controller.check_singularity(eta)
+        return
+    theta, margin = float(eta[4]) if len(eta) == 6 else 0.0, cfg.singularity_margin
+    if abs(math.cos(theta)) < math.sin(margin):
+        raise SingularityError(
+            f"pitch theta = {theta:.6g} rad ({math.degrees(theta):.3f} deg) is within the "
+            f"singularity margin {margin:.6g} rad ({math.degrees(margin):.3f} deg) of +-90 deg, "
+            "where the Euler-angle kinematics J(eta) is singular")
 
 
 def design_plant(scenario: Scenario, vehicle) -> Plant:

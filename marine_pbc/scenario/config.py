@@ -154,13 +154,19 @@ class ControllerConfig:
     """Integration steps per control sample (1 for continuous)."""
     singularity_margin: float
     """Minimum distance of theta from +-pi/2 [rad] (6 DOF only)."""
-    S11: np.ndarray
-    S22: np.ndarray
-    S33: np.ndarray
-    K_I: np.ndarray
-    K_d: np.ndarray
+    S11: np.ndarray | None = None
+    S22: np.ndarray | None = None
+    S33: np.ndarray | None = None
+    K_I: np.ndarray | None = None
+    K_d: np.ndarray | None = None
+    """IDA-PBC gains (None for the baseline controllers)."""
     model: DesignModelConfig | None = None
     """The design model (``controller.model``); None: the plant's own coefficients."""
+    type: str = "ida_pbc"
+    """``controller.type``: ``ida_pbc``, ``pid`` or ``backstepping``."""
+    baseline: dict | None = None
+    """Baseline gains (:func:`marine_pbc.scenario.baselines.parse_baseline_gains`): the
+    matrices given (others tuned on the design model at build time) and the flags."""
 
     def gains(self) -> Any:
         """A :class:`marine_pbc.controller.Gains` built from the matrices."""

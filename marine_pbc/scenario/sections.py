@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import GainError, ScenarioError, ThrusterError, short_repr
 from ..thrusters import TableCurve
 from ..vehicle import SCALE_FACTORS
+from .baselines import CONTROLLER_TYPES, parse_baseline_gains
 from .checks import _check_keys, _choice, _integer, _mapping, _number, _required, _string, _vector
 from .config import (
     ALLOCATION_MODES,
@@ -167,7 +168,8 @@ def _gain(v: Any, path: str) -> float:
 def _parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> ControllerConfig:
     path = "controller"
     d = _mapping(v, path, "a mapping with mode and gains")
-    _check_keys(d, path, ("mode", "rate_hz", "singularity_margin_deg", "gains", "model"))
+    _check_keys(d, path, ("type", "mode", "rate_hz", "singularity_margin_deg", "gains", "model"))
+    kind = _choice(d.get("type", "ida_pbc"), "controller.type", CONTROLLER_TYPES)
     design = _parse_design_model(d.get("model"), base_dir)
     mode = _choice(d.get("mode", "continuous"), "controller.mode", CONTROLLER_MODES)
     rate_hz: float | None = None
@@ -193,6 +195,11 @@ def _parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> 
         raise ScenarioError("controller.singularity_margin_deg", margin_v,
                             f"an angle in (0, {MAX_SINGULARITY_MARGIN_DEG:g}) degrees")
     gpath = "controller.gains"
+    if kind != "ida_pbc":  # baseline gains: all optional, tuned defaults
+        g = _mapping(d.get("gains", {}), gpath, f"a mapping of {kind} gains")
+        return ControllerConfig(mode=mode, rate_hz=rate_hz, sample_steps=sample_steps,
+                                singularity_margin=math.radians(margin), model=design,
+                                type=kind, baseline=parse_baseline_gains(kind, g, n, _gain_matrix))
     g = _mapping(_required(d, "gains", path, "a mapping of S11, S22, S33, K_I, K_d"), gpath,
                  "a mapping of S11, S22, S33, K_I, K_d")
     _check_keys(g, gpath, GAIN_NAMES)
