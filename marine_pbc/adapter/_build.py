@@ -46,7 +46,8 @@ from marine_pbc.errors import SimulationError
 SOURCE = resources.fastpath_source()
 """The C source of the native callback (the one file compiled; it #includes the others)."""
 
-SOURCES = (SOURCE, SOURCE.with_name("_thrusters.c"), SOURCE.with_name("_allocation.c"))
+SOURCES = (SOURCE, SOURCE.with_name("_thrusters.c"), SOURCE.with_name("_allocation.c"),
+           SOURCE.with_name("_controllers.c"))
 """Every C source of the library (all of them go into the cache key)."""
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")

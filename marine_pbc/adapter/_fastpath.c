@@ -141,6 +141,16 @@ typedef struct {
   int n_cur;       /* recorded current components: 2 (planar) or 3 */
   double *tab_cur; /* (tab_len, 6): v_c^n [3], v̇_c^n [3] in NED, at the stage times */
   double *rec_cur; /* (rec_rows, n_cur) recorded v_c^n, or NULL */
+  /* ---- baseline controllers (_controllers.c; DESIGN.md §11) ---- */
+  int ctrl_type;      /* CTRL_IDA_PBC (0), CTRL_PID (1), CTRL_BACKSTEPPING (2) */
+  int b_feed_forward; /* PID: + M J⁻¹ η̈* */
+  int b_anti_windup;  /* PID: conditional integration while the allocation is infeasible */
+  int b_integral;     /* backstepping: integral action (z = ∫η̃) */
+  double b_Kp[36], b_Kd[36], b_Ki[36], b_Lambda[36]; /* n×n compact; M above is the design M */
+  double feasible_rtol; /* allocation.FEASIBLE_RTOL */
+  /* the Allocator's feasibility test (anti-windup): saturate mode, B (n×m), box, tolerances */
+  int b_saturate;
+  double b_B[6 * MPBC_MAXM], b_lo[MPBC_MAXM], b_hi[MPBC_MAXM], b_norm_B, b_bound_tol2;
 } mpbc_ctx;
 
 static mpbc_ctx *G = 0;
@@ -370,6 +380,8 @@ static double energy(const mpbc_ctx *c, const double *eta, const double *nu, con
   return 0.5 * H + V + 0.5 * Z;
 }
 
+#include "_controllers.c" /* control(), control_energy(): IDA-PBC, PID, backstepping */
+
 /* ------------------------------------------------------------------ state */
 
 /* Python's float % (sign of the divisor), as in joints.wrap_near. */
@@ -479,9 +491,10 @@ void mpbc_callback(const mjModel *m, mjData *d) {
         c->noise_nu[i] = (nu[i] + w[n + i]) - nu[i];
       }
     for (int i = 0; i < n; i++) { em[i] = eta[i] + c->noise_eta[i]; num[i] = nu[i] + c->noise_nu[i]; }
-    int st = controller(c, em, num, zeta, ref, tau, zdot);
+    int st = control(c, em, num, zeta, ref, tau, zdot);
     if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
     allocate(c->act, n, c->m, tau, u); /* u = B⁺ τc, or the box least squares */
+    anti_windup(c, tau, u, zeta, zdot);
   } else {
     if (first && c->row % c->every == 0) { /* a sample: measure, compute, hold */
       double em[6] = {0.0}, num[6] = {0.0};
@@ -490,9 +503,10 @@ void mpbc_callback(const mjModel *m, mjData *d) {
         num[i] = c->has_noise ? nu[i] + w[n + i] : nu[i];
         zeta[i] = c->zeta[i];
       }
-      int st = controller(c, em, num, zeta, ref, tau, zdot);
+      int st = control(c, em, num, zeta, ref, tau, zdot);
       if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
       allocate(c->act, n, c->m, tau, c->u_held);
+      anti_windup(c, tau, c->u_held, zeta, zdot);
       for (int i = 0; i < n; i++) {
         c->tau_held[i] = tau[i];
         c->held_zeta[i] = zeta[i];
@@ -614,7 +628,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     for (int i = 0; i < c->m; i++) c->act->rec_cmd[k * c->m + i] = cmd[i];
     if (c->rec_cur)
       for (int i = 0; i < c->n_cur; i++) c->rec_cur[k * c->n_cur + i] = vcn[i];
-    c->rec_Hd[k] = energy(c, eta, nu, zrow, ref, c->tab_dbar + r * n);
+    c->rec_Hd[k] = control_energy(c, eta, nu, zrow, ref, c->tab_dbar + r * n);
     if (k + 1 > c->written) c->written = k + 1;
   }
 }

@@ -87,6 +87,11 @@ class Ctx(ctypes.Structure):
         ("calls", c_long), ("written", c_long), ("time0", c_double), ("h", c_double),
         ("act", c_void_p),
         ("has_current", c_int), ("n_cur", c_int), ("tab_cur", _D), ("rec_cur", _D),
+        ("ctrl_type", c_int), ("b_feed_forward", c_int), ("b_anti_windup", c_int),
+        ("b_integral", c_int), ("b_Kp", c_double * 36), ("b_Kd", c_double * 36),
+        ("b_Ki", c_double * 36), ("b_Lambda", c_double * 36), ("feasible_rtol", c_double),
+        ("b_saturate", c_int), ("b_B", c_double * (6 * MAXM)), ("b_lo", c_double * MAXM),
+        ("b_hi", c_double * MAXM), ("b_norm_B", c_double), ("b_bound_tol2", c_double),
     ]
 
 

@@ -4,14 +4,16 @@
 (same ``reset``, ``run``, ``session``/``step``/``finish``, ``state``, ``z``,
 ``record``, same :class:`~marine_pbc.record.RunRecord`) whose callback is C
 code (``_fastpath.c``, built and cached by :mod:`._native`) computing exactly
-what the clean path computes in Python: state, IDA-PBC (39)–(40), the allocation,
+what the clean path computes in Python: state, the controller, the allocation,
 the thruster model, the exact added-mass hydrodynamics and the record row.  ``mj_step`` is looped
 in C (``mpbc_run_steps``), so no Python runs per step; Python fills the time
 tables (:mod:`._tables`) once per chunk of steps.  The clean path stays the
 oracle: tests check both give the same trajectories.
 
 Supported: :class:`~marine_pbc.closed_loop.ClosedLoop` (continuous or sampled)
-with :class:`~marine_pbc.controller.IdaPbcController` on a
+with :class:`~marine_pbc.controller.IdaPbcController` (39)–(40),
+:class:`~marine_pbc.pid.PidController` or
+:class:`~marine_pbc.backstepping.BacksteppingController` (C in ``_controllers.c``) on a
 :class:`~marine_pbc.vehicle.Plant`, ``pseudo_inverse`` allocation (ideal or
 limited thrusters, first-order thruster dynamics) and ``saturate`` allocation
 (box-constrained least squares, up to :data:`SATURATE_MAXM` thrusters), thruster
@@ -40,13 +42,15 @@ from marine_pbc.adapter._actuation import make_act
 from marine_pbc.adapter._native import FastPathUnavailable
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
-from marine_pbc.allocation import Allocator
+from marine_pbc.allocation import FEASIBLE_RTOL, Allocator
+from marine_pbc.backstepping import BacksteppingController
 from marine_pbc.closed_loop import ClosedLoop
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.currents import ConstantCurrent, GaussMarkovCurrent
 from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
 from marine_pbc.joints import FreeJoints, PlanarJoints
 from marine_pbc.noise import MeasurementNoise
+from marine_pbc.pid import PidController
 from marine_pbc.record import RunRecord
 from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
 from marine_pbc.vehicle import Plant
@@ -67,6 +71,10 @@ _C_SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "H
 _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT_EULER: False}
 
 
+_CTRL_TYPES = {IdaPbcController: 0, PidController: 1, BacksteppingController: 2}
+"""The controllers the C code runs and their ``ctrl_type`` (``_controllers.c``)."""
+
+
 def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
                        thrusters: ThrusterModel | None = None, current=None) -> str | None:
     """Why the fast path cannot run this configuration, or ``None`` if it can."""
@@ -76,8 +84,9 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
     if type(hook) is not ClosedLoop:
         return f"the control hook is {type(hook).__name__}, the fast path runs ClosedLoop only"
     ctrl, alloc, noise = hook.controller, hook.allocator, hook.noise
-    if type(ctrl) is not IdaPbcController:
-        return f"the controller is {type(ctrl).__name__}, the fast path runs IdaPbcController only"
+    if type(ctrl) not in _CTRL_TYPES:
+        return (f"the controller is {type(ctrl).__name__}, the fast path runs "
+                "IdaPbcController, PidController and BacksteppingController")
     if not isinstance(ctrl.plant, Plant) or tuple(ctrl.plant.dofs) != tuple(vehicle.joints.dofs):
         return "the controller's design model is not a marine_pbc.vehicle.Plant of the same DOFs"
     if vehicle.joints not in (PlanarJoints, FreeJoints):
@@ -225,7 +234,44 @@ class FastSimulator(Simulator):
         c.c_W, c.c_B = q.W, q.B
         _fill(c.c_r_g, q.r_g)
         _fill(c.c_r_b, q.r_b)
-        # The same expressions as IdaPbcController.__init__, so the same numbers.
+        c.ctrl_type = _CTRL_TYPES[type(ctrl)]
+        c.feasible_rtol = FEASIBLE_RTOL
+        if c.ctrl_type:
+            self._configure_baseline(ctrl)
+        else:
+            self._configure_ida_pbc(ctrl)
+        c.period = float(hook.period)
+        _fill(c.B_pinv, hook.allocator.B_pinv)
+        c.divergence = DIVERGENCE_SPEED
+        c.data = self.data._address
+        self._act, self._pinv_tab = make_act(hook.allocator, self.thrusters, n, v.m)
+        c.act = ctypes.addressof(self._act)
+
+    def _configure_baseline(self, ctrl) -> None:
+        """PID or backstepping gains and flags (``_controllers.c``); M the design inertia."""
+        c, g = self._ctx, ctrl.gains
+        _fill(c.M, ctrl.M)
+        if isinstance(ctrl, PidController):
+            _fill(c.b_Kp, g.K_p)
+            _fill(c.b_Kd, g.K_d)
+            _fill(c.b_Ki, g.K_i)
+            c.b_feed_forward, c.b_anti_windup = int(g.feed_forward), int(ctrl.anti_windup)
+            a = self.hook.allocator  # its feasibility test, for the anti-windup
+            c.b_saturate = int(a.mode == "saturate" and a.limits is not None)
+            _fill(c.b_B, a.B)
+            c.b_lo[: a.m] = [float(v) for v in a._lo]
+            c.b_hi[: a.m] = [float(v) for v in a._hi]
+            c.b_norm_B, c.b_bound_tol2 = float(a._norm_B), float(a._bound_tol2)
+        else:
+            _fill(c.b_Lambda, g.Lambda)
+            _fill(c.b_Kd, g.K_d)
+            _fill(c.b_Kp, g.K_p)
+            c.b_integral = int(g.integral)
+        c.sin_margin = -1.0  # the numpy baselines do not check the pitch: neither does C
+
+    def _configure_ida_pbc(self, ctrl) -> None:
+        """IDA-PBC constants: the same expressions as IdaPbcController.__init__."""
+        c = self._ctx
         S11, S22, S33, K_I = ctrl.S11, ctrl.S22, ctrl.S33, ctrl.K_I
         S22_S33T_K_I = (S22 + S33.T) @ K_I
         for name, value in (("M", ctrl.M), ("M_inv", ctrl.M_inv), ("S11", S11), ("S22", S22),
@@ -235,12 +281,6 @@ class FastSimulator(Simulator):
                             ("alpha_mat", np.linalg.inv(S22_S33T_K_I))):
             _fill(getattr(c, name), value)
         c.sin_margin = math.sin(ctrl.singularity_margin)
-        c.period = float(hook.period)
-        _fill(c.B_pinv, hook.allocator.B_pinv)
-        c.divergence = DIVERGENCE_SPEED
-        c.data = self.data._address
-        self._act, self._pinv_tab = make_act(hook.allocator, self.thrusters, n, v.m)
-        c.act = ctypes.addressof(self._act)
 
     # -- tables --------------------------------------------------------------------------
     def _tables_for(self, k0: int, steps: int, rows: int) -> None:

@@ -1,0 +1,197 @@
+/* The baseline controllers of the fast path: MIMO nonlinear PID and backstepping
+ * (marine_pbc/pid.py, marine_pbc/backstepping.py; DESIGN.md §11), and the dispatch between
+ * them and IDA-PBC (controller(), energy() of _fastpath.c).
+ *
+ * #included by _fastpath.c after its controller (it uses mpbc_ctx, mv, mtv, kin_J,
+ * kin_Jinv_dot, coriolis, damping, rotation, cross).  Same equations, term by term, as the
+ * numpy classes, which are the oracle (tests/test_controller_fastpath.py):
+ *
+ *   PID:          τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇ + K_i z) [+ M J⁻¹ η̈*],   ż = η̃
+ *                 anti-windup: while saturated, ż_i = 0 where sign η̃_i = sign (K_i z)_i
+ *   backstepping: e = η̃ [+ Λz], s = ė + Λe, ν_r = J⁻¹ η̇_r,
+ *                 τ = M ν̇_r + (C(ν) + D(ν)) ν_r + g(η) − Jᵀ K_d s − Jᵀ K_p e,  ż = η̃
+ *                 V = ½ (J⁻¹s)ᵀ M (J⁻¹s) + ½ eᵀ K_p e
+ */
+
+enum { CTRL_IDA_PBC = 0, CTRL_PID = 1, CTRL_BACKSTEPPING = 2 };
+
+/* g(η) of the design model, n-vector (zero in the plane), as in controller(). */
+static void restoring_n(const mpbc_ctx *c, const double *eta, double *g) {
+  const int n = c->n;
+  double Gv[6] = {0.0};
+  if (n == 6) { /* restoring (Fossen 4.6): −[f_g + f_b; r_g × f_g + r_b × f_b] */
+    double R[9], fg[3], fb[3], t1[3], t2[3];
+    rotation(eta[3], eta[4], eta[5], R);
+    for (int i = 0; i < 3; i++) { fg[i] = c->c_W * R[6 + i]; fb[i] = -c->c_B * R[6 + i]; }
+    cross(c->c_r_g, fg, t1);
+    cross(c->c_r_b, fb, t2);
+    for (int i = 0; i < 3; i++) { Gv[i] = -(fg[i] + fb[i]); Gv[3 + i] = -(t1[i] + t2[i]); }
+  }
+  for (int i = 0; i < n; i++) g[i] = Gv[c->dofs[i]];
+}
+
+static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                       const double *ref, double *tau, double *zdot) {
+  const int n = c->n;
+  const double *er = ref, *erd = ref + n, *erdd = ref + 2 * n;
+  double J[36], Ji[36], et[6], etd[6], Jnu[6], a[6], b[6], k[6], x[6], g[6], JTx[6];
+  kin_J(n, eta, J, Ji);
+  mv(n, J, nu, Jnu);
+  for (int i = 0; i < n; i++) { et[i] = eta[i] - er[i]; etd[i] = Jnu[i] - erd[i]; }
+  mv(n, c->b_Kp, et, a);  /* K_p η̃ */
+  mv(n, c->b_Kd, etd, b); /* K_d η̃̇ */
+  mv(n, c->b_Ki, z, k);   /* K_i z */
+  for (int i = 0; i < n; i++) x[i] = a[i] + b[i] + k[i];
+  mtv(n, J, x, JTx);
+  restoring_n(c, eta, g);
+  for (int i = 0; i < n; i++) tau[i] = g[i] - JTx[i];
+  if (c->b_feed_forward) { /* + M J⁻¹ η̈* */
+    double y[6], My[6];
+    mv(n, Ji, erdd, y);
+    mv(n, c->M, y, My);
+    for (int i = 0; i < n; i++) tau[i] = tau[i] + My[i];
+  }
+  for (int i = 0; i < n; i++) {
+    zdot[i] = et[i];
+    if (!isfinite(tau[i])) return ST_NONFINITE;
+  }
+  return ST_OK;
+}
+
+static int bs_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                      const double *ref, double *tau, double *zdot) {
+  const int n = c->n, integ = c->b_integral;
+  const double *er = ref, *erd = ref + n, *erdd = ref + 2 * n, *L = c->b_Lambda;
+  double J[36], Ji[36], Jid[36], et[6], etd[6], Jnu[6], e[6], ed[6], Le[6], Let[6], Letd[6];
+  double erd_r[6], erdd_r[6], nu_r[6], nu_rd[6], s[6], t1[6], t2[6];
+  kin_J(n, eta, J, Ji);
+  mv(n, J, nu, Jnu);
+  for (int i = 0; i < n; i++) { et[i] = eta[i] - er[i]; etd[i] = Jnu[i] - erd[i]; }
+  mv(n, L, et, Let);
+  mv(n, L, etd, Letd);
+  if (integ) {
+    double Lz[6];
+    mv(n, L, z, Lz);
+    for (int i = 0; i < n; i++) { e[i] = et[i] + Lz[i]; ed[i] = etd[i] + Let[i]; }
+  } else {
+    for (int i = 0; i < n; i++) { e[i] = et[i]; ed[i] = etd[i]; }
+  }
+  mv(n, L, e, Le);
+  if (integ) { /* η̇_r = η̇* − Λe − Λη̃,  η̈_r = η̈* − 2Λη̃̇ − Λ(Λη̃) */
+    double LLet[6];
+    mv(n, L, Let, LLet);
+    for (int i = 0; i < n; i++) {
+      erd_r[i] = erd[i] - Le[i] - Let[i];
+      erdd_r[i] = erdd[i] - 2.0 * Letd[i] - LLet[i];
+    }
+  } else { /* η̇_r = η̇* − Λe,  η̈_r = η̈* − Λη̃̇ */
+    for (int i = 0; i < n; i++) { erd_r[i] = erd[i] - Le[i]; erdd_r[i] = erdd[i] - Letd[i]; }
+  }
+  mv(n, Ji, erd_r, nu_r);                 /* ν_r = J⁻¹ η̇_r */
+  kin_Jinv_dot(n, eta, Jnu, Jid);
+  mv(n, Jid, erd_r, t1);
+  mv(n, Ji, erdd_r, t2);
+  for (int i = 0; i < n; i++) { nu_rd[i] = t1[i] + t2[i]; s[i] = ed[i] + Le[i]; }
+  double nu6[6] = {0.0}, C6[36], D6[36], CDnr[6], Mnrd[6], g[6], Kds[6], Kpe[6], x[6], JTx[6];
+  for (int i = 0; i < n; i++) nu6[c->dofs[i]] = nu[i];
+  coriolis(c->c_M6, nu6, C6);
+  damping(c->c_D_lin, c->c_n_quad, c->c_quad_i, c->c_quad_j, c->c_quad_k, c->c_quad_v, nu6, D6);
+  for (int i = 0; i < n; i++) {
+    double acc = 0.0;
+    for (int k = 0; k < n; k++) {
+      int a = c->dofs[i] * 6 + c->dofs[k];
+      acc += (C6[a] + D6[a]) * nu_r[k];
+    }
+    CDnr[i] = acc;
+  }
+  mv(n, c->M, nu_rd, Mnrd);
+  restoring_n(c, eta, g);
+  mv(n, c->b_Kd, s, Kds);
+  mv(n, c->b_Kp, e, Kpe);
+  for (int i = 0; i < n; i++) x[i] = Kds[i] + Kpe[i];
+  mtv(n, J, x, JTx);
+  for (int i = 0; i < n; i++) {
+    tau[i] = Mnrd[i] + CDnr[i] + g[i] - JTx[i];
+    zdot[i] = integ ? et[i] : 0.0;
+    if (!isfinite(tau[i])) return ST_NONFINITE;
+  }
+  return ST_OK;
+}
+
+static double bs_energy(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                        const double *ref) {
+  const int n = c->n;
+  const double *er = ref, *erd = ref + n, *L = c->b_Lambda;
+  double J[36], Ji[36], et[6], etd[6], Jnu[6], e[6], ed[6], s[6], sn[6], Ms[6], Kpe[6], y[6];
+  kin_J(n, eta, J, Ji);
+  mv(n, J, nu, Jnu);
+  for (int i = 0; i < n; i++) { et[i] = eta[i] - er[i]; etd[i] = Jnu[i] - erd[i]; }
+  if (c->b_integral) {
+    double Lz[6], Let[6];
+    mv(n, L, z, Lz);
+    mv(n, L, et, Let);
+    for (int i = 0; i < n; i++) { e[i] = et[i] + Lz[i]; ed[i] = etd[i] + Let[i]; }
+  } else {
+    for (int i = 0; i < n; i++) { e[i] = et[i]; ed[i] = etd[i]; }
+  }
+  mv(n, L, e, y);
+  for (int i = 0; i < n; i++) s[i] = ed[i] + y[i];
+  mv(n, Ji, s, sn);
+  mv(n, c->M, sn, Ms);
+  mv(n, c->b_Kp, e, Kpe);
+  double A = 0.0, B = 0.0;
+  for (int i = 0; i < n; i++) { A += sn[i] * Ms[i]; B += e[i] * Kpe[i]; }
+  return 0.5 * A + 0.5 * B;
+}
+
+/* Allocator.allocate's ``feasible`` for the returned u: within the box (or saturate mode)
+ * and ‖B u − τ‖ ≤ FEASIBLE_RTOL (‖τ‖ + ‖B‖₂ ‖u‖). */
+static int feasible(const mpbc_ctx *c, const double *tau, const double *u) {
+  const int n = c->n, m = c->m;
+  if (!c->b_saturate) {
+    double dev = 0.0;
+    for (int j = 0; j < m; j++) {
+      double v = u[j] > c->b_lo[j] ? u[j] : c->b_lo[j];
+      v = v < c->b_hi[j] ? v : c->b_hi[j];
+      dev += (v - u[j]) * (v - u[j]);
+    }
+    if (!(dev <= c->b_bound_tol2)) return 0;
+  }
+  double rr = 0.0, tt = 0.0, uu = 0.0;
+  for (int i = 0; i < n; i++) {
+    double r = 0.0;
+    for (int j = 0; j < m; j++) r += c->b_B[i * m + j] * u[j];
+    r -= tau[i];
+    rr += r * r;
+    tt += tau[i] * tau[i];
+  }
+  for (int j = 0; j < m; j++) uu += u[j] * u[j];
+  double scale = c->feasible_rtol * (sqrt(tt) + c->b_norm_B * sqrt(uu));
+  return rr <= scale * scale;
+}
+
+static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
+
+/* PID conditional integration: ż as PidController.integrator_rate after allocate(). */
+static void anti_windup(const mpbc_ctx *c, const double *tau, const double *u, const double *z,
+                        double *zdot) {
+  if (!c->b_anti_windup || feasible(c, tau, u)) return;
+  double k[6];
+  mv(c->n, c->b_Ki, z, k);
+  for (int i = 0; i < c->n; i++)
+    if (sgn(zdot[i]) == sgn(k[i])) zdot[i] = 0.0;
+}
+
+static int control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                   const double *ref, double *tau, double *zdot) {
+  if (c->ctrl_type == CTRL_PID) return pid_control(c, eta, nu, z, ref, tau, zdot);
+  if (c->ctrl_type == CTRL_BACKSTEPPING) return bs_control(c, eta, nu, z, ref, tau, zdot);
+  return controller(c, eta, nu, z, ref, tau, zdot);
+}
+
+static double control_energy(const mpbc_ctx *c, const double *eta, const double *nu,
+                             const double *z, const double *ref, const double *dbar) {
+  if (c->ctrl_type == CTRL_PID) return NAN; /* PID has no energy function */
+  if (c->ctrl_type == CTRL_BACKSTEPPING) return bs_energy(c, eta, nu, z, ref);
+  return energy(c, eta, nu, z, ref, dbar);
+}
