@@ -50,10 +50,30 @@ from marine_pbc import resources
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = resources.scenarios_dir()
 CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml",
-           "saturate": "station_keeping_saturation.yaml"}
-TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0}
+           "saturate": "station_keeping_saturation.yaml",
+           "pid": "paper_circle.yaml", "backstepping": "paper_circle.yaml",
+           "pid_6dof": "helix_6dof.yaml", "backstepping_6dof": "helix_6dof.yaml"}
+TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "pid": 3.0, "backstepping": 3.0,
+           "pid_6dof": 5.0, "backstepping_6dof": 5.0}
 """Issue 5: closed loop / bare step, per configuration (issue 9: saturate allocation with
-limited, lagged thrusters on the planar vehicle, planar target)."""
+limited, lagged thrusters on the planar vehicle, planar target; issue 10: the baseline
+controllers with their tuned default gains, the targets of their vehicle)."""
+CONTROLLER_TYPE = {"pid": "pid", "backstepping": "backstepping", "pid_6dof": "pid",
+                   "backstepping_6dof": "backstepping"}
+"""Configurations that replace the scenario's controller (``controller.type``, default gains)."""
+
+
+def config_scenario(name: str):
+    """The scenario of configuration ``name`` (its controller replaced for the baselines)."""
+    from marine_pbc.scenario import load_scenario, scenario_from_data
+
+    path = SCENARIOS / CONFIGS[name]
+    if name not in CONTROLLER_TYPE:
+        return load_scenario(path)
+    data = yaml.safe_load(path.read_text())
+    data["controller"] = {"mode": data["controller"].get("mode", "continuous"),
+                          "type": CONTROLLER_TYPE[name], "gains": {}}
+    return scenario_from_data(data, path)
 MEMORY_RATIO_TARGET = 1.5
 """Issue 8: peak RSS with outputs / without, 1-hour run."""
 E2E_TARGET_S = 2.0
@@ -70,9 +90,8 @@ def bench_config(name: str, reps: int, fast_steps: int, clean_steps: int) -> dic
 
     from marine_pbc.adapter.fast import FastSimulator
     from marine_pbc.runner import build
-    from marine_pbc.scenario import load_scenario
 
-    scenario = load_scenario(SCENARIOS / CONFIGS[name])
+    scenario = config_scenario(name)
     t0 = time.perf_counter()
     fast = build(scenario, fast=True)
     setup_s = time.perf_counter() - t0
