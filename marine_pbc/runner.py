@@ -293,6 +293,7 @@ def run_meta(scenario: Scenario) -> dict:
         "integrator": sim.integrator,
         "model": scenario.model.file,
         "joints": scenario.model.joints,
+        "controller_type": scenario.controller.type,
         "controller_mode": scenario.controller.mode,
         "controller_model": ("plant" if scenario.controller.model is None
                              else scenario.controller.model.describe()),
