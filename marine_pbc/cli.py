@@ -330,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .study.cli import add_study_commands  # sweep, report
 
     add_study_commands(sub)
+    from .compare import add_compare_command
+
+    add_compare_command(sub)
     return parser
 
 

@@ -1,0 +1,217 @@
+"""``marine-pbc compare``: one scenario run under several controllers, side by side.
+
+Every run uses the scenario as written except ``controller.type`` (and, for a baseline
+the scenario does not configure, its tuned default gains): the same vehicle, design
+model, thrusters, allocation, seed (so the same noise draws), disturbances and current.
+The table holds RMS / max position and heading error overall and per disturbance window
+(:func:`marine_pbc.metrics.disturbance_windows`), the control effort ∫‖τc‖² dt
+(:func:`marine_pbc.study.worker.effort`), the time any thruster was saturated and which
+simulator ran.  ``--json`` prints a list of objects, one per run, with ``controller``,
+``scenario`` and snake_case metrics carrying their units.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from .errors import OutputError, ScenarioError
+
+CONTROLLER_TYPES = ("ida_pbc", "pid", "backstepping")
+"""The values of ``controller.type`` (:data:`marine_pbc.scenario.baselines.CONTROLLER_TYPES`;
+repeated so the CLI parser stays free of numpy at import)."""
+
+DEFAULT_CONTROLLERS = "ida_pbc,pid,backstepping"
+
+
+def parse_controllers(text: str) -> list[str]:
+    """``--controllers``: comma-separated, each of CONTROLLER_TYPES, no repeats."""
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    bad = [s for s in names if s not in CONTROLLER_TYPES]
+    if not names or bad or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(
+            f"got {text!r}, expected distinct names among {', '.join(CONTROLLER_TYPES)} "
+            "separated by commas")
+    return names
+
+
+def variant_data(data: dict, kind: str) -> dict:
+    """The scenario data with ``controller.type = kind``; a baseline gets its tuned default
+    gains unless the scenario already is of that type.  Raises :class:`ScenarioError` for
+    ``ida_pbc`` when the scenario has no IDA-PBC gains."""
+    out = copy.deepcopy(data)
+    ctrl = out.get("controller")
+    if not isinstance(ctrl, dict):
+        return out  # the scenario's own validation names the problem
+    own = ctrl.get("type", "ida_pbc")
+    if own == kind:
+        return out
+    if kind == "ida_pbc":
+        raise ScenarioError("controller.type", own,
+                            "an ida_pbc scenario (with controller.gains S11 … K_d) to compare "
+                            "ida_pbc against it")
+    ctrl["type"] = kind
+    ctrl["gains"] = {}
+    return out
+
+
+def run_metrics(record, scenario) -> dict[str, Any]:
+    """The table's metrics of one run (SI units but headings in degrees, named with units)."""
+    import numpy as np
+
+    from .metrics import disturbance_windows, summarize
+    from .study.worker import effort
+
+    s = summarize(record, disturbance_windows(scenario))
+    t = np.asarray(record.t, float)
+    sat = np.asarray(record.saturated, bool).any(axis=1) if record.m else np.zeros(t.size, bool)
+    saturated_s = float(np.sum(sat[:-1] * np.diff(t))) if t.size > 1 else 0.0
+
+    def win(w) -> dict[str, Any]:
+        return {"window": w.label, "start_s": w.start, "end_s": w.end,
+                "rms_position_m": w.rms_position, "max_position_m": w.max_position,
+                "rms_heading_deg": math.degrees(w.rms_heading),
+                "max_heading_deg": math.degrees(w.max_heading)}
+
+    overall = win(s.overall)
+    return {**{k: v for k, v in overall.items() if k not in ("window", "start_s", "end_s")},
+            "final_position_m": s.final_position_error,
+            "effort_N2s": effort(record), "saturated_s": saturated_s,
+            "windows": [win(w) for w in s.windows if w.label != "all"]}
+
+
+def compare(scenario_path: str, controllers: list[str], *, notify=None) -> list[dict]:
+    """Run the scenario once per controller; returns the rows (dicts) and keeps each run's
+    record and geometry under the private keys ``_record``, ``_geometry``, ``_text``."""
+    from .runner import run_scenario
+    from .scenario.loader import read_scenario_data, scenario_from_data
+
+    data, text = read_scenario_data(scenario_path)
+    scenarios = [scenario_from_data(variant_data(data, k), scenario_path, text)
+                 for k in controllers]  # all validated before any run
+    rows = []
+    for kind, sc in zip(controllers, scenarios, strict=True):
+        res = run_scenario(sc, notify=notify)
+        rows.append({"controller": kind, "scenario": sc.name,
+                     "simulator": "fast" if res.reason is None else "clean",
+                     **run_metrics(res.record, sc),
+                     "_record": res.record, "_geometry": res.geometry, "_text": sc.text})
+    return rows
+
+
+def public(row: dict) -> dict:
+    """The row without its private keys (what ``--json`` prints)."""
+    return {k: v for k, v in row.items() if not k.startswith("_")}
+
+
+def _num(x: float, prec: int) -> str:
+    return "nan" if not math.isfinite(x) else f"{x:.{prec}f}"
+
+
+def format_table(rows: list[dict]) -> str:
+    """The side-by-side table: one line per controller, then the windows."""
+    head = (f"{'controller':13s} {'RMS pos [m]':>11s} {'max pos [m]':>11s} "
+            f"{'RMS psi [deg]':>13s} {'max psi [deg]':>13s} {'effort [N²s]':>13s} "
+            f"{'saturated [s]':>13s}  simulator")
+    lines = [f"{rows[0]['scenario']}: controllers compared on the same vehicle, thrusters, "
+             "noise draws and disturbances", head]
+    for r in rows:
+        lines.append(f"{r['controller']:13s} {_num(r['rms_position_m'], 4):>11s} "
+                     f"{_num(r['max_position_m'], 4):>11s} {_num(r['rms_heading_deg'], 3):>13s} "
+                     f"{_num(r['max_heading_deg'], 3):>13s} {r['effort_N2s']:>13.4g} "
+                     f"{r['saturated_s']:>13.2f}  {r['simulator']}")
+    if rows[0]["windows"]:
+        lines.append("per disturbance window: RMS / max position [m]")
+        lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>17s}" for r in rows))
+        for i, w in enumerate(rows[0]["windows"]):
+            cells = [f"{_num(r['windows'][i]['rms_position_m'], 4)} / "
+                     f"{_num(r['windows'][i]['max_position_m'], 3)}" for r in rows]
+            lines.append(f"{w['window']:13s} " + " ".join(f"{c:>17s}" for c in cells))
+    return "\n".join(lines)
+
+
+def csv_paths(directory: str, scenario_name: str, controllers: list[str], *, inputs,
+              force: bool) -> list[Path]:
+    """``DIR/<scenario>-<controller>.csv`` per run, each checked like ``run --csv``."""
+    from .output_safety import check_output_path
+    from .run_outputs import default_output_name
+
+    d = Path(directory)
+    if not d.is_dir():
+        raise OutputError(f"--csv: got {directory!r}, expected an existing directory")
+    return [check_output_path(str(d / default_output_name(f"{scenario_name}-{k}", ".csv")),
+                              "--csv", inputs=inputs, force=force) for k in controllers]
+
+
+def write_csvs(rows: list[dict], paths: list[Path], *, force: bool) -> None:
+    """Every CSV to a temporary, then all renamed into place together (or none)."""
+    import os
+
+    from .export import write_csv
+    from .output_safety import PendingOutputs
+
+    pending = PendingOutputs()
+    try:
+        for row, p in zip(rows, paths, strict=True):
+            write_csv(row["_record"], pending.temp_path(p, "out.csv"))
+        for p in paths:
+            if not force and os.path.lexists(p):
+                raise OutputError(f"{p} was created while the runs were going; pass --force "
+                                  "to replace it")
+        pending.commit()
+    except OSError as e:
+        raise OutputError(f"cannot write the CSV files ({e.strerror or e}); existing files "
+                          "are unchanged") from None
+    finally:
+        pending.discard()
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .cli import _scenario_path
+    from .output_safety import run_inputs
+    from .scenario import load_scenario
+
+    args.scenario = _scenario_path(args.scenario)
+    base = load_scenario(args.scenario)
+    paths = None
+    if args.csv is not None:
+        inputs = run_inputs(Path(args.scenario), base.model.path)
+        paths = csv_paths(args.csv, base.name, args.controllers, inputs=inputs,
+                          force=args.force)
+    rows = compare(args.scenario, args.controllers)
+    if paths is not None:
+        write_csvs(rows, paths, force=args.force)
+    if args.json:
+        print(json.dumps([public(r) for r in rows], indent=2))
+    else:
+        print(format_table(rows))
+        for p in paths or ():
+            print(f"wrote {p}")
+    return 0
+
+
+def add_compare_command(sub: argparse._SubParsersAction) -> None:
+    """Register ``compare`` on the subparsers of ``marine-pbc``."""
+    cp = sub.add_parser(
+        "compare", help="run a scenario under several controllers, side by side",
+        description="Run SCENARIO once per controller (controller.type; baselines the "
+                    "scenario does not configure get their tuned default gains) with the "
+                    "same vehicle, thrusters, noise draws and disturbances, and print one "
+                    "table: RMS / max position and heading error overall and per "
+                    "disturbance window, effort ∫‖τc‖² dt, time saturated, simulator.")
+    cp.add_argument("scenario", metavar="SCENARIO",
+                    help="scenario YAML file, or the name of a bundled scenario")
+    cp.add_argument("--controllers", type=parse_controllers, default=DEFAULT_CONTROLLERS,
+                    metavar="LIST",
+                    help=f"comma-separated controller types (default: {DEFAULT_CONTROLLERS})")
+    cp.add_argument("--json", action="store_true",
+                    help="print a JSON list, one object per run (controller, scenario, "
+                         "metrics with units in their names)")
+    cp.add_argument("--csv", metavar="DIR",
+                    help="also write one CSV per run, DIR/SCENARIO-CONTROLLER.csv")
+    cp.add_argument("--force", action="store_true", help="replace existing CSV files")
+    cp.set_defaults(func=cmd_compare)
