@@ -1,4 +1,4 @@
-"""``marine-pbc compare``: one scenario run under several controllers, side by side.
+"""``marine-pbc compare``: scenarios run under several controllers, side by side.
 
 Every run uses the scenario as written except ``controller.type`` (and, for a baseline
 the scenario does not configure, its tuned default gains): the same vehicle, design
@@ -175,21 +175,37 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .output_safety import run_inputs
     from .scenario import load_scenario
 
-    args.scenario = _scenario_path(args.scenario)
-    base = load_scenario(args.scenario)
-    paths = None
+    paths_in, bases = [], []
+    for a in args.scenarios:  # every file validated before any run; errors name the file
+        args.scenario = a
+        args.scenario = _scenario_path(a)
+        paths_in.append(args.scenario)
+        bases.append(load_scenario(args.scenario))
+    args.scenario = None
+    csvs: list[list[Path]] | None = None
     if args.csv is not None:
-        inputs = run_inputs(Path(args.scenario), base.model.path)
-        paths = csv_paths(args.csv, base.name, args.controllers, inputs=inputs,
-                          force=args.force)
-    rows = compare(args.scenario, args.controllers)
-    if paths is not None:
-        write_csvs(rows, paths, force=args.force)
+        inputs = {}
+        for p, b in zip(paths_in, bases, strict=True):
+            inputs.update(run_inputs(Path(p), b.model.path))
+        csvs = [csv_paths(args.csv, b.name, args.controllers, inputs=inputs, force=args.force)
+                for b in bases]
+        flat = [str(p) for ps in csvs for p in ps]
+        if len(set(flat)) != len(flat):
+            raise OutputError("--csv: two scenarios have the same name, their CSV files "
+                              "would collide")
+    tables = []
+    for p in paths_in:
+        args.scenario = p  # a variant's ScenarioError names its file
+        tables.append(compare(p, args.controllers))
+    args.scenario = None
+    if csvs is not None:
+        write_csvs([r for rows in tables for r in rows], [p for ps in csvs for p in ps],
+                   force=args.force)
     if args.json:
-        print(json.dumps([public(r) for r in rows], indent=2))
+        print(json.dumps([public(r) for rows in tables for r in rows], indent=2))
     else:
-        print(format_table(rows))
-        for p in paths or ():
+        print("\n\n".join(format_table(rows) for rows in tables))
+        for p in (p for ps in csvs or () for p in ps):
             print(f"wrote {p}")
     return 0
 
@@ -198,13 +214,13 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
     """Register ``compare`` on the subparsers of ``marine-pbc``."""
     cp = sub.add_parser(
         "compare", help="run a scenario under several controllers, side by side",
-        description="Run SCENARIO once per controller (controller.type; baselines the "
+        description="Run each SCENARIO once per controller (controller.type; baselines the "
                     "scenario does not configure get their tuned default gains) with the "
                     "same vehicle, thrusters, noise draws and disturbances, and print one "
                     "table: RMS / max position and heading error overall and per "
                     "disturbance window, effort ∫‖τc‖² dt, time saturated, simulator.")
-    cp.add_argument("scenario", metavar="SCENARIO",
-                    help="scenario YAML file, or the name of a bundled scenario")
+    cp.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                    help="scenario YAML files or names of bundled scenarios (one table each)")
     cp.add_argument("--controllers", type=parse_controllers, default=DEFAULT_CONTROLLERS,
                     metavar="LIST",
                     help=f"comma-separated controller types (default: {DEFAULT_CONTROLLERS})")

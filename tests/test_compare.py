@@ -88,3 +88,16 @@ def test_ida_pbc_needs_an_ida_pbc_scenario(tmp_path, capsys):
     assert main(["compare", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert "controller.type" in err and len(err.splitlines()) == 1
+    assert "pid.yaml" in err  # names the file
+
+
+def test_several_scenarios(short_circle, tmp_path, capsys):
+    data = yaml.safe_load(short_circle.read_text())
+    data["name"] = "other"
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(data, allow_unicode=True))
+    assert main(["compare", str(short_circle), str(other), "--controllers", "pid", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["scenario"], r["controller"]) for r in rows] == [("paper_circle", "pid"),
+                                                                 ("other", "pid")]
+    assert rows[0]["rms_position_m"] == rows[1]["rms_position_m"]  # same run, other name
