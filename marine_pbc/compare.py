@@ -4,7 +4,8 @@ Every run uses the scenario as written except ``controller.type`` (and, for a ba
 the scenario does not configure, its tuned default gains): the same vehicle, design
 model, thrusters, allocation, seed (so the same noise draws), disturbances and current.
 The table holds RMS / max position and heading error overall and per disturbance window
-(:func:`marine_pbc.metrics.disturbance_windows`), the control effort ∫‖τc‖² dt
+(:func:`marine_pbc.metrics.disturbance_windows`) with the settling time after each
+switch (:func:`settling_time`), the control effort ∫‖τc‖² dt
 (:func:`marine_pbc.study.worker.effort`), the time any thruster was saturated and which
 simulator ran.  ``--json`` prints a list of objects, one per run, with ``controller``,
 ``scenario`` and snake_case metrics carrying their units.
@@ -59,6 +60,32 @@ def variant_data(data: dict, kind: str) -> dict:
     return out
 
 
+SETTLE_BAND_M = 0.05
+"""Settling band [m]: after a disturbance switches (a window's start t₀ > 0), the settling
+time is the time from t₀ until the position error enters ‖e‖ ≤ this and stays there to the
+window's end (NaN if it is outside at the end; 0 if it never leaves).  An absolute band
+(5 cm, the order of the paper's steady errors with noise), the same for every controller,
+so a controller that keeps an offset above it does not settle."""
+
+
+def settling_time(t, pos, start: float, end: float, band: float = SETTLE_BAND_M) -> float:
+    """Settling time [s] in the window [start, end] (see :data:`SETTLE_BAND_M`)."""
+    import numpy as np
+
+    from .metrics import _time_slack
+
+    sel = np.flatnonzero((t >= start - _time_slack(start)) & (t <= end + _time_slack(end)))
+    if sel.size == 0:
+        return math.nan
+    outside = np.flatnonzero(pos[sel] > band)
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == sel.size - 1:
+        return math.nan
+    return float(t[sel[last + 1]] - start)
+
+
 def run_metrics(record, scenario) -> dict[str, Any]:
     """The table's metrics of one run (SI units but headings in degrees, named with units)."""
     import numpy as np
@@ -71,14 +98,21 @@ def run_metrics(record, scenario) -> dict[str, Any]:
     sat = np.asarray(record.saturated, bool).any(axis=1) if record.m else np.zeros(t.size, bool)
     saturated_s = float(np.sum(sat[:-1] * np.diff(t))) if t.size > 1 else 0.0
 
+    from .metrics import position_error_norm
+
+    pos = position_error_norm(record)
+
     def win(w) -> dict[str, Any]:
         return {"window": w.label, "start_s": w.start, "end_s": w.end,
                 "rms_position_m": w.rms_position, "max_position_m": w.max_position,
                 "rms_heading_deg": math.degrees(w.rms_heading),
-                "max_heading_deg": math.degrees(w.max_heading)}
+                "max_heading_deg": math.degrees(w.max_heading),
+                "settling_s": (settling_time(t, pos, w.start, w.end) if w.start > 0
+                               else math.nan)}
 
     overall = win(s.overall)
-    return {**{k: v for k, v in overall.items() if k not in ("window", "start_s", "end_s")},
+    return {**{k: v for k, v in overall.items()
+               if k not in ("window", "start_s", "end_s", "settling_s")},
             "final_position_m": s.final_position_error,
             "effort_N2s": effort(record), "saturated_s": saturated_s,
             "windows": [win(w) for w in s.windows if w.label != "all"]}
@@ -103,9 +137,19 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None) -> list[
     return rows
 
 
+def _json_value(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None  # strict JSON has no NaN: not settled / no samples
+    if isinstance(v, list):
+        return [_json_value(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _json_value(x) for k, x in v.items()}
+    return v
+
+
 def public(row: dict) -> dict:
-    """The row without its private keys (what ``--json`` prints)."""
-    return {k: v for k, v in row.items() if not k.startswith("_")}
+    """The row without its private keys, NaN as ``None`` (what ``--json`` prints)."""
+    return {k: _json_value(v) for k, v in row.items() if not k.startswith("_")}
 
 
 def _num(x: float, prec: int) -> str:
@@ -125,12 +169,14 @@ def format_table(rows: list[dict]) -> str:
                      f"{_num(r['max_heading_deg'], 3):>13s} {r['effort_N2s']:>13.4g} "
                      f"{r['saturated_s']:>13.2f}  {r['simulator']}")
     if rows[0]["windows"]:
-        lines.append("per disturbance window: RMS / max position [m]")
-        lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>17s}" for r in rows))
+        lines.append("per disturbance window: RMS / max position [m] / settling [s] after "
+                     f"the switch (to ‖e‖ ≤ {SETTLE_BAND_M:g} m; nan: not settled)")
+        lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>24s}" for r in rows))
         for i, w in enumerate(rows[0]["windows"]):
             cells = [f"{_num(r['windows'][i]['rms_position_m'], 4)} / "
-                     f"{_num(r['windows'][i]['max_position_m'], 3)}" for r in rows]
-            lines.append(f"{w['window']:13s} " + " ".join(f"{c:>17s}" for c in cells))
+                     f"{_num(r['windows'][i]['max_position_m'], 3)} / "
+                     f"{_num(r['windows'][i]['settling_s'], 2) if i else '-'}" for r in rows]
+            lines.append(f"{w['window']:13s} " + " ".join(f"{c:>24s}" for c in cells))
     return "\n".join(lines)
 
 

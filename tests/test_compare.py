@@ -32,7 +32,9 @@ def short_circle(tmp_path):
 
 def test_json_rows_and_same_conditions(short_circle, capsys):
     assert main(["compare", str(short_circle), "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+    out = capsys.readouterr().out
+    assert "NaN" not in out  # strict JSON: not settled is null
+    rows = json.loads(out)
     assert [r["controller"] for r in rows] == ["ida_pbc", "pid", "backstepping"]
     for r in rows:
         assert r["scenario"] == "paper_circle" and r["simulator"] == "fast"
@@ -40,6 +42,7 @@ def test_json_rows_and_same_conditions(short_circle, capsys):
                     "effort_N2s", "saturated_s"):
             assert math.isfinite(r[key]), key
         assert [w["window"] for w in r["windows"]] == ["0–20 s", "20–30 s"]
+        assert r["windows"][0]["settling_s"] is None  # no switch at t = 0
     # the ida_pbc row is what `run` of the scenario gives
     sc = load_scenario(short_circle)
     s = summarize(run_scenario(sc).record, disturbance_windows(sc))
@@ -101,3 +104,15 @@ def test_several_scenarios(short_circle, tmp_path, capsys):
     assert [(r["scenario"], r["controller"]) for r in rows] == [("paper_circle", "pid"),
                                                                  ("other", "pid")]
     assert rows[0]["rms_position_m"] == rows[1]["rms_position_m"]  # same run, other name
+
+
+def test_settling_time_on_a_synthetic_error():
+    from marine_pbc.compare import SETTLE_BAND_M, settling_time
+
+    t = np.arange(0.0, 10.0 + 1e-9, 0.5)
+    pos = np.full(t.size, 0.01)
+    pos[(t >= 4.0) & (t < 6.5)] = 0.3  # a transient after the switch at 4 s
+    assert settling_time(t, pos, 4.0, 10.0) == 2.5  # inside again from 6.5 s
+    assert settling_time(t, pos, 0.0, 3.0) == 0.0  # never outside
+    pos[-1] = 2 * SETTLE_BAND_M
+    assert math.isnan(settling_time(t, pos, 4.0, 10.0))  # outside at the end
