@@ -52,6 +52,8 @@ EXIT_INTERRUPTED = 130
 """128 + SIGINT."""
 EXIT_TERMINATED = 143
 """128 + SIGTERM."""
+EXIT_BROKEN_PIPE = 141
+"""128 + SIGPIPE: the output's reader went away (``marine-pbc list | head``), as a shell tool."""
 
 
 class _UsageError(Exception):
@@ -203,13 +205,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                             rrd=rrd, csv=csv, force=args.force)
 
     if not args.quiet:
-        from .metrics import disturbance_windows, format_summary, summarize
+        from .metrics import disturbance_windows, fault_lines, format_summary, summarize
 
         with _quiet_numerics():
             summary = summarize(record, disturbance_windows(scenario))
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
               f"{scenario.reference.kind} reference, seed {scenario.seed}")
         print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))
+        for line in fault_lines(scenario):
+            print(line)
         print(f"simulator: {result.path}")
         for p in written:
             print(f"wrote {p}")
@@ -376,6 +380,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # `marine-pbc list | head`: the reader left; no traceback
+        try:  # later writes (and the interpreter's final flush) go nowhere
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
     finally:
         restore_signal_handlers(previous)
 
