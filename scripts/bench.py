@@ -51,16 +51,23 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = resources.scenarios_dir()
 CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml",
            "saturate": "station_keeping_saturation.yaml",
-           "bluerov2": "bluerov2_survey_gauss_markov.yaml"}
-TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "bluerov2": 5.0}
+           "bluerov2": "bluerov2_survey_gauss_markov.yaml",
+           "pid": "paper_circle.yaml", "backstepping": "paper_circle.yaml",
+           "pid_6dof": "helix_6dof.yaml", "backstepping_6dof": "helix_6dof.yaml"}
+TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "bluerov2": 5.0, "pid": 3.0,
+           "backstepping": 3.0, "pid_6dof": 5.0, "backstepping_6dof": 5.0}
 """Issue 5: closed loop / bare step, per configuration (issue 9: saturate allocation with
 limited, lagged thrusters on the planar vehicle, planar target; the BlueROV2 with a
-Gauss–Markov current, the T200 curve, saturate allocation and a fault, 6-DOF target)."""
+Gauss–Markov current, the T200 curve, saturate allocation and a fault, 6-DOF target;
+issue 10: the baseline controllers with their tuned default gains, their vehicle's target)."""
 EDITS = {"bluerov2": (("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n"),
                       ("initial:\n", "faults:\n  - {thruster: 3, type: efficiency, value: 0.5, "
                                      "start: 20}\ninitial:\n"))}
 """Text edits of a configuration's scenario (the BlueROV2 survey gets a thruster at half
 efficiency from 20 s and a fault-aware allocator)."""
+CONTROLLER_TYPE = {"pid": "pid", "backstepping": "backstepping", "pid_6dof": "pid",
+                   "backstepping_6dof": "backstepping"}
+"""Configurations that replace the scenario's controller (``controller.type``, default gains)."""
 MEMORY_RATIO_TARGET = 1.5
 """Issue 8: peak RSS with outputs / without, 1-hour run."""
 E2E_TARGET_S = 2.0
@@ -83,6 +90,11 @@ def bench_config(name: str, reps: int, fast_steps: int, clean_steps: int) -> dic
     for old, new in EDITS.get(name, ()):
         assert text.count(old) == 1, (name, old)
         text = text.replace(old, new)
+    if name in CONTROLLER_TYPE:
+        data = yaml.safe_load(text)
+        data["controller"] = {"mode": data["controller"].get("mode", "continuous"),
+                              "type": CONTROLLER_TYPE[name], "gains": {}}
+        text = yaml.safe_dump(data, allow_unicode=True)
     scenario = parse_scenario_text(text, base_dir=SCENARIOS)
     t0 = time.perf_counter()
     fast = build(scenario, fast=True)
