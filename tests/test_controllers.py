@@ -116,7 +116,9 @@ def test_backstepping_without_integral_has_no_states():
 @pytest.mark.parametrize("kind, gains", [("pid", {}), ("backstepping", {}),
                                          ("backstepping", {"integral": True})])
 def test_tuned_defaults_converge(file, kind, gains):
-    res = run_scenario(load(station(kind, file, **gains)), fast=False)
+    # The native fast path where the machine has one (it equals the clean path to 1e-10,
+    # tests/test_controller_fastpath.py): a property of the closed loop, not of a simulator.
+    res = run_scenario(load(station(kind, file, **gains)))
     e = res.record.error
     n = e.shape[1]
     pos = np.linalg.norm(e[:, : 2 if n == 3 else 3], axis=1)
