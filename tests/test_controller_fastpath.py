@@ -16,6 +16,11 @@ import pytest
 import yaml
 from conftest import SCENARIOS
 
+# Fast vs clean (test_fastpath.assert_same, SAME_RTOL = 1e-10, the issue's requirement): per
+# logged series, relative to max |clean| over the run. Same arithmetic in a different order
+# (C loops vs numpy): rounding only (measured ≤ 1e-14 over 60 s).
+from test_fastpath import assert_same
+
 from marine_pbc.adapter import _native
 from marine_pbc.adapter.fast import FastSimulator
 from marine_pbc.runner import build
@@ -26,10 +31,6 @@ pytestmark = pytest.mark.skipif(
     reason="no C compiler (cc/gcc or $CC): the fast path cannot be built",
 )
 
-SAME_RTOL = 1e-10
-"""Issue requirement: fast vs clean, per logged series, max |fast − clean| relative to
-max |clean| over the run.  Same arithmetic in a different order (C loops vs numpy):
-rounding only (measured ≤ 1e-14 over 60 s)."""
 
 DURATION = 60.0
 """Issue requirement: the length of the fast-vs-clean comparison runs [s]."""
@@ -56,19 +57,6 @@ def run_both(data, path=SCENARIOS / "paper_circle.yaml"):
     return recs
 
 
-def assert_same(clean, fast):
-    assert fast.length == clean.length == len(clean.t)
-    for name in clean.SERIES:
-        a, b = getattr(clean, name), getattr(fast, name)
-        if a.dtype == bool:
-            np.testing.assert_array_equal(b, a, err_msg=name)
-            continue
-        np.testing.assert_array_equal(np.isnan(b), np.isnan(a), err_msg=name)
-        if np.all(np.isnan(a)):
-            continue
-        scale = max(float(np.nanmax(np.abs(a))), 1e-300)
-        err = float(np.nanmax(np.abs(b - a)))
-        assert err <= SAME_RTOL * scale, f"{name}: max |fast − clean| {err:.3e}, scale {scale:.3e}"
 
 
 CASES = [

@@ -15,6 +15,10 @@ import numpy as np
 import pytest
 from conftest import PAPER_MODEL, SCENARIOS
 
+# Fast vs clean (test_fastpath.assert_same, SAME_RTOL = 1e-10, the issue's requirement): per
+# logged series, max |fast − clean| relative to max |clean| over the run.
+from test_fastpath import SAME_RTOL, assert_same
+
 from marine_pbc.adapter import Simulator, _native, load_vehicle
 from marine_pbc.adapter.fast import FastSimulator, make_act, make_simulator
 from marine_pbc.allocation import Allocator
@@ -34,9 +38,6 @@ ALLOC_ATOL = 1e-12
 limits' size (the C code steps through numpy's pseudo-inverses of the same subsets; the
 products B u, Bᵀ r are summed in another order, so they differ by rounding only)."""
 
-SAME_RTOL = 1e-10
-"""Issue requirement (as tests/test_fastpath.py): fast vs clean, per logged series,
-max |fast − clean| relative to max |clean| over the run."""
 
 DURATION = 60.0
 """Issue requirement: the length of the fast-vs-clean comparison runs [s]."""
@@ -129,16 +130,6 @@ def test_c_thruster_model_equals_numpy(curve):
 
 
 # ----------------------------------------------------------------------------- closed loop
-def assert_same(clean, fast):
-    assert fast.length == clean.length == len(clean.t)
-    for name in clean.SERIES:
-        a, b = getattr(clean, name), getattr(fast, name)
-        if a.dtype == bool:
-            np.testing.assert_array_equal(b, a, err_msg=name)
-            continue
-        scale = max(float(np.abs(a).max()), 1e-300)
-        err = float(np.abs(b - a).max())
-        assert err <= SAME_RTOL * scale, f"{name}: max |fast − clean| {err:.3e}, scale {scale:.3e}"
 
 
 def test_station_keeping_saturation_fast_equals_clean():

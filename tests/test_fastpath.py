@@ -156,14 +156,20 @@ def run(case, cls, duration, **kw):
 
 
 def assert_same(clean, fast):
+    """Every logged series of the two records agrees to SAME_RTOL relative to its largest
+    value; flags exactly; NaN (PID's energy column) at the same places. Shared by the
+    fast-vs-clean tests of the other modules."""
     assert fast.length == clean.length == len(clean.t)
     for name in clean.SERIES:
         a, b = getattr(clean, name), getattr(fast, name)
         if a.dtype == bool:
             np.testing.assert_array_equal(b, a, err_msg=name)
             continue
-        scale = max(float(np.abs(a).max()), 1e-300)
-        err = float(np.abs(b - a).max())
+        np.testing.assert_array_equal(np.isnan(b), np.isnan(a), err_msg=name)
+        if np.all(np.isnan(a)):
+            continue
+        scale = max(float(np.nanmax(np.abs(a))), 1e-300)
+        err = float(np.nanmax(np.abs(b - a)))
         assert err <= SAME_RTOL * scale, f"{name}: max |fast − clean| {err:.3e}, scale {scale:.3e}"
 
 

@@ -15,6 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# Fast vs clean (test_fastpath.assert_same, SAME_RTOL = 1e-10, the issue's bound): the C code
+# repeats numpy's operations, so the paths differ by round-off (measured: 1.4e-14 relative
+# on the thrusts of the 120 s bluerov2_helix_lost_thruster run, 3.5e-16 on the pose).
+from test_fastpath import assert_same
+
 from marine_pbc.allocation import Allocator
 from marine_pbc.errors import ScenarioError
 from marine_pbc.faults import Fault, FaultAwareAllocator, FaultSet
@@ -25,11 +30,6 @@ from marine_pbc.scenario import parse_scenario_text
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 
-SAME_RTOL = 1e-10
-"""Fast vs clean, relative to each series' largest value: the issue's agreement bound
-(tests/test_fastpath.py); the C code repeats numpy's operations, so the paths differ by
-round-off (measured: 1.4e-14 relative on the thrusts of the 120 s
-bluerov2_helix_lost_thruster run, 3.5e-16 on the pose)."""
 
 EXACT_RTOL = 1e-12
 """B_f u = τ for the reduced pseudo-inverse, relative to ‖τ‖ + ‖B‖ ‖u‖: the rounding of an
@@ -213,16 +213,6 @@ def _both(text):
     return recs
 
 
-def _assert_same(clean, fast):
-    assert fast.length == clean.length
-    for name in clean.SERIES:
-        a, b = getattr(clean, name), getattr(fast, name)
-        if a.dtype == bool:
-            np.testing.assert_array_equal(b, a, err_msg=name)
-            continue
-        scale = max(float(np.abs(a).max()), 1e-300)
-        err = float(np.abs(b - a).max())
-        assert err <= SAME_RTOL * scale, f"{name}: max |fast − clean| {err:.3e}, scale {scale:.3e}"
 
 
 PLANAR_FAULTS = ("  - {thruster: 1, type: lost, start: 30}\n"
@@ -238,7 +228,7 @@ PLANAR_FAULTS = ("  - {thruster: 1, type: lost, start: 30}\n"
 def test_planar_fast_equals_clean(aware, mode, limit, sampled):
     clean, fast = _both(_planar_text(faults=PLANAR_FAULTS, aware=aware, mode=mode, limit=limit,
                                      sampled=sampled))
-    _assert_same(clean, fast)
+    assert_same(clean, fast)
     if mode == "saturate":  # the box least squares with the failed thrusters fixed runs
         assert clean.saturated.any()
 
@@ -252,7 +242,7 @@ ROV_FAULTS = ("  - {thruster: 1, type: lost, start: 20}\n"
                                         (True, "saturate")])
 def test_bluerov2_fast_equals_clean(aware, mode):
     clean, fast = _both(_rov_text(faults=ROV_FAULTS, aware=aware, mode=mode))
-    _assert_same(clean, fast)
+    assert_same(clean, fast)
     assert np.all(clean.thrust[clean.t >= 20.0, 0] == 0.0)
 
 
@@ -269,7 +259,7 @@ def test_bluerov2_everything_combined_fast_equals_clean():
     text = text.replace("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n")
     text += "faults:\n" + ROV_FAULTS.replace("start: 20", "start: 5.005")
     clean, fast = _both(text)
-    _assert_same(clean, fast)
+    assert_same(clean, fast)
     assert clean.current is not None and np.all(clean.thrust[clean.t >= 5.01, 0] == 0.0)
 
 
