@@ -100,10 +100,13 @@ T200_V_PEAK = _peak()
 def t200_inverse(f: float, lo: float, hi: float) -> float:
     """The V in [lo, hi] with F(V) = f (F increasing there; f within [F(lo), F(hi)]).
 
-    Safeguarded Newton: the bracket [lo, hi] shrinks on the sign of F(x) − f;
-    a Newton step leaving the open bracket is replaced by bisection; stops when
-    the iterate no longer changes or F(x) = f exactly (round-off), at most
-    :data:`INVERSE_MAX_ITER` iterations.  Same operations as the C version.
+    Safeguarded Newton (``rtsafe`` of Press et al., *Numerical Recipes*, §9.4): the
+    bracket [lo, hi] shrinks on the sign of F(x) − f; a Newton step is replaced by
+    bisection when it leaves the open bracket or is not at most half the previous
+    step (F is S-shaped: from some f plain Newton cycles between the two sides of an
+    inflection, shrinking the bracket by ulps); stops when the iterate no longer
+    changes or F(x) = f exactly (round-off), at most :data:`INVERSE_MAX_ITER`
+    iterations.  Same operations as the C version.
     """
     if f <= t200_force(lo):
         return lo
@@ -112,6 +115,7 @@ def t200_inverse(f: float, lo: float, hi: float) -> float:
     x = f / 8.9  # small-signal guess (F ≈ 8.9 V near 0)
     if not lo < x < hi:
         x = 0.5 * (lo + hi)
+    dx_old = hi - lo
     for _ in range(INVERSE_MAX_ITER):
         r = t200_force(x) - f
         if r == 0.0:
@@ -120,11 +124,14 @@ def t200_inverse(f: float, lo: float, hi: float) -> float:
             hi = x
         else:
             lo = x
-        xn = x - r / t200_slope(x)
-        if not lo < xn < hi:
+        dx = r / t200_slope(x)
+        xn = x - dx
+        if not (lo < xn < hi and abs(dx) <= 0.5 * abs(dx_old)):
             xn = 0.5 * (lo + hi)
+            dx = x - xn
         if xn == x:
             break
+        dx_old = dx
         x = xn
     return x
 

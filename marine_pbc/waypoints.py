@@ -7,7 +7,6 @@ first and second derivatives.
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -213,74 +212,94 @@ class Waypoints:
         unwrapped.setflags(write=False)
         return q_all, unwrapped
 
-    def _column_state(self, t: float) -> tuple[int, float, np.ndarray, np.ndarray, np.ndarray]:
-        """Segment index, normalized time s and the interpolated columns."""
-        times = self.times
+    def _columns(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Segment index j (N,), normalized time s (N,) and the columns (N, 3, d):
+        position, velocity and acceleration of the interpolated coordinates.
+
+        Element-wise operations only (no reductions whose order could depend on N),
+        so one time gives the same bits alone or inside a batch.
+        """
+        times = np.asarray(self.times)
         c = self._coeffs
-        if t <= times[0]:
-            p = c[0, 0].copy()
-            z = np.zeros_like(p)
-            return 0, 0.0, p, z, z.copy()
-        if t >= times[-1]:
-            j = len(times) - 2
-            p = np.array(self.points[-1])
-            z = np.zeros_like(p)
-            return j, 1.0, p, z, z.copy()
-        j = bisect.bisect_right(times, t) - 1
-        T = self._durations[j]
+        nseg = c.shape[0]
+        before, after = t <= times[0], t >= times[-1]
+        j = np.clip(np.searchsorted(times, t, side="right") - 1, 0, nseg - 1)
+        j[after] = nseg - 1
+        T = np.asarray(self._durations)[j]
         s = (t - times[j]) / T
+        s[before] = 0.0
+        s[after] = 1.0
         s2 = s * s
         s3 = s2 * s
-        # rows: d⁰/dt⁰, d/dt, d²/dt² of [1, s, …, s⁵] (chain rule: ds/dt = 1/T)
+        # d⁰/dt⁰, d/dt, d²/dt² of [1, s, …, s⁵] (chain rule: ds/dt = 1/T)
         iT = 1.0 / T
         iT2 = iT * iT
-        basis = np.array(
-            [
-                [1.0, s, s2, s3, s3 * s, s3 * s2],
-                [0.0, iT, 2.0 * s * iT, 3.0 * s2 * iT, 4.0 * s3 * iT, 5.0 * s3 * s * iT],
-                [0.0, 0.0, 2.0 * iT2, 6.0 * s * iT2, 12.0 * s2 * iT2, 20.0 * s3 * iT2],
-            ]
+        zero = np.zeros_like(s)
+        rows = (
+            (np.ones_like(s), s, s2, s3, s3 * s, s3 * s2),
+            (zero, iT, 2.0 * s * iT, 3.0 * s2 * iT, 4.0 * s3 * iT, 5.0 * s3 * s * iT),
+            (zero, zero, 2.0 * iT2, 6.0 * s * iT2, 12.0 * s2 * iT2, 20.0 * s3 * iT2),
         )
-        p, dp, ddp = basis @ c[j]
-        return j, s, p, dp, ddp
+        cj = c[j]  # (N, 6, d)
+        out = np.empty((t.size, 3, c.shape[2]))
+        for r, basis in enumerate(rows):
+            acc = basis[0][:, None] * cj[:, 0]
+            for i in range(1, 6):
+                acc = acc + basis[i][:, None] * cj[:, i]
+            out[:, r] = acc
+        out[before, 0] = c[0, 0]
+        out[after, 0] = np.asarray(self.points[-1])
+        out[before | after, 1:] = 0.0
+        return j, s, before | after, out
 
-    def _tangent_heading(self, j: int, s: float, moving: bool) -> tuple[float, float, float]:
-        """ψ*, ψ̇*, ψ̈* from the reduced velocity q of segment j at s."""
+    def _tangent_heading(self, j: np.ndarray, s: np.ndarray,
+                         held: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ψ*, ψ̇*, ψ̈* (N,) from the reduced velocity q of segments j at s."""
         q = self._q
         assert q is not None and self._psi_table is not None
         s2 = s * s
-        # rows q, q', q'' (derivatives in s); columns x, y
-        (qx, qy), (qxd, qyd), (qxdd, qydd) = (
-            np.array([1.0, s, s2, s2 * s, s2 * s2]) @ q[j]
-        ).tolist()
-        psi_w = math.atan2(qy, qx)
-        ref = float(self._psi_table[j, int(round(s * _HEADING_SAMPLES))])
-        psi = psi_w + TWO_PI * round((ref - psi_w) / TWO_PI)
-        if not moving:
-            return psi, 0.0, 0.0
+        powers = (np.ones_like(s), s, s2, s2 * s, s2 * s2)
+        qj = q[j]  # (N, 3, 5, 2): rows q, q', q'' (derivatives in s); columns x, y
+        acc = powers[0][:, None, None] * qj[:, :, 0]
+        for i in range(1, 5):
+            acc = acc + powers[i][:, None, None] * qj[:, :, i]
+        (qx, qy), (qxd, qyd), (qxdd, qydd) = acc[:, 0].T, acc[:, 1].T, acc[:, 2].T
+        psi_w = np.arctan2(qy, qx)
+        ref = self._psi_table[j, np.rint(s * _HEADING_SAMPLES).astype(np.intp)]
+        psi = psi_w + TWO_PI * np.rint((ref - psi_w) / TWO_PI)
         N = qx * qyd - qy * qxd
         D = qx * qx + qy * qy
         Nd = qx * qydd - qy * qxdd
         Dd = 2.0 * (qx * qxd + qy * qyd)
-        T = self._durations[j]
-        return psi, N / D / T, (Nd * D - N * Dd) / (D * D) / (T * T)
+        T = np.asarray(self._durations)[j]
+        psid = N / D / T
+        psidd = (Nd * D - N * Dd) / (D * D) / (T * T)
+        psid[held] = 0.0
+        psidd[held] = 0.0
+        return psi, psid, psidd
+
+    def evaluate_many(self, t: np.ndarray) -> np.ndarray:
+        """(η*, η̇*, η̈*) at the times ``t`` (N,) [s], as an (N, 3, n) array.
+
+        The same numbers as :meth:`evaluate` at each time (which calls this).
+        """
+        t = np.asarray(t, dtype=float).reshape(-1)
+        j, s, held, cols = self._columns(t)
+        if self.heading == "given":
+            return cols
+        psi, psid, psidd = self._tangent_heading(j, s, held)
+        n = self.n
+        out = np.zeros((t.size, 3, n))
+        if n == 3:
+            out[:, :, :2] = cols[:, :, :2]
+        else:
+            out[:, :, :3] = cols
+        out[:, 0, n - 1] = psi
+        out[:, 1, n - 1] = psid
+        out[:, 2, n - 1] = psidd
+        return out
 
     def evaluate(self, t: float) -> Evaluation:
         """Return ``(eta_ref, eta_ref_dot, eta_ref_ddot)`` at time ``t`` [s]."""
-        j, s, p, dp, ddp = self._column_state(t)
-        if self.heading == "given":
-            return p, dp, ddp
-        moving = self.times[0] < t < self.times[-1]
-        psi, psid, psidd = self._tangent_heading(j, s, moving)
-        n = self.n
-        if n == 3:
-            return (
-                np.array([p[0], p[1], psi]),
-                np.array([dp[0], dp[1], psid]),
-                np.array([ddp[0], ddp[1], psidd]),
-            )
-        return (
-            np.array([p[0], p[1], p[2], 0.0, 0.0, psi]),
-            np.array([dp[0], dp[1], dp[2], 0.0, 0.0, psid]),
-            np.array([ddp[0], ddp[1], ddp[2], 0.0, 0.0, psidd]),
-        )
+        a, b, c = self.evaluate_many(np.array([t], dtype=float))[0]
+        return a, b, c

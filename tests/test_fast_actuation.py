@@ -18,6 +18,7 @@ from conftest import PAPER_MODEL, SCENARIOS
 # Fast vs clean (test_fastpath.assert_same, SAME_RTOL = 1e-10, the requirement): per
 # logged series, max |fast − clean| relative to max |clean| over the run.
 from test_fastpath import SAME_RTOL, assert_same
+from test_thrusters import CYCLING_FORCES
 
 from marine_pbc.adapter import Simulator, _native, load_vehicle
 from marine_pbc.adapter.fast import FastSimulator, make_act, make_simulator
@@ -125,6 +126,14 @@ def test_c_thruster_model_equals_numpy(curve):
                                      f_c.ctypes.data_as(_native._D))
             np.testing.assert_array_equal(cmd_c, cmd)  # the same operations: the same bits
             np.testing.assert_array_equal(f_c, f)
+    for f0 in CYCLING_FORCES:  # where plain Newton cycled: the safeguard's bisections
+        u = np.full(m, f0)
+        cmd, f = th_np.apply(u, first=True, elapsed=0.0, h=h)
+        lib.mpbc_thrusters_apply(ctypes.addressof(act), m, u.ctypes.data_as(_native._D), 1, 0.0,
+                                 h, cmd_c.ctypes.data_as(_native._D),
+                                 f_c.ctypes.data_as(_native._D))
+        np.testing.assert_array_equal(cmd_c, cmd)
+        np.testing.assert_array_equal(f_c, f)
     np.testing.assert_array_equal(act.rate_state[:m], th_np.state)
     del keep
 

@@ -247,19 +247,21 @@ def test_bluerov2_fast_equals_clean(aware, mode):
 
 
 def test_bluerov2_everything_combined_fast_equals_clean():
-    """Faults with a Gauss–Markov current, the T200 curve, a rate limit and saturate
-    fault-aware allocation (bluerov2_survey_gauss_markov.yaml), 60 s.
+    """Faults with a Gauss–Markov current, the T200 curve, a dead band, a rate limit and
+    saturate fault-aware allocation (bluerov2_survey_gauss_markov.yaml), 60 s.
 
-    No dead band here: this survey with ``dead_band: 0.02`` and no faults at all already
-    differs by 2.5e-10 relative between the paths after 25 s (a round-off difference
-    amplified by a threshold; outside the fault code, reported to the lead)."""
+    This once differed by 1.5e-9 relative: ``t200_inverse`` cycled for some forces and
+    stopped far from the root, so a round-off difference in the requested force became
+    a 1.5e-6 N difference in thrust (fixed by the rtsafe safeguard: see
+    test_thrusters.test_t200_inverse_where_newton_cycles)."""
     text = (SCENARIOS / "bluerov2_survey_gauss_markov.yaml").read_text()
     text = text.replace("duration: 170.0", "duration: 60.0")
-    text = text.replace("  model: t200\n", "  model: t200\n  rate_limit: 200\n")
+    text = text.replace("  model: t200\n", "  model: t200\n  rate_limit: 200\n  dead_band: 0.02\n")
     text = text.replace("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n")
     text += "faults:\n" + ROV_FAULTS.replace("start: 20", "start: 5.005")
     clean, fast = _both(text)
     assert_same(clean, fast)
+    assert np.any(np.abs(clean.command[:, 1:]) < 0.02)  # working thrusters cross the dead band
     assert clean.current is not None and np.all(clean.thrust[clean.t >= 5.01, 0] == 0.0)
 
 

@@ -71,6 +71,20 @@ def test_t200_inverse_round_trip():
     assert t200_inverse(1e3, lo, hi) == hi and t200_inverse(-1e3, lo, hi) == lo
 
 
+CYCLING_FORCES = (-6.596621908629068, -6.596868146124169, -6.596868146319664,
+                  -6.5968681462523096)
+"""Forces [N] from which plain safeguarded Newton cycled across the curve's inflection,
+shrinking its bracket by ulps, and stopped after 200 steps up to 19.7 N off (found by a
+random search of 2·10⁵ forces; an S-shaped F makes Newton's steps alternate sides)."""
+
+
+def test_t200_inverse_where_newton_cycles():
+    lo, hi = T200.domain
+    near = np.array(CYCLING_FORCES)[:, None] + np.linspace(-1e-9, 1e-9, 2001)[None, :]
+    for f in np.concatenate([CYCLING_FORCES, -near.ravel(), near.ravel()]).tolist():
+        assert abs(t200_force(t200_inverse(f, lo, hi)) - f) <= ROUND_TRIP_TOL, f
+
+
 def test_table_interpolation_and_inverse():
     pts = [[-1.0, -20.0], [-0.1, -0.5], [0.0, 0.0], [0.2, 1.0], [1.0, 40.0]]
     curve = TableCurve(pts)

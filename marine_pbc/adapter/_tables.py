@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from marine_pbc.disturbances import BodySine, BodyStep, DisturbanceSum, NedConstant
-from marine_pbc.references import Circle, ConstantPose, Helix, Sinusoid
+from marine_pbc.references import Circle, ConstantPose, Helix, Sinusoid, Waypoints
 
 
 def stage_times(time0: float, h: float, k0: int, steps: int, rk4: bool) -> np.ndarray:
@@ -111,6 +111,8 @@ def reference_table(ref, t: np.ndarray, out: np.ndarray) -> None:
     elif kind is ConstantPose:
         out[:, 0] = np.asarray(ref.pose)
         out[:, 1:] = 0.0
+    elif kind is Waypoints:  # its evaluate is this, one time at a time
+        out[:] = ref.evaluate_many(t)
     else:  # any other reference: its own evaluate, one time at a time
         for i, ti in enumerate(t.tolist()):
             a, b, c = ref.evaluate(ti)
@@ -119,7 +121,7 @@ def reference_table(ref, t: np.ndarray, out: np.ndarray) -> None:
 
 def vectorised_reference(ref) -> bool:
     """True if :func:`reference_table` evaluates ``ref`` without a Python loop."""
-    return type(ref) in (Circle, Helix, Sinusoid, ConstantPose)
+    return type(ref) in (Circle, Helix, Sinusoid, ConstantPose, Waypoints)
 
 
 # --------------------------------------------------------------------------- disturbances

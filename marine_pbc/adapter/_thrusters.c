@@ -54,19 +54,25 @@ static double t200_slope(double V) {
   return 8.9 + V2 * (528.0 + V2 * (-2020.5 + V2 * (2729.3 + V2 * -1262.7)));
 }
 
-/* thrusters.t200_inverse: safeguarded Newton on [lo, hi]. */
+/* thrusters.t200_inverse: safeguarded Newton (rtsafe) on [lo, hi]. */
 static double t200_inverse(double f, double lo, double hi) {
   if (f <= t200_force(lo)) return lo;
   if (f >= t200_force(hi)) return hi;
   double x = f / 8.9;
   if (!(lo < x && x < hi)) x = 0.5 * (lo + hi);
+  double dx_old = hi - lo;
   for (int it = 0; it < MPBC_INV_ITER; it++) {
     double r = t200_force(x) - f;
     if (r == 0.0) break;
     if (r > 0.0) hi = x; else lo = x;
-    double xn = x - r / t200_slope(x);
-    if (!(lo < xn && xn < hi)) xn = 0.5 * (lo + hi);
+    double dx = r / t200_slope(x);
+    double xn = x - dx;
+    if (!(lo < xn && xn < hi && fabs(dx) <= 0.5 * fabs(dx_old))) {
+      xn = 0.5 * (lo + hi);
+      dx = x - xn;
+    }
     if (xn == x) break;
+    dx_old = dx;
     x = xn;
   }
   return x;
