@@ -8,7 +8,11 @@ The table holds RMS / max position and heading error overall and per disturbance
 switch (:func:`settling_time`), the control effort ∫‖τc‖² dt
 (:func:`marine_pbc.study.worker.effort`), the time any thruster was saturated and which
 simulator ran.  ``--json`` prints a list of objects, one per run, with ``controller``,
-``scenario`` and snake_case metrics carrying their units.
+``scenario`` and snake_case metrics carrying their units.  ``--csv DIR`` writes one CSV
+per run and ``--out FILE.rrd`` one rerun recording holding every run under
+``runs/<scenario>/<controller>`` with a blueprint overlaying their paths, errors and
+effort (:mod:`marine_pbc.recording.multi`); all outputs are renamed into place together
+or none, never replacing an input or, without ``--force``, an existing file.
 """
 
 from __future__ import annotations
@@ -193,24 +197,59 @@ def csv_paths(directory: str, scenario_name: str, controllers: list[str], *, inp
                               "--csv", inputs=inputs, force=force) for k in controllers]
 
 
-def write_csvs(rows: list[dict], paths: list[Path], *, force: bool) -> None:
-    """Every CSV to a temporary, then all renamed into place together (or none)."""
+RRD_SUFFIX = ".rrd"
+
+
+def rrd_path(value: str, *, inputs, force: bool) -> Path:
+    """``--out``: a ``.rrd`` file path, checked like ``run --out``."""
+    from .errors import short_repr
+    from .output_safety import check_output_path
+
+    if Path(value).suffix.lower() != RRD_SUFFIX:
+        raise OutputError(f"--out: got {short_repr(value)}, expected a file name ending in "
+                          f"{RRD_SUFFIX} (a rerun recording)")
+    return check_output_path(value, "--out", inputs=inputs, force=force)
+
+
+def recording_runs(rows: list[dict]) -> list:
+    """The rows as :class:`~marine_pbc.recording.CompareRun` (named ``scenario/controller``)."""
+    from .recording import CompareRun
+
+    return [CompareRun(f"{r['scenario']}/{r['controller']}", r["_record"], r["_text"],
+                       r["_geometry"]) for r in rows]
+
+
+def write_outputs(rows: list[dict], paths: list[Path] | None, *, rrd: Path | None = None,
+                  force: bool) -> None:
+    """Every CSV (``paths``, one per row; None: no CSV) and the recording ``rrd`` (all
+    rows; None: none) to temporaries, then all renamed into place together (or none)."""
     import os
 
+    from .errors import RecordingError
     from .export import write_csv
     from .output_safety import PendingOutputs
+    from .recording import write_compare_recording
+    from .run_outputs import recording_temp_name
 
+    paths = [] if paths is None else paths
     pending = PendingOutputs()
+    what = "the CSV files"
     try:
-        for row, p in zip(rows, paths, strict=True):
+        for row, p in zip(rows if paths else [], paths, strict=True):
             write_csv(row["_record"], pending.temp_path(p, "out.csv"))
-        for p in paths:
+        if rrd is not None:
+            what = str(rrd)
+            write_compare_recording(recording_runs(rows),
+                                    pending.temp_path(rrd, recording_temp_name(rrd)))
+        for p in [*paths, *([rrd] if rrd is not None else [])]:
             if not force and os.path.lexists(p):
                 raise OutputError(f"{p} was created while the runs were going; pass --force "
                                   "to replace it")
+        what = "the outputs"
         pending.commit()
-    except OSError as e:
-        raise OutputError(f"cannot write the CSV files ({e.strerror or e}); existing files "
+    except (OSError, RecordingError) as e:
+        reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        raise OutputError(f"cannot write {what} ({' '.join(reason.split())}); existing files "
                           "are unchanged") from None
     finally:
         pending.discard()
@@ -218,7 +257,7 @@ def write_csvs(rows: list[dict], paths: list[Path], *, force: bool) -> None:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from .cli import _scenario_path
-    from .output_safety import run_inputs
+    from .output_safety import run_inputs, same_file
     from .scenario import load_scenario
 
     paths_in, bases = [], []
@@ -228,30 +267,34 @@ def cmd_compare(args: argparse.Namespace) -> int:
         paths_in.append(args.scenario)
         bases.append(load_scenario(args.scenario))
     args.scenario = None
+    inputs = {}
+    for p, b in zip(paths_in, bases, strict=True):
+        inputs.update(run_inputs(Path(p), b.model.path))
     csvs: list[list[Path]] | None = None
     if args.csv is not None:
-        inputs = {}
-        for p, b in zip(paths_in, bases, strict=True):
-            inputs.update(run_inputs(Path(p), b.model.path))
         csvs = [csv_paths(args.csv, b.name, args.controllers, inputs=inputs, force=args.force)
                 for b in bases]
         flat = [str(p) for ps in csvs for p in ps]
         if len(set(flat)) != len(flat):
             raise OutputError("--csv: two scenarios have the same name, their CSV files "
                               "would collide")
+    rrd = None if args.out is None else rrd_path(args.out, inputs=inputs, force=args.force)
+    if rrd is not None and any(same_file(rrd, p) for ps in csvs or () for p in ps):
+        raise OutputError(f"--out and --csv name the same file ({rrd})")
     tables = []
     for p in paths_in:
         args.scenario = p  # a variant's ScenarioError names its file
         tables.append(compare(p, args.controllers))
     args.scenario = None
-    if csvs is not None:
-        write_csvs([r for rows in tables for r in rows], [p for ps in csvs for p in ps],
-                   force=args.force)
+    if csvs is not None or rrd is not None:
+        write_outputs([r for rows in tables for r in rows],
+                      None if csvs is None else [p for ps in csvs for p in ps], rrd=rrd,
+                      force=args.force)
     if args.json:
         print(json.dumps([public(r) for rows in tables for r in rows], indent=2))
     else:
         print("\n\n".join(format_table(rows) for rows in tables))
-        for p in (p for ps in csvs or () for p in ps):
+        for p in [*(p for ps in csvs or () for p in ps), *([rrd] if rrd else [])]:
             print(f"wrote {p}")
     return 0
 
@@ -264,7 +307,9 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                     "scenario does not configure get their tuned default gains) with the "
                     "same vehicle, thrusters, noise draws and disturbances, and print one "
                     "table: RMS / max position and heading error overall and per "
-                    "disturbance window, effort ∫‖τc‖² dt, time saturated, simulator.")
+                    "disturbance window, effort ∫‖τc‖² dt, time saturated, simulator. "
+                    "--out writes every run into one rerun recording (rerun FILE.rrd) "
+                    "with views overlaying their paths, errors and effort.")
     cp.add_argument("scenarios", nargs="+", metavar="SCENARIO",
                     help="scenario YAML files or names of bundled scenarios (one table each)")
     cp.add_argument("--controllers", type=parse_controllers, default=DEFAULT_CONTROLLERS,
@@ -275,5 +320,10 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                          "metrics with units in their names)")
     cp.add_argument("--csv", metavar="DIR",
                     help="also write one CSV per run, DIR/SCENARIO-CONTROLLER.csv")
-    cp.add_argument("--force", action="store_true", help="replace existing CSV files")
+    cp.add_argument("--out", metavar="FILE.rrd",
+                    help="also write one rerun recording of all runs, each under "
+                         "runs/SCENARIO/CONTROLLER, with a blueprint overlaying their "
+                         "x-y paths, vehicles, position and heading errors and effort")
+    cp.add_argument("--force", action="store_true",
+                    help="replace existing output files (CSV, recording)")
     cp.set_defaults(func=cmd_compare)

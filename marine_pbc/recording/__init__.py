@@ -45,6 +45,12 @@ Entity layout (``n`` = 3 or 6 DOF, ``m`` thrusters, pose names ``x, y, psi`` or
                             a file without it was cut short
 ==========================  ==================================================
 
+Several runs in one file (``marine-pbc compare --out``):
+:func:`write_compare_recording` writes each run with this layout under its own prefix
+``runs/<scenario>/<controller>`` with a blueprint overlaying them, and
+:func:`read_compare_recording` reads them back (:mod:`marine_pbc.recording.multi`);
+:func:`blueprint_views` lists the views a file's blueprint holds.
+
 Every temporal series is indexed by the duration timeline ``sim_time``. It is
 streamed in chunks of ``CHUNK_ROWS`` rows (one chunk per entity and slice of
 rows, one slice in flight at a time), so writing needs a bounded amount of
@@ -72,7 +78,15 @@ from marine_pbc.recording.layout import (
     default_blueprint,
     series_layout,
 )
+from marine_pbc.recording.multi import (
+    CompareRun,
+    run_prefixes,
+    write_compare_recording,
+)
 from marine_pbc.recording.reader import (
+    as_run_record,
+    blueprint_views,
+    read_compare_recording,
     read_recording,
     record_from_recording,
 )
@@ -96,4 +110,10 @@ __all__ = [
     "write_recording",
     "read_recording",
     "record_from_recording",
+    "as_run_record",
+    "blueprint_views",
+    "CompareRun",
+    "run_prefixes",
+    "write_compare_recording",
+    "read_compare_recording",
 ]

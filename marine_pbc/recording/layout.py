@@ -22,6 +22,13 @@ VERSION_ENTITY = "info/version"
 END_ENTITY = "info/end"
 """Static text written last (``rows: N``): a file without it was cut short."""
 
+RUNS_ROOT = "runs"
+"""Root of the runs in a compare recording: run k lives under ``runs/<scenario>/<controller>``
+(:mod:`marine_pbc.recording.multi`)."""
+
+RUNS_ENTITY = "info/runs"
+"""Static JSON list of a compare recording's runs, ``[{"name": ..., "prefix": ...}, ...]``."""
+
 RECORDING_NAMESPACE = uuid.UUID("0b8a3f4e-2d5c-5f7e-9a61-6d3c1e2b4a70")
 """Namespace of the deterministic (uuid5) recording ids."""
 
@@ -33,6 +40,12 @@ _TEXT_COLUMN = "TextDocument:text"
 _ACTUAL = (31, 119, 180)
 _REFERENCE = (255, 127, 14)
 _ERROR = (214, 39, 40)
+
+RUN_COLORS: tuple[tuple[int, int, int], ...] = (
+    (31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+    (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+"""Colours of the runs in a compare recording, in order (matplotlib's tab10 without its
+orange, which is the reference's); cycled when there are more runs."""
 
 _PATH_RADIUS = 0.02
 """Line/point radius in the path views [m]."""
@@ -84,6 +97,16 @@ class VehicleGeometry:
         object.__setattr__(self, "thruster_positions", pos)
         object.__setattr__(self, "thruster_directions", dirs)
         object.__setattr__(self, "half_extents", half)
+
+
+@dataclass(frozen=True)
+class RunStyle:
+    """How one run among several is drawn: ``label`` names every series of the run (so
+    an overlay view's legend tells the runs apart) and ``color`` (RGB) colours its
+    series, path, vehicle and hull."""
+
+    label: str
+    color: tuple[int, int, int]
 
 
 @dataclass

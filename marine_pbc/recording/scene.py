@@ -4,11 +4,16 @@ The static scene (series styles, NED view coordinates, hull, thrusters, point
 styles) is logged through archetypes; the long path strips and the temporal
 data (every series, the vehicle pose, the targets) are built as chunks, a slice
 of rows at a time (see :mod:`marine_pbc.recording.writer`).
+
+Every function takes the run's entity ``prefix`` (``""`` for a single run; e.g.
+``runs/paper_circle/pid`` in a compare recording, :mod:`marine_pbc.recording.multi`)
+and, for one run among several, its :class:`RunStyle` (one colour and name for all
+its series, path, vehicle and hull; the view coordinates are then the caller's).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 import rerun as rr
@@ -22,9 +27,17 @@ from marine_pbc.recording.layout import (
     _REFERENCE,
     TIME_ENTITY,
     TIMELINE,
+    RunStyle,
     VehicleGeometry,
     series_layout,
 )
+
+_HULL = (200, 200, 60)
+
+
+def _at(prefix: str, entity: str) -> str:
+    """``entity`` under ``prefix`` (itself when the prefix is empty)."""
+    return f"{prefix}/{entity}" if prefix else entity
 
 
 def _quaternions(eta: np.ndarray, n: int) -> np.ndarray:
@@ -58,31 +71,39 @@ def _finite_rows(points: np.ndarray) -> np.ndarray:
 
 
 def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
-                  vehicle: VehicleGeometry | None) -> None:
+               vehicle: VehicleGeometry | None, prefix: str = "",
+               style: RunStyle | None = None,
+               extra_series: Sequence[str] = ()) -> None:
     """The small static data: series styles, view coordinates, hull, thrusters, point styles
-    (the path strips are :func:`_path_chunks`)."""
-    for entity, _attr, _col in series_layout(n, m, "current" in arrays):
-        if entity == TIME_ENTITY:
-            continue
-        prefix = entity.split("/", 1)[0]
-        color = {"reference": _REFERENCE, "error": _ERROR}.get(prefix, _ACTUAL)
-        label = entity if prefix not in ("pose", "reference") else (
-            entity.split("/", 1)[1] + ("*" if prefix == "reference" else ""))
-        stream.log(entity, rr.SeriesLines(names=[label], colors=[color]), static=True,
-                   strict=True)
-    # NED: x forward (north), y right (east), z down. (rr.ViewCoordinates.RIGHT_HAND_Z_DOWN
-    # is x right, y back, z down: also right-handed z-down, but not x-forward.)
-    stream.log("world", rr.ViewCoordinates.FRD, static=True, strict=True)
+    (the path strips are :func:`_path_chunks`); ``extra_series`` are further series
+    entities (styled like the run's others)."""
+    entities = [e for e, _attr, _col in series_layout(n, m, "current" in arrays)
+                if e != TIME_ENTITY]
+    for entity in [*entities, *extra_series]:
+        group = entity.split("/", 1)[0]
+        color = {"reference": _REFERENCE, "error": _ERROR}.get(group, _ACTUAL)
+        label = entity if group not in ("pose", "reference") else (
+            entity.split("/", 1)[1] + ("*" if group == "reference" else ""))
+        if style is not None:  # one run among several: named and coloured by the run
+            label, color = style.label, style.color
+        stream.log(_at(prefix, entity), rr.SeriesLines(names=[label], colors=[color]),
+                   static=True, strict=True)
+    if style is None:
+        # NED: x forward (north), y right (east), z down. (rr.ViewCoordinates.RIGHT_HAND_Z_DOWN
+        # is x right, y back, z down: also right-handed z-down, but not x-forward.)
+        stream.log("world", rr.ViewCoordinates.FRD, static=True, strict=True)
+    actual = _ACTUAL if style is None else style.color
     size = 0.5 if vehicle is None else float(np.max(vehicle.half_extents))
-    stream.log("world/vehicle", rr.TransformAxes3D(axis_length=1.5 * size), static=True,
-               strict=True)
+    stream.log(_at(prefix, "world/vehicle"), rr.TransformAxes3D(axis_length=1.5 * size),
+               static=True, strict=True)
     if vehicle is not None:
-        stream.log("world/vehicle/hull",
-                   rr.Boxes3D(half_sizes=[vehicle.half_extents], colors=[(200, 200, 60)]),
+        stream.log(_at(prefix, "world/vehicle/hull"),
+                   rr.Boxes3D(half_sizes=[vehicle.half_extents],
+                              colors=[_HULL if style is None else style.color]),
                    static=True, strict=True)
         if m > 0:
             stream.log(
-                "world/vehicle/thrusters",
+                _at(prefix, "world/vehicle/thrusters"),
                 rr.Arrows3D(
                     origins=vehicle.thruster_positions,
                     vectors=vehicle.thruster_directions * (_ARROW_LENGTH_FACTOR * size),
@@ -91,15 +112,19 @@ def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int
                 ),
                 static=True, strict=True,
             )
-    stream.log("world/target", rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
+    stream.log(_at(prefix, "world/target"),
+               rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
                static=True, strict=True)
-    stream.log("plots/xy/vehicle", rr.Points2D.from_fields(colors=[_ACTUAL], radii=[0.08]),
+    stream.log(_at(prefix, "plots/xy/vehicle"),
+               rr.Points2D.from_fields(colors=[actual], radii=[0.08]),
                static=True, strict=True)
-    stream.log("plots/xy/target", rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
+    stream.log(_at(prefix, "plots/xy/target"),
+               rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
                static=True, strict=True)
 
 
-def _path_chunks(arrays: dict[str, np.ndarray], n: int) -> Iterator[Chunk]:
+def _path_chunks(arrays: dict[str, np.ndarray], n: int, prefix: str = "",
+                 style: RunStyle | None = None) -> Iterator[Chunk]:
     """The whole paths as static line strips (3D scene and 2D top view).
 
     Built as chunks directly (float32, as rerun stores them) rather than logged:
@@ -107,13 +132,14 @@ def _path_chunks(arrays: dict[str, np.ndarray], n: int) -> Iterator[Chunk]:
     """
     pos = _positions3(arrays["eta"], n, np.float32)
     ref = _positions3(arrays["eta_ref"], n, np.float32)
+    actual, name = (_ACTUAL, "position") if style is None else (style.color, style.label)
     for entity, points, color, label in (
-            ("world/path", pos, _ACTUAL, None),
+            ("world/path", pos, actual, None),
             ("world/reference_path", ref, _REFERENCE, None),
             # 2D top view: rerun's 2D space is x right, y down, which for (x north,
             # y east) is the view from above (the paper's figures draw y upwards).
             ("plots/xy/reference", ref[:, :2], _REFERENCE, "reference"),
-            ("plots/xy/path", pos[:, :2], _ACTUAL, "position")):
+            ("plots/xy/path", pos[:, :2], actual, name)):
         strip = _finite_rows(points)
         if points.shape[1] == 3:
             columns = rr.LineStrips3D.columns(strips=[strip], colors=[color],
@@ -122,28 +148,30 @@ def _path_chunks(arrays: dict[str, np.ndarray], n: int) -> Iterator[Chunk]:
             columns = rr.LineStrips2D.columns(strips=[np.ascontiguousarray(strip)],
                                               colors=[color], radii=[_PATH_RADIUS],
                                               labels=[label])
-        yield Chunk.from_columns(entity, indexes=[], columns=columns)
+        yield Chunk.from_columns(_at(prefix, entity), indexes=[], columns=columns)
         del strip, columns
 
 
 def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
-                     s: int, e: int) -> Iterator[Chunk]:
-    """The chunks of rows ``s:e`` of every temporal entity (series, then scene)."""
+                     s: int, e: int, prefix: str = "",
+                     extra_series: Sequence[tuple[str, np.ndarray]] = ()) -> Iterator[Chunk]:
+    """The chunks of rows ``s:e`` of every temporal entity (series, the ``(entity, (N,)
+    array)`` pairs of ``extra_series``, then scene)."""
     time_col = rr.TimeColumn(TIMELINE, duration=ns[s:e].astype("timedelta64[ns]"))
-    for entity, attr, col in series_layout(n, m, "current" in arrays):
-        a = arrays[attr]
-        values = a[s:e] if col is None else a[s:e, col]
+    series = [(entity, arrays[attr] if col is None else arrays[attr][:, col])
+              for entity, attr, col in series_layout(n, m, "current" in arrays)]
+    for entity, a in [*series, *extra_series]:
         yield Chunk.from_columns(
-            entity, indexes=[time_col],
-            columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)))
+            _at(prefix, entity), indexes=[time_col],
+            columns=rr.Scalars.columns(scalars=np.ascontiguousarray(a[s:e], dtype=np.float64)))
     eta, eta_ref = arrays["eta"][s:e], arrays["eta_ref"][s:e]
     pos, ref = _positions3(eta, n), _positions3(eta_ref, n)
     yield Chunk.from_columns(
-        "world/vehicle", indexes=[time_col],
+        _at(prefix, "world/vehicle"), indexes=[time_col],
         columns=rr.Transform3D.columns(translation=pos, quaternion=_quaternions(eta, n)))
-    yield Chunk.from_columns("world/target", indexes=[time_col],
+    yield Chunk.from_columns(_at(prefix, "world/target"), indexes=[time_col],
                              columns=rr.Points3D.columns(positions=ref))
-    yield Chunk.from_columns("plots/xy/vehicle", indexes=[time_col],
+    yield Chunk.from_columns(_at(prefix, "plots/xy/vehicle"), indexes=[time_col],
                              columns=rr.Points2D.columns(positions=pos[:, :2]))
-    yield Chunk.from_columns("plots/xy/target", indexes=[time_col],
+    yield Chunk.from_columns(_at(prefix, "plots/xy/target"), indexes=[time_col],
                              columns=rr.Points2D.columns(positions=ref[:, :2]))

@@ -8,11 +8,14 @@ import os
 import secrets
 import threading
 import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 import rerun_bindings as bindings
 
 from marine_pbc import __version__
@@ -24,6 +27,7 @@ from marine_pbc.recording.layout import (
     RECORDING_NAMESPACE,
     SCENARIO_ENTITY,
     VERSION_ENTITY,
+    RunStyle,
     VehicleGeometry,
     default_blueprint,
 )
@@ -38,6 +42,7 @@ from marine_pbc.recording.rrdfile import (
     sink_failure,
 )
 from marine_pbc.recording.scene import (  # noqa: F401  (_quaternions: tests use it)
+    _at,
     _log_scene,
     _path_chunks,
     _quaternions,
@@ -117,14 +122,15 @@ def _recording_id(application_id: str, scenario_text: str | None, meta_text: str
     return str(uuid.uuid5(RECORDING_NAMESPACE, key))
 
 
-def _log_series(stream: rr.RecordingStream, ids: ChunkIds, arrays: dict[str, np.ndarray],
-                   ns: np.ndarray, n: int, m: int) -> None:
+def _log_series(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, prefix: str,
+                extra_series: Sequence[tuple[str, np.ndarray]]) -> None:
     """Send the time series in slices of :data:`CHUNK_ROWS` rows, flushing after each
     slice so that at most one slice is in flight (memory bounded by the slice)."""
-    N = ns.shape[0]
+    N = run.ns.shape[0]
     for s in range(0, N, CHUNK_ROWS):
         e = min(s + CHUNK_ROWS, N)
-        for chunk in _temporal_chunks(arrays, ns, n, m, s, e):
+        for chunk in _temporal_chunks(run.arrays, run.ns, run.n, run.m, s, e, prefix,
+                                      extra_series):
             stream.send_chunks(ids.identify(chunk))
         _flush(stream)
 
@@ -134,6 +140,34 @@ def _remove(path: str) -> None:
         os.unlink(path)
     except FileNotFoundError:
         pass
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """A record checked and converted for writing (:func:`prepare_run`)."""
+
+    arrays: dict[str, np.ndarray]
+    ns: np.ndarray
+    n: int
+    m: int
+    meta_text: str
+    vehicle: VehicleGeometry | None
+
+
+def prepare_run(record: RunRecord, vehicle: VehicleGeometry | None = None) -> PreparedRun:
+    """Check ``record`` (shapes, times, metadata as JSON; ``vehicle``'s thruster count)
+    and take the rows to write; :class:`RecordingError` when it cannot be written."""
+    record = _rows(record)
+    arrays = _checked_arrays(record)
+    if vehicle is not None and vehicle.thruster_positions.shape[0] != record.m:
+        raise RecordingError(f"vehicle has {vehicle.thruster_positions.shape[0]} thrusters, "
+                             f"record has m = {record.m}")
+    ns = _time_ns(arrays["t"])
+    try:
+        meta_text = meta_json(record.meta)
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(f"record.meta cannot be written as JSON: {exc}") from exc
+    return PreparedRun(arrays, ns, record.n, record.m, meta_text, vehicle)
 
 
 def write_recording(
@@ -162,19 +196,27 @@ def write_recording(
     hash-map order, so such files are byte-identical only up to the footer.
     """
     path = Path(path)
-    record = _rows(record)
-    arrays = _checked_arrays(record)
-    n, m = record.n, record.m
-    if vehicle is not None and vehicle.thruster_positions.shape[0] != m:
-        raise RecordingError(
-            f"vehicle has {vehicle.thruster_positions.shape[0]} thrusters, record has m = {m}")
-    ns = _time_ns(arrays["t"])
-    try:
-        meta_text = meta_json(record.meta)
-    except (TypeError, ValueError) as exc:
-        raise RecordingError(f"record.meta cannot be written as JSON: {exc}") from exc
-    rec_id = recording_id or _recording_id(application_id, scenario_text, meta_text)
+    run = prepare_run(record, vehicle)
+    rec_id = recording_id or _recording_id(application_id, scenario_text, run.meta_text)
 
+    def send(stream: rr.RecordingStream, ids: ChunkIds) -> None:
+        send_run(stream, ids, run, scenario_text=scenario_text,
+                 head=lambda capture: capture.send_recording_name(path.stem))
+        send_end(stream, ids, f"rows: {run.ns.shape[0]}")
+
+    return write_stream(path, send, application_id=application_id, recording_id=rec_id,
+                        blueprint=default_blueprint(run.n, run.m, "current" in run.arrays),
+                        footer=footer)
+
+
+def write_stream(path: Path, send: Callable[[rr.RecordingStream, ChunkIds], None], *,
+                 application_id: str, recording_id: str, blueprint: rrb.Blueprint,
+                 footer: bool) -> Path:
+    """Write a recording at ``path`` atomically: open a stream saved to a temporary
+    beside ``path`` with ``blueprint`` as its default, let ``send(stream, ids)`` send
+    every chunk (identified by ``ids``), close it, make the file deterministic and
+    rename it onto ``path``. On any error the temporary is removed, ``path`` is left
+    as it was and :class:`RecordingError` is raised (see :func:`write_recording`)."""
     directory = path.parent
     if not directory.is_dir():
         raise RecordingError(f"cannot write recording {path}: directory {directory} does not exist")
@@ -187,23 +229,22 @@ def write_recording(
             try:
                 # batcher NEVER: nothing is cut by wall-clock time (everything we send
                 # is an identified chunk anyway, which the batcher passes through).
-                stream = rr.RecordingStream(application_id, recording_id=rec_id,
+                stream = rr.RecordingStream(application_id, recording_id=recording_id,
                                             send_properties=False,
                                             batcher_config=rr.ChunkBatcherConfig.NEVER())
                 if not stream.is_enabled():
                     raise RecordingError(
                         f"cannot write recording {path}: rerun logging is disabled "
                         "(is RERUN=off set in the environment?)")
-                blueprint_id = _write(stream, tmp, arrays, ns, n, m, application_id=application_id,
-                                      name=path.stem, scenario_text=scenario_text,
-                                      meta_text=meta_text, vehicle=vehicle, footer=footer)
+                blueprint_id = _write(stream, tmp, send, application_id=application_id,
+                                      blueprint=blueprint, footer=footer)
             finally:
                 if stream is not None:
                     _close(stream)
                     stream = None
         # Length-preserving: the blueprint store id rerun drew at random.
         patch_file(tmp, {blueprint_id.encode("ascii"): deterministic_id(
-            RECORDING_NAMESPACE, f"blueprint\n{rec_id}", blueprint_id).encode("ascii")})
+            RECORDING_NAMESPACE, f"blueprint\n{recording_id}", blueprint_id).encode("ascii")})
         os.replace(tmp, path)
     except BaseException as exc:
         _remove(tmp)
@@ -214,44 +255,61 @@ def write_recording(
     return path
 
 
-def _write(stream: rr.RecordingStream, tmp: str, arrays: dict[str, np.ndarray], ns: np.ndarray,
-           n: int, m: int, *, application_id: str, name: str, scenario_text: str | None,
-           meta_text: str, vehicle: VehicleGeometry | None, footer: bool) -> str:
+def _write(stream: rr.RecordingStream, tmp: str,
+           send: Callable[[rr.RecordingStream, ChunkIds], None], *, application_id: str,
+           blueprint: rrb.Blueprint, footer: bool) -> str:
     """Send everything to ``stream`` saved at ``tmp``; return the blueprint's store id."""
     stream.set_log_time_enabled(False)
     stream.set_log_tick_enabled(False)
     ids = ChunkIds()
-    blueprint = default_blueprint(n, m, "current" in arrays)
     storage, blueprint_id = blueprint_storage(blueprint, application_id, ids,
                                               RECORDING_NAMESPACE)
     # No footer by default: its manifest lists columns in hash-map order (not
     # deterministic); the last chunk, END_ENTITY, marks a complete file instead.
     bindings.save(path=tmp, default_blueprint=storage, recording=stream.to_native(),
                   write_footer=footer)
+    send(stream, ids)
+    _flush(stream)
+    return blueprint_id
+
+
+def send_run(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, *,
+             scenario_text: str | None, prefix: str = "", style: RunStyle | None = None,
+             head: Callable[[rr.RecordingStream], None] | None = None,
+             extra_series: Sequence[tuple[str, np.ndarray]] = ()) -> None:
+    """Send one run under the entity ``prefix`` (``""``: at the root): what ``head``
+    logs first, the scenario text, metadata, version and scene (static), the path strips,
+    then every series in slices of :data:`CHUNK_ROWS` rows (with ``extra_series``,
+    ``(entity, (N,) array)`` pairs). ``style``: see :mod:`marine_pbc.recording.scene`."""
 
     def statics(capture: rr.RecordingStream) -> None:
-        capture.send_recording_name(name)
+        if head is not None:
+            head(capture)
         if scenario_text is not None:
-            capture.log(SCENARIO_ENTITY,
+            capture.log(_at(prefix, SCENARIO_ENTITY),
                         rr.TextDocument(scenario_text, media_type=rr.MediaType.TEXT),
                         static=True, strict=True)
-        capture.log(META_ENTITY, rr.TextDocument(meta_text, media_type=rr.MediaType.TEXT),
+        capture.log(_at(prefix, META_ENTITY),
+                    rr.TextDocument(run.meta_text, media_type=rr.MediaType.TEXT),
                     static=True, strict=True)
-        capture.log(VERSION_ENTITY, rr.TextDocument(__version__, media_type=rr.MediaType.TEXT),
+        capture.log(_at(prefix, VERSION_ENTITY),
+                    rr.TextDocument(__version__, media_type=rr.MediaType.TEXT),
                     static=True, strict=True)
-        _log_scene(capture, arrays, n, m, vehicle)
+        _log_scene(capture, run.arrays, run.n, run.m, run.vehicle, prefix, style,
+                   [e for e, _ in extra_series])
 
     stream.send_chunks(captured_chunks(statics, ids))
-    for chunk in _path_chunks(arrays, n):
+    for chunk in _path_chunks(run.arrays, run.n, prefix, style):
         stream.send_chunks(ids.identify(chunk))
         del chunk
         _flush(stream)  # one long strip in flight at a time
-    _log_series(stream, ids, arrays, ns, n, m)
+    _log_series(stream, ids, run, prefix, extra_series)
+
+
+def send_end(stream: rr.RecordingStream, ids: ChunkIds, text: str) -> None:
+    """The last chunk: :data:`END_ENTITY` (``text``), which marks a complete file."""
     stream.send_chunks(captured_chunks(
-        lambda c: c.log(END_ENTITY, rr.TextDocument(f"rows: {ns.shape[0]}"), static=True,
-                        strict=True), ids))
-    _flush(stream)
-    return blueprint_id
+        lambda c: c.log(END_ENTITY, rr.TextDocument(text), static=True, strict=True), ids))
 
 
 def _flush(stream: rr.RecordingStream) -> None:

@@ -1,0 +1,210 @@
+"""Several runs in one rerun recording (``marine-pbc compare --out compare.rrd``).
+
+Every run is written with the single-run writer (:func:`~marine_pbc.recording.writer.send_run`)
+under its own entity prefix, in one stream, with a blueprint that overlays the runs:
+
+=====================================  ============================================
+``runs/<scenario>/<controller>/...``   run k, with the single-run layout of
+                                       :mod:`marine_pbc.recording` below its prefix
+                                       (``pose/x``, ``world/path``, ``info/meta``, ...)
+``<prefix>/compare/position_error``    ‖η̃_p‖ = ‖(x̃, ỹ[, z̃])‖ [m]
+                                       (:func:`marine_pbc.metrics.position_error_norm`)
+``<prefix>/compare/effort``            running effort E(t_k) = Σ_{j<k} ‖τc[j]‖² (t[j+1] − t[j])
+                                       [N² s]; its last value is the table's ``effort_N2s``
+``runs``                               NED view coordinates (``FRD``) of the 3-D view
+``info/runs``                          JSON index ``[{"name", "prefix"}, ...]`` in order
+``info/end``                           ``runs: K``, written last (a complete file)
+=====================================  ============================================
+
+A prefix is ``runs/`` + the run's name (``"<scenario>/<controller>"``) with every character
+other than ASCII letters, digits, ``_`` and ``-`` replaced by ``_`` in each part; a prefix
+already taken gets ``-2``, ``-3``, ... Every series of run k is named by the run (its name)
+and drawn in its colour (:data:`~marine_pbc.recording.layout.RUN_COLORS`), as are its path,
+vehicle point and hull. :func:`~marine_pbc.recording.reader.read_compare_recording` reads
+the runs back, bit for bit.
+
+The same runs give the same bytes (recording id: uuid5 of the application id and every
+run's name, scenario text and metadata; see :mod:`marine_pbc.recording.rrdfile`); the file
+is written atomically like a single run (:func:`~marine_pbc.recording.writer.write_stream`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from marine_pbc.errors import RecordingError
+from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
+from marine_pbc.recording.layout import (
+    META_ENTITY,
+    RECORDING_NAMESPACE,
+    RUN_COLORS,
+    RUNS_ENTITY,
+    RUNS_ROOT,
+    SCENARIO_ENTITY,
+    RunStyle,
+    VehicleGeometry,
+)
+from marine_pbc.recording.rrdfile import ChunkIds, captured_chunks
+from marine_pbc.recording.writer import (
+    PreparedRun,
+    prepare_run,
+    send_end,
+    send_run,
+    write_stream,
+)
+
+POSITION_ERROR_ENTITY = "compare/position_error"
+EFFORT_ENTITY = "compare/effort"
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9_-]")
+
+
+@dataclass(frozen=True)
+class CompareRun:
+    """One run of a compare recording: ``name`` (``"<scenario>/<controller>"``, shown in
+    the viewer and the key of :func:`read_compare_recording`), its record, the scenario
+    text and the vehicle drawn in the 3-D view."""
+
+    name: str
+    record: RunRecord
+    scenario_text: str | None = None
+    vehicle: VehicleGeometry | None = None
+
+
+def run_prefixes(names: Sequence[str]) -> list[str]:
+    """The entity prefix of each run (see the module docstring), distinct."""
+    out: list[str] = []
+    for name in names:
+        parts = [_UNSAFE.sub("_", p) or "_" for p in name.split("/")]
+        base = "/".join([RUNS_ROOT, *parts])
+        prefix, k = base, 1
+        while prefix in out:
+            k += 1
+            prefix = f"{base}-{k}"
+        out.append(prefix)
+    return out
+
+
+def _extra_series(run: PreparedRun) -> list[tuple[str, np.ndarray]]:
+    """``compare/position_error`` (as :func:`marine_pbc.metrics.position_error_norm`) and
+    ``compare/effort`` (the running form of :func:`marine_pbc.study.worker.effort`)."""
+    a = run.arrays
+    k = 2 if run.n == 3 else 3
+    position = np.linalg.norm(np.asarray(a["error"])[:, :k], axis=1)
+    sq = np.sum(np.asarray(a["tau_c"], np.float64) ** 2, axis=1)
+    effort = np.concatenate([[0.0], np.cumsum(sq[:-1] * np.diff(a["t"]))])
+    return [(POSITION_ERROR_ENTITY, position), (EFFORT_ENTITY, effort)]
+
+
+def compare_blueprint(names: Sequence[str], prefixes: Sequence[str],
+                      dofs: Sequence[int]) -> rrb.Blueprint:
+    """The overlay layout: tabs *Paths* (2-D top view and 3-D scene of every run's path,
+    vehicle and reference), *Errors* (‖η̃_p‖ and ψ̃ of every run, then each position
+    error), *Effort* (running ∫‖τc‖² dt, then τc per axis) and *Scenarios* (the text of
+    each run's scenario and metadata, a tab per run). ``dofs``: each run's n."""
+
+    def ts(name: str, entity: str, of: Sequence[str] = prefixes) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(name=name, contents=[f"/{p}/{entity}" for p in of])
+
+    def having(names_of: dict[int, tuple[str, ...]], axis: str) -> list[str]:
+        return [p for p, n in zip(prefixes, dofs, strict=True) if axis in names_of[n]]
+
+    pose_axes = [a for a in POSE_NAMES[6] if any(a in POSE_NAMES[n] for n in dofs)]
+    vel_axes = [a for a in VELOCITY_NAMES[6] if any(a in VELOCITY_NAMES[n] for n in dofs)]
+    position_axes = [a for a in pose_axes if a in ("x", "y", "z")]
+    paths = rrb.Horizontal(
+        rrb.Spatial2DView(name="x–y paths of every run (top view)", origin=f"/{RUNS_ROOT}",
+                          contents=[f"/{p}/plots/xy/**" for p in prefixes]),
+        rrb.Spatial3DView(name="vehicles and paths (NED)", origin=f"/{RUNS_ROOT}",
+                          contents=[f"/{p}/world/**" for p in prefixes]),
+        name="Paths",
+    )
+    errors = rrb.Vertical(
+        rrb.Horizontal(ts("position error ‖η̃_p‖ [m]", POSITION_ERROR_ENTITY),
+                       ts("heading error ψ̃ [rad]", "error/psi")),
+        rrb.Horizontal(*[ts(f"error {a} [m]", f"error/{a}", having(POSE_NAMES, a))
+                         for a in position_axes]),
+        name="Errors",
+    )
+    effort = rrb.Vertical(
+        ts("effort ∫‖τc‖² dt [N² s]", EFFORT_ENTITY),
+        rrb.Horizontal(*[ts(f"tau_c {a}", f"tau_c/{a}", having(VELOCITY_NAMES, a))
+                         for a in vel_axes]),
+        name="Effort",
+    )
+    texts = rrb.Tabs(
+        *[rrb.Horizontal(*[rrb.TextDocumentView(name=f"{name}: {what}", origin=f"/{p}/{entity}")
+                           for what, entity in (("scenario", SCENARIO_ENTITY),
+                                                ("meta", META_ENTITY))], name=name)
+          for name, p in zip(names, prefixes, strict=True)],
+        name="Scenarios",
+    )
+    return rrb.Blueprint(rrb.Tabs(paths, errors, effort, texts), collapse_panels=False)
+
+
+def _recording_id(application_id: str, runs: Sequence[CompareRun],
+                  prepared: Sequence[PreparedRun]) -> str:
+    key = "\n".join([application_id, "compare"] + [
+        f"{r.name}\n{r.scenario_text or ''}\n{p.meta_text}"
+        for r, p in zip(runs, prepared, strict=True)])
+    return str(uuid.uuid5(RECORDING_NAMESPACE, key))
+
+
+def write_compare_recording(
+    runs: Sequence[CompareRun],
+    path: str | os.PathLike[str],
+    *,
+    application_id: str = "marine_pbc",
+    recording_id: str | None = None,
+    footer: bool = False,
+) -> Path:
+    """Write ``runs`` as one rerun recording at ``path`` (atomically) and return the path.
+
+    Each run as :func:`~marine_pbc.recording.write_recording` writes it, under its prefix
+    (:func:`run_prefixes`), one after the other; the same runs give the same bytes. On
+    any error nothing is left at ``path`` that was not there and :class:`RecordingError`
+    names the run when it is one run's record that cannot be written.
+    """
+    path = Path(path)
+    if not runs:
+        raise RecordingError("a compare recording needs at least one run")
+    prepared = []
+    for r in runs:
+        try:
+            prepared.append(prepare_run(r.record, r.vehicle))
+        except RecordingError as exc:
+            raise RecordingError(f"run {r.name}: {exc}") from exc
+    names = [r.name for r in runs]
+    prefixes = run_prefixes(names)
+    index = json.dumps([{"name": n, "prefix": p} for n, p in zip(names, prefixes, strict=True)],
+                       indent=2, ensure_ascii=False)
+    rec_id = recording_id or _recording_id(application_id, runs, prepared)
+
+    def root(capture: rr.RecordingStream) -> None:
+        capture.send_recording_name(path.stem)
+        # NED: x north, y east, z down (as ``world`` in a single run).
+        capture.log(RUNS_ROOT, rr.ViewCoordinates.FRD, static=True, strict=True)
+        capture.log(RUNS_ENTITY, rr.TextDocument(index, media_type=rr.MediaType.TEXT),
+                    static=True, strict=True)
+
+    def send(stream: rr.RecordingStream, ids: ChunkIds) -> None:
+        stream.send_chunks(captured_chunks(root, ids))
+        for k, (r, p, prefix) in enumerate(zip(runs, prepared, prefixes, strict=True)):
+            style = RunStyle(r.name, RUN_COLORS[k % len(RUN_COLORS)])
+            send_run(stream, ids, p, scenario_text=r.scenario_text, prefix=prefix,
+                     style=style, extra_series=_extra_series(p))
+        send_end(stream, ids, f"runs: {len(runs)}")
+
+    blueprint = compare_blueprint(names, prefixes, [p.n for p in prepared])
+    return write_stream(path, send, application_id=application_id, recording_id=rec_id,
+                        blueprint=blueprint, footer=footer)
