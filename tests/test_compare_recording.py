@@ -29,6 +29,7 @@ from marine_pbc.recording import (
     read_recording,
     run_prefixes,
     write_compare_recording,
+    write_recording,
 )
 from marine_pbc.recording import multi as multi_module
 
@@ -223,3 +224,6 @@ def test_planar_and_6dof_runs_together(tmp_path):
         write_compare_recording([runs[0], CompareRun("b/pid", bad)], tmp_path / "bad.rrd")
     assert not (tmp_path / "bad.rrd").exists()
     assert os.listdir(tmp_path) == ["mixed.rrd"]
+    single = write_recording(planar, tmp_path / "single.rrd")
+    with pytest.raises(RecordingError, match="not a compare recording.*read_recording"):
+        read_compare_recording(single)

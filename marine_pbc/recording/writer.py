@@ -1,5 +1,10 @@
 """Write a run record as a rerun recording: streamed in chunks, atomically (temp file +
-rename), byte-deterministic."""
+rename), byte-deterministic.
+
+:func:`write_recording` is one run; its parts serve any layout: :func:`prepare_run` checks
+a record, :func:`send_run` sends one run under an entity prefix, :func:`send_end` the
+completeness marker and :func:`write_stream` the atomic, deterministic file around them
+(:mod:`marine_pbc.recording.multi` writes several runs with them)."""
 
 from __future__ import annotations
 
