@@ -32,6 +32,7 @@ from marine_pbc.recording import (
     write_recording,
 )
 from marine_pbc.recording import multi as multi_module
+from marine_pbc.recording import writer as writer_module
 
 SHORT_S = 5.0
 """Compared runs [s]: long enough for paths and errors to differ between controllers."""
@@ -203,9 +204,10 @@ def test_prefixes_are_sanitised_and_distinct():
         "runs/paper_circle/pid", "runs/paper_circle/pid-2", "runs/_/ida_pbc", "runs/x/pid"]
 
 
-def test_planar_and_6dof_runs_together(tmp_path):
-    """Runs of different DOF in one file: each reads back exactly, and a z-error view
-    holds only the 6-DOF run."""
+def test_planar_and_6dof_runs_together(tmp_path, monkeypatch):
+    """Runs of different DOF in one file, streamed in several slices of rows: each reads
+    back exactly, and a z-error view holds only the 6-DOF run."""
+    monkeypatch.setattr(writer_module, "CHUNK_ROWS", 16)
     planar, spatial = synthetic_record(n=3, rows=40), synthetic_record(n=6, rows=60, seed=1)
     runs = [CompareRun("a/pid", planar, "name: a\n", geometry()),
             CompareRun("b/pid", spatial, "name: b\n")]
