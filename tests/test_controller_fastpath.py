@@ -99,3 +99,23 @@ def test_pid_anti_windup_under_saturation():
         assert_same(clean, fast)
         z_end[anti_windup] = clean.zeta[-1]
     assert np.abs(z_end[True] - z_end[False]).max() > 1e-3
+
+
+@pytest.mark.parametrize("file, mode", [("paper_circle.yaml", "pseudo_inverse"),
+                                        ("station_keeping_saturation.yaml", "saturate")])
+def test_pid_anti_windup_with_fault_aware_allocation(file, mode):
+    """The anti-windup's feasibility test is that of the fault state's allocator (τ less
+    the stuck forces, B without the lost thruster), in C as in numpy, on the fast path:
+    a stuck thruster while the circle is tracked (feasible only for the fault state's
+    test: B u ≠ τ), then a lost one (under the saturating step in the second file)."""
+    data = scenario(file, "pid", SHORT, anti_windup=True)
+    data["allocation"] = {"mode": mode, "fault_aware": True}
+    if mode == "saturate":
+        data["controller"]["gains"]["K_p"] = [2000, 2000, 400]
+    data["faults"] = [{"thruster": 4, "type": "stuck", "value": 5.0, "start": 2, "end": 8},
+                      {"thruster": 1, "type": "lost", "start": 15}]
+    clean, fast = run_both(data, SCENARIOS / file)
+    assert np.all(clean.thrust[(clean.t >= 2.0) & (clean.t < 8.0), 3] == 5.0)
+    assert np.all(clean.thrust[clean.t >= 15.0, 0] == 0.0)
+    assert clean.saturated[clean.t >= 15.0].any() == (mode == "saturate")
+    assert_same(clean, fast)

@@ -40,15 +40,16 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     a.saturate = int(alloc.mode == "saturate" and alloc.limits is not None)
     a.commit = 1
     tab = np.zeros((1, m, n))
+    # B, the box and the tolerances: the feasibility test (PID anti-windup) in every mode
+    _fill(a.B, alloc.B)
+    a.lo[:m] = [float(v) for v in alloc._lo]
+    a.hi[:m] = [float(v) for v in alloc._hi]
+    a.norm_B, a.bound_tol, a.bound_tol2 = alloc._norm_B, alloc._bound_tol, alloc._bound_tol2
     if a.saturate:
-        _fill(a.B, alloc.B)
-        a.lo[:m] = [float(v) for v in alloc._lo]
-        a.hi[:m] = [float(v) for v in alloc._hi]
         a.fixed[:m] = [int(v) for v in alloc._fixed]
         a.null_row[:m] = [int(v) for v in alloc._null_rows]
         a.k_null = alloc._N.shape[1]
         _fill(a.N, alloc._N)
-        a.norm_B, a.bound_tol, a.bound_tol2 = alloc._norm_B, alloc._bound_tol, alloc._bound_tol2
         a.kkt_rtol = KKT_RTOL
         # numpy's own pseudo-inverse of every free subset (the mask's bits, in column order)
         tab = np.zeros((1 << m, m, n))
@@ -94,8 +95,7 @@ def make_faults(act, faults: FaultSet, aware: FaultAwareAllocator | None, n: int
         F.start[i], F.end[i] = float(f.start), float(f.end)
     keep: list = [F]
     if aware is not None:
-        F.aware = 1
-        _fill(act.B, aware.base.B)  # τ − B_k f_s (B is otherwise read in saturate mode only)
+        F.aware = 1  # act is aware.base's: its B gives τ − B_k f_s
         F.n_states = len(aware.states)
         arr = (_native.Act * F.n_states)()
         for s, (key, alloc) in enumerate(zip(aware.states, aware.allocators, strict=True)):

@@ -277,3 +277,29 @@ static void allocate(const mpbc_act *a, int n, int m, const double *tau, double 
   alloc_bvls(a, n, m, tau, u0, u1);
   alloc_min_norm(a, m, u1, u);
 }
+
+/* Allocator.allocate's ``feasible`` for the returned u: within the box (saturate mode:
+ * always) and ‖B u − τ‖ ≤ rtol (‖τ‖ + ‖B‖₂ ‖u‖) (Allocator._reaches). */
+static int alloc_feasible(const mpbc_act *a, int n, int m, double rtol, const double *tau,
+                          const double *u) {
+  if (!a->saturate) {
+    double dev = 0.0;
+    for (int j = 0; j < m; j++) {
+      double v = u[j] > a->lo[j] ? u[j] : a->lo[j];
+      v = v < a->hi[j] ? v : a->hi[j];
+      dev += (v - u[j]) * (v - u[j]);
+    }
+    if (!(dev <= a->bound_tol2)) return 0;
+  }
+  double rr = 0.0, tt = 0.0, uu = 0.0;
+  for (int i = 0; i < n; i++) {
+    double r = 0.0;
+    for (int j = 0; j < m; j++) r += a->B[i * m + j] * u[j];
+    r -= tau[i];
+    rr += r * r;
+    tt += tau[i] * tau[i];
+  }
+  for (int j = 0; j < m; j++) uu += u[j] * u[j];
+  double scale = rtol * (sqrt(tt) + a->norm_B * sqrt(uu));
+  return rr <= scale * scale;
+}

@@ -144,38 +144,12 @@ static double bs_energy(const mpbc_ctx *c, const double *eta, const double *nu, 
   return 0.5 * A + 0.5 * B;
 }
 
-/* Allocator.allocate's ``feasible`` for the returned u: within the box (or saturate mode)
- * and ‖B u − τ‖ ≤ FEASIBLE_RTOL (‖τ‖ + ‖B‖₂ ‖u‖). */
-static int feasible(const mpbc_ctx *c, const double *tau, const double *u) {
-  const int n = c->n, m = c->m;
-  if (!c->b_saturate) {
-    double dev = 0.0;
-    for (int j = 0; j < m; j++) {
-      double v = u[j] > c->b_lo[j] ? u[j] : c->b_lo[j];
-      v = v < c->b_hi[j] ? v : c->b_hi[j];
-      dev += (v - u[j]) * (v - u[j]);
-    }
-    if (!(dev <= c->b_bound_tol2)) return 0;
-  }
-  double rr = 0.0, tt = 0.0, uu = 0.0;
-  for (int i = 0; i < n; i++) {
-    double r = 0.0;
-    for (int j = 0; j < m; j++) r += c->b_B[i * m + j] * u[j];
-    r -= tau[i];
-    rr += r * r;
-    tt += tau[i] * tau[i];
-  }
-  for (int j = 0; j < m; j++) uu += u[j] * u[j];
-  double scale = c->feasible_rtol * (sqrt(tt) + c->b_norm_B * sqrt(uu));
-  return rr <= scale * scale;
-}
-
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
 /* PID conditional integration: ż as PidController.integrator_rate after allocate(). */
 static void anti_windup(const mpbc_ctx *c, const double *tau, const double *u, const double *z,
                         double *zdot) {
-  if (!c->b_anti_windup || feasible(c, tau, u)) return;
+  if (!c->b_anti_windup || fault_feasible(c->act, c->n, c->m, c->feasible_rtol, tau, u)) return;
   double k[6];
   mv(c->n, c->b_Ki, z, k);
   for (int i = 0; i < c->n; i++)

@@ -148,10 +148,7 @@ typedef struct {
   int b_anti_windup;  /* PID: conditional integration while the allocation is infeasible */
   int b_integral;     /* backstepping: integral action (z = ∫η̃) */
   double b_Kp[36], b_Kd[36], b_Ki[36], b_Lambda[36]; /* n×n compact; M above is the design M */
-  double feasible_rtol; /* allocation.FEASIBLE_RTOL */
-  /* the Allocator's feasibility test (anti-windup): saturate mode, B (n×m), box, tolerances */
-  int b_saturate;
-  double b_B[6 * MPBC_MAXM], b_lo[MPBC_MAXM], b_hi[MPBC_MAXM], b_norm_B, b_bound_tol2;
+  double feasible_rtol; /* allocation.FEASIBLE_RTOL (the anti-windup's feasibility test) */
 } mpbc_ctx;
 
 static mpbc_ctx *G = 0;

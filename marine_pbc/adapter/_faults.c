@@ -61,14 +61,30 @@ static void fault_apply(mpbc_act *a, int m, int first, double *force) {
     for (int k = 0; k < m; k++) F->last[k] = force[k];
 }
 
+/* τ − B_k f_s over the active stuck faults k (FaultAwareAllocator.allocate) */
+static void fault_tau(const mpbc_act *a, int n, int m, const double *tau, double *t2) {
+  const mpbc_faults *F = a->faults;
+  for (int i = 0; i < n; i++) t2[i] = tau[i];
+  for (int f = 0; f < F->n_f; f++)
+    if (F->flags[f] && F->kind[f] == FLT_STUCK)
+      for (int i = 0; i < n; i++) t2[i] = t2[i] - a->B[i * m + F->thr[f]] * F->held[f];
+}
+
 /* FaultAwareAllocator.allocate (or the plain allocator) */
 static void fault_allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {
   const mpbc_faults *F = a->faults;
   if (!F || !F->aware) { allocate(a, n, m, tau, u); return; }
   double t2[6];
-  for (int i = 0; i < n; i++) t2[i] = tau[i];
-  for (int f = 0; f < F->n_f; f++)
-    if (F->flags[f] && F->kind[f] == FLT_STUCK)
-      for (int i = 0; i < n; i++) t2[i] = t2[i] - a->B[i * m + F->thr[f]] * F->held[f];
+  fault_tau(a, n, m, tau, t2);
   allocate(&F->alloc[F->state], n, m, t2, u);
+}
+
+/* The ``feasible`` flag of FaultAwareAllocator.allocate (or of the plain allocator) */
+static int fault_feasible(const mpbc_act *a, int n, int m, double rtol, const double *tau,
+                          const double *u) {
+  const mpbc_faults *F = a->faults;
+  if (!F || !F->aware) return alloc_feasible(a, n, m, rtol, tau, u);
+  double t2[6];
+  fault_tau(a, n, m, tau, t2);
+  return alloc_feasible(&F->alloc[F->state], n, m, rtol, t2, u);
 }

@@ -90,8 +90,6 @@ class Ctx(ctypes.Structure):
         ("ctrl_type", c_int), ("b_feed_forward", c_int), ("b_anti_windup", c_int),
         ("b_integral", c_int), ("b_Kp", c_double * 36), ("b_Kd", c_double * 36),
         ("b_Ki", c_double * 36), ("b_Lambda", c_double * 36), ("feasible_rtol", c_double),
-        ("b_saturate", c_int), ("b_B", c_double * (6 * MAXM)), ("b_lo", c_double * MAXM),
-        ("b_hi", c_double * MAXM), ("b_norm_B", c_double), ("b_bound_tol2", c_double),
     ]
 
 

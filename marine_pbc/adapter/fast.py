@@ -89,9 +89,6 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
     if type(ctrl) not in _CTRL_TYPES:
         return (f"the controller is {type(ctrl).__name__}, the fast path runs "
                 "IdaPbcController, PidController and BacksteppingController")
-    if getattr(ctrl, "anti_windup", False) and type(hook.allocator) is FaultAwareAllocator:
-        return ("PID anti-windup with a fault-aware allocator (the C feasibility test "
-                "knows the healthy allocator only)")
     if not isinstance(ctrl.plant, Plant) or tuple(ctrl.plant.dofs) != tuple(vehicle.joints.dofs):
         return "the controller's design model is not a marine_pbc.vehicle.Plant of the same DOFs"
     if vehicle.joints not in (PlanarJoints, FreeJoints):
@@ -277,14 +274,8 @@ class FastSimulator(Simulator):
             _fill(c.b_Kp, g.K_p)
             _fill(c.b_Kd, g.K_d)
             _fill(c.b_Ki, g.K_i)
+            # anti-windup: the feasibility test of the allocator (of the fault state) in C
             c.b_feed_forward, c.b_anti_windup = int(g.feed_forward), int(ctrl.anti_windup)
-            a = self.hook.allocator  # its feasibility test, for the anti-windup
-            a = getattr(a, "base", a)  # a fault-aware allocator: its healthy allocator
-            c.b_saturate = int(a.mode == "saturate" and a.limits is not None)
-            _fill(c.b_B, a.B)
-            c.b_lo[: a.m] = [float(v) for v in a._lo]
-            c.b_hi[: a.m] = [float(v) for v in a._hi]
-            c.b_norm_B, c.b_bound_tol2 = float(a._norm_B), float(a._bound_tol2)
         else:
             _fill(c.b_Lambda, g.Lambda)
             _fill(c.b_Kd, g.K_d)
