@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from marine_pbc.kinematics import rotation, skew
+from marine_pbc.kinematics import cross, rotation, skew
 
 __all__ = [
     "PLANAR",
@@ -158,7 +158,7 @@ def restoring(eta: np.ndarray, W: float, B: float, r_g: np.ndarray, r_b: np.ndar
     down = R[2, :]  # (3,) NED down axis in body coordinates: Rᵀ e_z
     f_g = W * down
     f_b = -B * down
-    return -np.concatenate([f_g + f_b, np.cross(r_g, f_g) + np.cross(r_b, f_b)])
+    return -np.concatenate([f_g + f_b, cross(r_g, f_g) + cross(r_b, f_b)])
 
 
 def restoring_potential(
@@ -221,7 +221,7 @@ def current_acceleration(R: np.ndarray, omega: np.ndarray, v_c_ned: np.ndarray,
     """
     v_c = R.T @ np.asarray(v_c_ned, dtype=float)
     out = np.zeros(6)
-    out[:3] = -np.cross(omega, v_c) + R.T @ np.asarray(v_c_ned_dot, dtype=float)
+    out[:3] = -cross(omega, v_c) + R.T @ np.asarray(v_c_ned_dot, dtype=float)
     return out
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from marine_pbc.hydrodynamics import PLANAR, rotation
+from marine_pbc.kinematics import cross
 
 
 def wrap_near(angle: float, near: float) -> float:
@@ -133,7 +134,7 @@ class FreeJoints:
 def E_dot_qdot(nu6: np.ndarray) -> np.ndarray:
     """Ė q̇ = [−ω × ν₁; 0] for both joint sets, from ν₆ = E q̇.  Shape (6,)."""
     out = np.zeros(6)
-    out[:3] = -np.cross(nu6[3:], nu6[:3])
+    out[:3] = -cross(nu6[3:], nu6[:3])
     return out
 
 

@@ -38,6 +38,17 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a3, a2], [a3, 0.0, -a1], [-a2, a1, 0.0]])
 
 
+def cross(a, b) -> np.ndarray:
+    """a × b of two 3-vectors (a new (3,) array).
+
+    The formula of ``numpy.cross`` (a₂b₃ − a₃b₂, a₃b₁ − a₁b₃, a₁b₂ − a₂b₁), so the same
+    bits, without its axis handling (which made it ~40 % of a clean-path callback).
+    """
+    a1, a2, a3 = float(a[0]), float(a[1]), float(a[2])
+    b1, b2, b3 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1])
+
+
 def rotation(phi: float, theta: float, psi: float) -> np.ndarray:
     """R(Θ) = Rz(ψ) Ry(θ) Rx(φ), body → NED (Fossen eq. 2.18). Shape (3, 3)."""
     cphi, sphi = cos(phi), sin(phi)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from marine_pbc import hydrodynamics as hd
+from marine_pbc.kinematics import cross
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ class VehicleParams:
         """
         down = hd.rotation(eta[3], eta[4], eta[5])[2, :]
         f_b = -self.B * down
-        return np.concatenate([f_b, np.cross(self.r_b, f_b)])
+        return np.concatenate([f_b, cross(self.r_b, f_b)])
 
 
 SCALE_FACTORS = ("mass", "added_mass", "damping_linear", "damping_quadratic", "buoyancy",

@@ -156,6 +156,16 @@ def test_skew_is_the_cross_product():
         np.testing.assert_allclose(S @ b, np.cross(a, b), atol=EXACT_ATOL)
 
 
+def test_cross_is_numpys_to_the_bit():
+    """kin.cross replaces numpy.cross in the clean path: the same formula, the same bits."""
+    rng = np.random.default_rng(10)
+    for _ in range(N_SAMPLES):
+        a = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8)
+        b = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8)
+        np.testing.assert_array_equal(kin.cross(a, b), np.cross(a, b))
+    np.testing.assert_array_equal(kin.cross([1, 0, 0], [0, 1, 0]), [0.0, 0.0, 1.0])
+
+
 def test_heading_is_not_wrapped():
     """J depends on ψ only through cos/sin, but the functions accept any continuous ψ."""
     eta = np.array([1.0, 2.0, 0.3])
