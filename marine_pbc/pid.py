@@ -36,6 +36,15 @@ above the paper's references (circle of period 75 s: 0.08 rad/s; sinusoid of per
 (≈ the vehicle's mass in newtons)."""
 
 
+ROLL_PITCH_OMEGA_N = 2.0
+"""Natural frequency [rad/s] of the default roll and pitch gains (n = 6). The law
+cancels the restoring moments g(η), so K_p = mᵢ ω_n² is all that holds the vehicle
+level; at 1 rad/s that is 0.37 N m/rad for the BlueROV2's pitch, less than the
+hydrodynamic coupling moments of its survey turns, which tipped it over (pitch to 90°,
+divergence at 103 s of ``bluerov2_survey_gauss_markov``). At 2 rad/s its attitude stays
+within 9° there (the IDA-PBC gains of the BlueROV2 scenarios use 2 1/s for rotations)."""
+
+
 def _spd(name: str, K: np.ndarray, n: int, *, semi: bool = False) -> np.ndarray:
     K = np.array(K, dtype=float)
     if K.ndim == 1:
@@ -83,10 +92,14 @@ class PidGains:
 
         so the linearized axis mᵢ ẍ + (dᵢ + K_d) ẋ + K_p x + K_i ∫x = 0 has its PD part
         critically damped (or more, by the vehicle's own damping dᵢ) and a slow integrator.
+        ω_n is ``omega_n`` (default :data:`DEFAULT_OMEGA_N`) on every axis except roll and
+        pitch (n = 6), which get :data:`ROLL_PITCH_OMEGA_N` unless ``omega_n`` is given.
         ``given`` (K_p, K_d, K_i, feed_forward, anti_windup) overrides the defaults.
         """
-        w = DEFAULT_OMEGA_N if omega_n is None else omega_n
         m = np.diag(np.asarray(plant.M, dtype=float))
+        w = np.full(m.size, DEFAULT_OMEGA_N if omega_n is None else float(omega_n))
+        if omega_n is None and m.size == 6:
+            w[3:5] = ROLL_PITCH_OMEGA_N
         K_p = m * w**2
         mats = {"K_p": np.diag(K_p), "K_d": np.diag(2.0 * zeta * w * m),
                 "K_i": np.diag(w / 10.0 * K_p)}

@@ -130,6 +130,26 @@ def test_tuned_defaults_converge(file, kind, gains):
         assert np.all(np.isfinite(hd)) and hd[-1] < 1e-3 * hd[0]
 
 
+LEVEL_DEG = 15.0
+"""Largest roll/pitch error [deg] the default PID may reach on the BlueROV2 survey (its
+turns; measured 9.2°). With roll/pitch tuned at ω_n = 1 rad/s like the other axes it
+tipped over (pitch to 90°) and diverged at 103 s."""
+
+
+def test_default_pid_roll_pitch_rule_and_the_survey_stays_level():
+    data = yaml.safe_load((SCENARIOS / "bluerov2_survey_gauss_markov.yaml").read_text())
+    data["controller"] = {"type": "pid"}
+    sc = scenario_from_data(data, SCENARIOS / "bluerov2_survey_gauss_markov.yaml")
+    s = build(sc)
+    m = np.diag(s.controller.plant.M)
+    w = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 1.0])  # DEFAULT_OMEGA_N, ROLL_PITCH_OMEGA_N
+    np.testing.assert_allclose(np.diag(s.controller.gains.K_p), m * w**2, rtol=1e-15)
+    np.testing.assert_allclose(np.diag(s.controller.gains.K_i), m * w**3 / 10.0, rtol=1e-15)
+    rec = s.simulator.run(sc.simulation.duration)
+    assert np.degrees(np.abs(rec.error[:, 3:5])).max() < LEVEL_DEG
+    assert np.linalg.norm(rec.error[-1, :3]) < 1.0  # it finishes the survey
+
+
 class _PlanarMass:
     """A planar design model with only inertia (what PidController needs)."""
 
