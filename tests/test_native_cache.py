@@ -433,12 +433,15 @@ def _disturbed(tmp_path: Path, force: float) -> Scenario:
     (1e20, "MuJoCo found a non-finite or huge qacc and reset the state; last recorded state "
            "at t = 1.0000 s: eta = ["),
 ])
-def test_enormous_disturbance_is_divergence_with_time_and_state(tmp_path, force, words):
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "clean"])
+def test_enormous_disturbance_is_divergence_with_time_and_state(tmp_path, force, words, fast):
+    """Both simulators word it alike, with the time and the last state before MuJoCo's
+    reset (not the reset state, nor t = 0 after it)."""
     from marine_pbc.runner import run_scenario
 
     scenario = _disturbed(tmp_path, force)
     with pytest.raises(SimulationDiverged) as info:
-        run_scenario(scenario, fast=True)
+        run_scenario(scenario, fast=fast)
     msg = str(info.value)
     assert msg.startswith("simulation diverged at t = 1.0") and words in msg
     assert "eta = [" in msg and "nu = [" in msg and "stage time" not in msg

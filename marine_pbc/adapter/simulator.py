@@ -56,6 +56,10 @@ _BAD_STATE_WARNINGS = (
 )
 """MuJoCo warnings raised when it resets a non-finite or huge state or control."""
 
+_WARNING_WHAT = {mujoco.mjtWarning.mjWARN_BADQPOS: "qpos", mujoco.mjtWarning.mjWARN_BADQVEL: "qvel",
+                 mujoco.mjtWarning.mjWARN_BADQACC: "qacc", mujoco.mjtWarning.mjWARN_BADCTRL: "ctrl"}
+"""What each of the warnings names in a divergence message (as the fast path says)."""
+
 
 class ControlHook(Protocol):
     """What the simulator calls at every callback call.
@@ -393,11 +397,9 @@ class Simulator:
         self._eta_prev = rec.eta[k]
         self._steps_done = k + 1
         d = self.data
-        if any(d.warning[w].number > self._warnings[w] for w in _BAD_STATE_WARNINGS):
-            raise SimulationDiverged(
-                f"simulation diverged at t = {d.time:.4f} s: MuJoCo reset the state "
-                "(non-finite or huge position, velocity, acceleration or control)"
-            )
+        reset = self._reset_error(k)
+        if reset is not None:
+            raise reset
         if not np.all(np.abs(d.qvel) < DIVERGENCE_SPEED):
             eta, nu = self.state()
             raise SimulationDiverged(
@@ -417,6 +419,24 @@ class Simulator:
         assert self.record is not None
         return self.record
 
+    def _reset_error(self, k: int) -> SimulationDiverged | None:
+        """The divergence error if MuJoCo reset the state during step ``k``, else None.
+
+        The data then hold MuJoCo's reset state (t = 0): the message reports the step's
+        start and its recorded row, worded as the fast path's.
+        """
+        d, rec = self.data, self.record
+        bad = [w for w in _BAD_STATE_WARNINGS if d.warning[w].number > self._warnings[w]]
+        if not bad or rec is None:
+            return None
+        return SimulationDiverged(
+            f"simulation diverged at t = {self._t0 + k * self.dt:.4f} s: MuJoCo found a "
+            f"non-finite or huge {_WARNING_WHAT[bad[0]]} and reset the state; last "
+            f"recorded state at t = {rec.t[k]:.4f} s: "
+            f"eta = {np.array2string(rec.eta[k], precision=4)}, "
+            f"nu = {np.array2string(rec.nu[k], precision=4)}"
+        )
+
     def _guarded(self, row: int, fn: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> None:
         d = self.data
         self._row = row
@@ -424,16 +444,27 @@ class Simulator:
         try:
             self.hook.begin_step(row, d.time)
             fn(self.model, d)
-        except SimulationError:
-            raise
-        except MarinePbcError as exc:
-            raise SimulationError(f"at t = {d.time:.4f} s: {exc}") from exc
-        except Exception as exc:  # an error raised inside the callback comes out of mj_step
-            raise SimulationError(
-                f"control callback failed at t = {d.time:.4f} s: {type(exc).__name__}: {exc}"
-            ) from exc
+        except Exception as exc:
+            # a later RK4 stage of a step in which MuJoCo reset the state fails on the
+            # reset data: the reset is the cause
+            reset = self._reset_error(row) if getattr(self, "_warnings", None) else None
+            if reset is not None:
+                raise reset from exc
+            self._reraise(exc)
         finally:
             self._row = None
+
+    def _reraise(self, exc: Exception) -> None:
+        """Raise ``exc`` (from the callback) as a SimulationError naming the time."""
+        t = self.data.time
+        if isinstance(exc, SimulationError):
+            raise exc
+        if isinstance(exc, MarinePbcError):
+            raise SimulationError(f"at t = {t:.4f} s: {exc}") from exc
+        # any other error raised inside the callback comes out of mj_step
+        raise SimulationError(
+            f"control callback failed at t = {t:.4f} s: {type(exc).__name__}: {exc}"
+        ) from exc
 
     def run(
         self,
