@@ -17,8 +17,8 @@ import numpy as np
 
 from marine_pbc import __version__
 from marine_pbc.adapter import CompiledVehicle, Simulator, load_vehicle
+from marine_pbc.adapter.callbacks import mujoco_warnings_collected
 from marine_pbc.adapter.fast import make_simulator
-from marine_pbc.adapter.simulator import mujoco_warnings_collected
 from marine_pbc.allocation import Allocator
 from marine_pbc.backstepping import BacksteppingController, BacksteppingGains
 from marine_pbc.closed_loop import ClosedLoop, Controller

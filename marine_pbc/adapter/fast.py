@@ -34,7 +34,6 @@ import math
 import os
 from collections.abc import Callable, Iterator
 
-import mujoco
 import numpy as np
 
 from marine_pbc.adapter import _native, _tables
@@ -46,6 +45,7 @@ from marine_pbc.adapter._support import (
     SATURATE_MAXM,
     unsupported_reason,
 )
+from marine_pbc.adapter.callbacks import native_callback
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
 from marine_pbc.allocation import FEASIBLE_RTOL
@@ -289,7 +289,7 @@ class FastSimulator(Simulator):
         if hook.mode == "sampled":
             _fill(c.zeta, hook._zeta)
             c.have_u = 0
-        with _installed(self):
+        with native_callback(self._native, ctypes.addressof(self._ctx), self.data):
             self._active = True
             try:
                 yield rec
@@ -411,27 +411,3 @@ class FastSimulator(Simulator):
         if progress is not None:
             progress(self.data.time)
         return record
-
-
-@contextlib.contextmanager
-def _installed(sim: FastSimulator) -> Iterator[None]:
-    """Install ``sim``'s native callback for the block; always remove it and zero qfrc_applied."""
-    native = sim._native
-    current = mujoco.get_mjcb_control()
-    if current is not None:
-        raise SimulationError(
-            "an mjcb_control callback is already installed in this process (another simulation "
-            "is running, or other code set one); the fast path will not replace it"
-        )
-    native.lib.mpbc_set_ctx(ctypes.addressof(sim._ctx))
-    try:
-        mujoco.set_mjcb_control(native.callback)
-        if native.installed() != native.callback_address:
-            raise FastPathUnavailable("the fast-path library does not share MuJoCo's mjcb_control "
-                                      "(a different libmujoco is loaded)")
-        yield
-    finally:
-        if mujoco.get_mjcb_control() is native.callback:
-            mujoco.set_mjcb_control(None)
-        native.lib.mpbc_set_ctx(None)
-        sim.data.qfrc_applied[:] = 0.0

@@ -18,6 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from marine_pbc.adapter.callbacks import callback_lifted
 from marine_pbc.errors import ModelError
 from marine_pbc.hydrodynamics import parse_quadratic_damping, rigid_body_mass
 from marine_pbc.joints import JOINT_SETS, FreeJoints, PlanarJoints
@@ -179,19 +180,12 @@ def load_vehicle(
     if timestep is not None:
         spec.option.timestep = timestep
 
-    # MuJoCo runs mjcb_control on temporary data while compiling, which a Python
-    # callback cannot handle: lift an installed callback (e.g. of a running
-    # simulation in this process) for the duration of the compile.
-    installed = mujoco.get_mjcb_control()
+    # no callback (e.g. of a running simulation in this process) during the compile
     try:
-        if installed is not None:
-            mujoco.set_mjcb_control(None)
-        model = spec.compile()
+        with callback_lifted():
+            model = spec.compile()
     except Exception as exc:
         raise ModelError(f"{path}: cannot compile: {_one_line(exc)}") from exc
-    finally:
-        if installed is not None:
-            mujoco.set_mjcb_control(installed)
     return _describe(model, JOINT_SETS[joints], path)
 
 

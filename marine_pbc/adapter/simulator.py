@@ -1,4 +1,4 @@
-"""The MuJoCo adapter: the only code that touches ``mjcb_control``.
+"""The clean (numpy) simulator of the MuJoCo adapter (callbacks: :mod:`.callbacks`).
 
 MuJoCo integrates the rigid body; at every callback call (every RK4 stage)
 :meth:`Simulator._callback` lets the control hook set ``ctrl`` and then applies
@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from marine_pbc import hydrodynamics as hd
+from marine_pbc.adapter.callbacks import control_callback, owner
 from marine_pbc.adapter.model import CompiledVehicle
 from marine_pbc.currents import Current
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
@@ -121,59 +122,6 @@ class OpenLoop:
 
     def write_row(self, record: RunRecord, row: int) -> None:
         return None
-
-
-# Process-global dispatch: one installed callable serves every running simulator,
-# keyed by the id of its MjData (the callback receives the same Python objects).
-_ACTIVE: dict[int, Simulator] = {}
-
-
-def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-    sim = _ACTIVE.get(id(d))
-    if sim is not None:  # data we do not own (e.g. a model being compiled): leave it alone
-        sim._callback(m, d)
-
-
-@contextlib.contextmanager
-def control_callback(sim: Simulator) -> Iterator[None]:
-    """Install the dispatching ``mjcb_control`` for ``sim`` for the duration of the block.
-
-    Several simulators may be active at once (each call is dispatched to the one
-    owning the MjData).  On exit, also on error, ``sim``'s ``qfrc_applied`` is
-    zeroed and the callback is removed when no simulator is left.  Refuses to
-    replace a foreign callback.
-    """
-    current = mujoco.get_mjcb_control()
-    if current is not None and current is not _dispatch:
-        raise SimulationError(
-            "another mjcb_control callback is installed in this process; "
-            "marine_pbc will not replace it"
-        )
-    if id(sim.data) in _ACTIVE:
-        raise SimulationError("this simulator is already running")
-    _ACTIVE[id(sim.data)] = sim
-    try:
-        mujoco.set_mjcb_control(_dispatch)
-        yield
-    finally:
-        _ACTIVE.pop(id(sim.data), None)
-        sim.data.qfrc_applied[:] = 0.0
-        if not _ACTIVE:
-            mujoco.set_mjcb_control(None)
-
-
-@contextlib.contextmanager
-def mujoco_warnings_collected() -> Iterator[list[str]]:
-    """Collect MuJoCo's warnings in a list instead of printing them to stderr and
-    appending them to ``MUJOCO_LOG.TXT`` in the working directory (process-global;
-    restored on exit).  The simulators detect bad states from ``d.warning`` anyway."""
-    previous = mujoco.get_mju_user_warning()
-    messages: list[str] = []
-    mujoco.set_mju_user_warning(messages.append)
-    try:
-        yield messages
-    finally:
-        mujoco.set_mju_user_warning(previous)
 
 
 class Simulator:
@@ -385,7 +333,7 @@ class Simulator:
         """Advance one time step, recording the state at its start (inside :meth:`session`)."""
         rec = self.record
         k = self._steps_done
-        if rec is None or _ACTIVE.get(id(self.data)) is not self:
+        if rec is None or owner(self.data) is not self:
             raise SimulationError("Simulator.step() must be called inside Simulator.session()")
         if k + 1 >= len(rec.t):
             raise SimulationError(f"record full: the session was opened for {len(rec.t)} rows")
