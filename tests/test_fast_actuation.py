@@ -13,6 +13,7 @@ import ctypes
 
 import numpy as np
 import pytest
+import yaml
 from conftest import PAPER_MODEL, SCENARIOS
 
 # Fast vs clean (test_fastpath.assert_same, SAME_RTOL = 1e-10, the issue's requirement): per
@@ -151,6 +152,27 @@ def test_station_keeping_saturation_fast_equals_clean():
     assert fast.path == "fast"  # saturate allocation no longer falls back
     clean = run_scenario(scenario, fast=False).record
     assert clean.saturated.any()  # the saturating allocation acted
+    assert_same(clean, fast.record)
+
+
+def test_limited_pseudo_inverse_logs_the_force_the_actuator_gets():
+    """Ideal thrusters with ±60 N limits and the plain pseudo-inverse: the allocator asks for
+    more under the step; MuJoCo would clamp ctrl, both simulators clamp it first, so the
+    logged thrust is the applied force (at the limit, flagged saturated), never the
+    out-of-range request."""
+    from marine_pbc.runner import run_scenario
+    from marine_pbc.scenario import scenario_from_data
+
+    data = yaml.safe_load((SCENARIOS / "paper_circle.yaml").read_text())
+    data["simulation"]["duration"] = 40.0
+    data["thrusters"] = {"limit": 60.0, "time_constant": None}
+    data["allocation"] = {"mode": "pseudo_inverse"}
+    sc = scenario_from_data(data, SCENARIOS / "paper_circle.yaml")
+    fast = run_scenario(sc, fast=True)
+    assert fast.path == "fast"
+    clean = run_scenario(sc, fast=False).record
+    assert np.abs(clean.thrust).max() == 60.0 and clean.saturated.any()
+    assert np.array_equal(clean.saturated, np.abs(clean.thrust) == 60.0)
     assert_same(clean, fast.record)
 
 

@@ -533,7 +533,16 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     memcpy(force, u, sizeof(double) * c->m);
   }
   fault_apply(c->act, c->m, first, force); /* lost / stuck / efficiency */
-  for (int k = 0; k < c->m; k++) d->ctrl[c->thr_id[k]] = force[k];
+  for (int k = 0; k < c->m; k++) { /* clamped as MuJoCo would: ctrl (logged) is what it gets */
+    const int id = c->thr_id[k];
+    double f = force[k];
+    if (m->actuator_ctrllimited[id]) {
+      const double lo = m->actuator_ctrlrange[2 * id], hi = m->actuator_ctrlrange[2 * id + 1];
+      f = f > lo ? f : lo; /* np.maximum, then np.minimum */
+      f = f < hi ? f : hi;
+    }
+    d->ctrl[id] = f;
+  }
   for (int i = 0; i < c->n_int; i++) d->ctrl[c->int_id[i]] = zdot[i];
   mj_fwdActuation(m, d);
 

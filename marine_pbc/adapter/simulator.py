@@ -180,6 +180,9 @@ class Simulator:
         limited = self.model.actuator_ctrllimited[self._thr].astype(bool)
         self._lo = np.where(limited, self.model.actuator_ctrlrange[self._thr, 0], -np.inf)
         self._hi = np.where(limited, self.model.actuator_ctrlrange[self._thr, 1], np.inf)
+        # MuJoCo clamps ctrl to these; clamping first makes ctrl (the logged thrust) the
+        # force the actuator gets, not an out-of-range request
+        self._ctrl_lo, self._ctrl_hi = self._lo, self._hi
         self.thrusters = thrusters
         if thrusters is not None:
             if thrusters.m != vehicle.m:
@@ -257,7 +260,7 @@ class Simulator:
             cmd = force = u
         if self.faults is not None:  # lost / stuck / efficiency on the applied force
             force = self.faults.apply(force, first=self._row is not None, commit=self._commit)
-        d.ctrl[self._thr] = force
+        d.ctrl[self._thr] = np.minimum(np.maximum(force, self._ctrl_lo), self._ctrl_hi)
         if self._row is not None:
             self._cmd = np.array(cmd, dtype=float)
         if len(self._int):
