@@ -133,6 +133,18 @@ class _Process:
     initial: float
 
 
+BOUND_SIGMAS = 3.0
+"""Default Gauss–Markov bounds: mean ± this many stationary σ (clipping then moves the
+stationary law little: 0.27 % of a Gaussian lies beyond 3σ)."""
+
+
+def default_bounds(mean: float, sigma: float, *, speed: bool) -> tuple[float, float]:
+    """(min, max) of a Gauss–Markov process whose bounds are not given: mean ± 3σ, a speed
+    not below 0 (σ = 0: the mean, a constant)."""
+    lo, hi = mean - BOUND_SIGMAS * sigma, mean + BOUND_SIGMAS * sigma
+    return (max(lo, 0.0) if speed else lo), hi
+
+
 class GaussMarkovCurrent:
     """Horizontal current whose speed V and direction β are first-order Gauss–Markov processes.
 
@@ -157,7 +169,8 @@ class GaussMarkovCurrent:
     ----------
     speed, direction : dict
         Each {mean, time_constant > 0, sigma ≥ 0, min, max, initial (optional)};
-        min ≤ mean ≤ max and min ≤ initial ≤ max; speed min ≥ 0.  Direction in radians,
+        min ≤ mean ≤ max and min ≤ initial ≤ max; speed min ≥ 0.  Bounds left out are
+        :func:`default_bounds` (mean ± 3σ).  Direction in radians,
         towards which the current flows, from north clockwise.
     dt : float
         The integration step h [s].
@@ -188,10 +201,11 @@ class GaussMarkovCurrent:
         if unknown:
             raise ValueError(f"{name}: unknown parameters {sorted(unknown)}")
         mean = finite(f"{name} mean", p["mean"])
-        proc = _Process(mean, positive(f"{name} time_constant", p["time_constant"]),
-                        finite(f"{name} sigma", p.get("sigma", 0.0)),
-                        finite(f"{name} min", p.get("min", mean)),
-                        finite(f"{name} max", p.get("max", mean)),
+        sigma = finite(f"{name} sigma", p.get("sigma", 0.0))
+        lo_d, hi_d = default_bounds(mean, max(sigma, 0.0), speed=name == "speed")
+        proc = _Process(mean, positive(f"{name} time_constant", p["time_constant"]), sigma,
+                        finite(f"{name} min", p.get("min", lo_d)),
+                        finite(f"{name} max", p.get("max", hi_d)),
                         finite(f"{name} initial", p.get("initial", mean)))
         if proc.sigma < 0:
             raise ValueError(f"{name} sigma must be >= 0, got {proc.sigma!r}")

@@ -125,11 +125,30 @@ def thruster_model(scenario: Scenario, vehicle: CompiledVehicle) -> ThrusterMode
     if cfg.model == "table":
         curve = TableCurve(cfg.curve)
     try:
-        return ThrusterModel(vehicle.m, curve, limits, cfg.dead_band, cfg.rate_limit)
+        th = ThrusterModel(vehicle.m, curve, limits, cfg.dead_band, cfg.rate_limit)
     except ThrusterError as exc:
         raise ScenarioError("thrusters.limit", "model" if cfg.from_model else
                             (None if cfg.limits is None else list(cfg.limits)),
                             f"limits that leave each thruster a command range ({exc})") from None
+    reach = float(np.min(np.minimum(-th.command_range[:, 0], th.command_range[:, 1])))
+    if cfg.dead_band > 0.0 and cfg.dead_band >= reach:
+        raise ScenarioError("thrusters.dead_band", cfg.dead_band,
+                            f"a dead band below the smallest end of the thrusters' command "
+                            f"ranges ({reach:.6g}), else a thruster gives no force one way")
+    return th
+
+
+def check_stuck_values(scenario: Scenario, force_range: np.ndarray | None) -> None:
+    """A ``stuck`` fault's ``value`` within its thruster's force range [N] (``None``: no
+    limits); a real thruster cannot hold a force it cannot give."""
+    for f in scenario.faults:
+        if f.kind != "stuck" or f.value is None or force_range is None:
+            continue
+        lo, hi = (float(x) for x in force_range[f.thruster - 1])
+        if not lo <= f.value <= hi:
+            raise ScenarioError(f"{f.path}.value", f.value,
+                                f"a force thruster {f.thruster} can give, in "
+                                f"[{lo:.6g}, {hi:.6g}] N")
 
 
 def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
@@ -191,6 +210,7 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     if thrusters is not None and np.any(np.isfinite(thrusters.force_range)):
         limits = thrusters.force_range  # what the thrusters can give, through their curve
     allocator = Allocator(vehicle.B, limits=limits, mode=scenario.allocation.mode)
+    check_stuck_values(scenario, limits)
     faults = None
     if scenario.faults:
         faults = FaultSet([f.build(vehicle.m) for f in scenario.faults], vehicle.m)

@@ -428,6 +428,21 @@ def test_gauss_markov_bounds_seed_and_chunking():
     assert not np.array_equal(gm(0.01, seed=10).grid(100), a.grid(100))
 
 
+def test_gauss_markov_bounds_default_to_three_sigma():
+    """Bounds left out are mean ± 3σ (a speed not below 0), so σ alone makes it vary."""
+    sc = scenario("current: {type: gauss_markov, speed: {mean: 0.1, time_constant: 5, "
+                  "sigma: 0.05}, direction_deg: {mean: 30, time_constant: 5, sigma: 10}}")
+    c = sc.current.build(sc.seed, sc.simulation.dt)
+    assert (c.speed.lo, c.speed.hi) == (0.0, pytest.approx(0.25))  # 0.1 − 0.15 < 0: 0
+    assert (c.direction.lo, c.direction.hi) == (pytest.approx(math.radians(0.0)),
+                                                pytest.approx(math.radians(60.0)))
+    x = c.grid(20000)
+    assert np.ptp(x[:, 0]) > 0.05 and np.ptp(x[:, 1]) > math.radians(10.0)
+    still = scenario("current: {type: gauss_markov, speed: {mean: 0.1, time_constant: 5}, "
+                     "direction_deg: {mean: 30, time_constant: 5}}")
+    assert np.ptp(still.current.build(still.seed, 0.01).grid(1000), axis=0).max() == 0.0
+
+
 def test_gauss_markov_derivative_is_the_slope_of_the_path():
     c, h = gm(0.01), 1e-6
     t_step = np.full(5, 3.0)

@@ -335,3 +335,23 @@ def test_bad_fault_thruster_number_and_aware_flag():
         parse_scenario_text(_planar_text().replace("fault_aware: false", "fault_aware: 1"),
                             base_dir=SCENARIOS)
     assert math.isinf(sc.faults[0].end)
+
+
+# ----------------------------------------------------------------------------- refused
+@pytest.mark.parametrize("edit, key", [
+    (lambda t: t + "faults:\n  - {thruster: 1, type: stuck, value: 100, start: 10}\n",
+     "faults[0].value"),  # a T200 gives at most 30.6 N
+    (lambda t: t.replace("  model: t200\n", "  model: t200\n  dead_band: 2\n"),
+     "thrusters.dead_band"),  # beyond the command range |V| ≤ 0.97: never any force
+])
+def test_what_the_thrusters_cannot_do_is_refused_before_the_run(tmp_path, capsys, edit, key):
+    """Checks that need the vehicle's thrusters: run exits 2 with one line, writes nothing."""
+    from marine_pbc import cli
+
+    text = (SCENARIOS / "bluerov2_station_keeping_current.yaml").read_text()
+    text = text.replace("../models/", str(SCENARIOS.parent / "models") + "/")
+    (tmp_path / "s.yaml").write_text(edit(text))
+    rc = cli.main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "s.rrd")])
+    err = capsys.readouterr().err.splitlines()
+    assert rc == 2 and len(err) == 1 and key in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]

@@ -63,8 +63,9 @@ def test_bad_keys_name_the_path(thr, key):
 def test_build_time_errors_name_the_path():
     with pytest.raises(ScenarioError, match=r"^thrusters\.limit: .*or 4 pairs"):
         build(scenario(limit=[[-1, 1]] * 3))
-    with pytest.raises(ScenarioError, match=r"^thrusters\.limit: .*outside the curve's force"):
-        build(scenario(model="t200", limit=[35, 40]))
+    # limits that exclude zero force are refused as soon as the file is read
+    with pytest.raises(ScenarioError, match=r"^thrusters\.limit: .*min <= 0 <= max"):
+        scenario(model="t200", limit=[35, 40])
 
 
 def test_saturate_allowed_with_a_curve_and_no_limit():

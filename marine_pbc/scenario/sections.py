@@ -257,6 +257,9 @@ def _limit_pair(lim: Any, path: str, what: str) -> tuple[float, float]:
     hi = _number(lim[1], f"{path}[1]")
     if not lo < hi:
         raise ScenarioError(path, lim, "[min, max] with min < max")
+    if not lo <= 0.0 <= hi:
+        raise ScenarioError(path, lim, "[min, max] with min <= 0 <= max (a thruster must be "
+                                       "able to give zero force)")
     return lo, hi
 
 

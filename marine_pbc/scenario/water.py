@@ -61,18 +61,27 @@ def _process(v: Any, path: str, unit: str, degrees: bool) -> dict:
                  what="a positive time constant 1/μ [s]")
     sigma = _number(d.get("sigma", 0.0), _key(path, "sigma"), nonnegative=True,
                     what=f"a non-negative stationary standard deviation [{unit}]")
-    lo = _number(d.get("min", mean), _key(path, "min"), what=f"the lower bound [{unit}]")
-    hi = _number(d.get("max", mean), _key(path, "max"), what=f"the upper bound [{unit}]")
+    if not degrees and mean < 0:
+        raise ScenarioError(_key(path, "mean"), d["mean"], "a non-negative mean speed [m/s]")
+    from ..currents import default_bounds
+
+    lo_d, hi_d = default_bounds(mean, sigma, speed=not degrees)  # mean ± 3σ
+    lo = _number(d.get("min", lo_d), _key(path, "min"), what=f"the lower bound [{unit}]")
+    hi = _number(d.get("max", hi_d), _key(path, "max"), what=f"the upper bound [{unit}]")
+    if "min" in d and "max" in d and lo > hi:
+        raise ScenarioError(_key(path, "max"), d.get("max", hi), f"an upper bound >= min "
+                            f"= {lo:g} {unit}")
     init = _number(d.get("initial", mean), _key(path, "initial"),
                    what=f"the initial value [{unit}]")
+    if not degrees and lo < 0:
+        raise ScenarioError(_key(path, "min"), d.get("min"), "a non-negative speed bound [m/s]")
     if not lo <= mean <= hi:
         raise ScenarioError(_key(path, "mean"), d["mean"], f"a mean within [min, max] = "
                             f"[{lo:g}, {hi:g}] {unit}")
     if not lo <= init <= hi:
         raise ScenarioError(_key(path, "initial"), d.get("initial"), f"an initial value within "
                             f"[min, max] = [{lo:g}, {hi:g}] {unit}")
-    if not degrees and lo < 0:
-        raise ScenarioError(_key(path, "min"), d.get("min"), "a non-negative speed bound [m/s]")
+
     return {"mean": conv(mean), "time_constant": tc, "sigma": conv(sigma), "min": conv(lo),
             "max": conv(hi), "initial": conv(init)}
 
