@@ -8,11 +8,21 @@ The table holds RMS / max position and heading error overall and per disturbance
 switch (:func:`settling_time`), the control effort ∫‖τc‖² dt
 (:func:`marine_pbc.study.worker.effort`), the time any thruster was saturated and which
 simulator ran.  ``--json`` prints a list of objects, one per run, with ``controller``,
-``scenario`` and snake_case metrics carrying their units.  ``--csv DIR`` writes one CSV
-per run and ``--out FILE.rrd`` one rerun recording holding every run under
+``scenario``, ``status`` (``"ok"`` / ``"failed"``), ``error`` (``null``, or the failure in
+one line) and snake_case metrics carrying their units; each of its ``windows`` has
+``settling_s`` and ``settled``: ``null`` for the first window (no switch at its start),
+else ``true`` (``settling_s`` is the time) or ``false`` (not settled, ``settling_s`` null).
+
+Every run is attempted: one that fails while running (:class:`SimulationError`, among
+them :class:`SimulationDiverged`, or :class:`SingularityError`: a result, not a user
+error) becomes a row with status ``failed``, its reason and null metrics, and the command
+exits 1 after printing the table; any other error (bad input) aborts with exit 2.
+``--csv DIR`` (an existing directory) writes one CSV per successful run and ``--out
+FILE.rrd`` one rerun recording holding every successful run under
 ``runs/<scenario>/<controller>`` with a blueprint overlaying their paths, errors and
-effort (:mod:`marine_pbc.recording.multi`); all outputs are renamed into place together
-or none, never replacing an input or, without ``--force``, an existing file.
+effort (:mod:`marine_pbc.recording.multi`; none if every run failed); a failed run writes
+nothing and leaves a file of its name as it was.  All outputs are renamed into place
+together or none, never replacing an input or, without ``--force``, an existing file.
 """
 
 from __future__ import annotations
@@ -24,7 +34,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .errors import OutputError, ScenarioError
+from .errors import OutputError, ScenarioError, SimulationError, SingularityError
 
 CONTROLLER_TYPES = ("ida_pbc", "pid", "backstepping")
 """The values of ``controller.type`` (:data:`marine_pbc.scenario.baselines.CONTROLLER_TYPES`;
@@ -34,13 +44,19 @@ DEFAULT_CONTROLLERS = "ida_pbc,pid,backstepping"
 
 
 def parse_controllers(text: str) -> list[str]:
-    """``--controllers``: comma-separated, each of CONTROLLER_TYPES, no repeats."""
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    bad = [s for s in names if s not in CONTROLLER_TYPES]
-    if not names or bad or len(set(names)) != len(names):
+    """``--controllers``: comma-separated, each of CONTROLLER_TYPES, no empty item, no
+    repeats (``'pid,,backstepping'`` and ``''`` are refused alike)."""
+    from .errors import short_repr
+
+    names = [s.strip() for s in text.split(",")]
+    seen = [s for s in dict.fromkeys(names) if s]
+    problems = [*(["an empty item"] if "" in names else []),
+                *(f"unknown {s!r}" for s in seen if s not in CONTROLLER_TYPES),
+                *(f"{s!r} repeated" for s in seen if names.count(s) > 1)]
+    if problems:
         raise argparse.ArgumentTypeError(
-            f"got {text!r}, expected distinct names among {', '.join(CONTROLLER_TYPES)} "
-            "separated by commas")
+            f"got {short_repr(text)} ({', '.join(problems)}), expected distinct names among "
+            f"{', '.join(CONTROLLER_TYPES)} separated by commas")
     return names
 
 
@@ -63,6 +79,16 @@ def variant_data(data: dict, kind: str) -> dict:
     ctrl["gains"] = {}
     return out
 
+
+RUN_FAILURES = (SimulationError, SingularityError)
+"""What makes a run a failed row instead of aborting the comparison: the run's result
+(a callback error, divergence, the pitch singularity), not a user error."""
+
+METRIC_KEYS = ("rms_position_m", "max_position_m", "rms_heading_deg", "max_heading_deg")
+"""The error metrics overall and per window (a failed run has them null)."""
+
+RUN_KEYS = (*METRIC_KEYS, "final_position_m", "effort_N2s", "saturated_s")
+"""Every metric of a row besides ``windows``."""
 
 SETTLE_BAND_M = 0.05
 """Settling band [m]: after a disturbance switches (a window's start t₀ > 0), the settling
@@ -90,6 +116,16 @@ def settling_time(t, pos, start: float, end: float, band: float = SETTLE_BAND_M)
     return float(t[sel[last + 1]] - start)
 
 
+def settling(t, pos, w) -> dict[str, Any]:
+    """``settling_s`` and ``settled`` of window ``w``: ``settled`` is None when nothing
+    switches at its start (the first window, t₀ = 0) or it has no samples, else whether
+    the error settled (``settling_s`` is then the time, else NaN)."""
+    if w.start <= 0 or w.samples == 0:
+        return {"settling_s": math.nan, "settled": None}
+    ts = settling_time(t, pos, w.start, w.end)
+    return {"settling_s": ts, "settled": math.isfinite(ts)}
+
+
 def run_metrics(record, scenario) -> dict[str, Any]:
     """The table's metrics of one run (SI units but headings in degrees, named with units)."""
     import numpy as np
@@ -111,12 +147,11 @@ def run_metrics(record, scenario) -> dict[str, Any]:
                 "rms_position_m": w.rms_position, "max_position_m": w.max_position,
                 "rms_heading_deg": math.degrees(w.rms_heading),
                 "max_heading_deg": math.degrees(w.max_heading),
-                "settling_s": (settling_time(t, pos, w.start, w.end) if w.start > 0
-                               else math.nan)}
+                **settling(t, pos, w)}
 
     overall = win(s.overall)
     return {**{k: v for k, v in overall.items()
-               if k not in ("window", "start_s", "end_s", "settling_s")},
+               if k not in ("window", "start_s", "end_s", "settling_s", "settled")},
             "final_position_m": s.final_position_error,
             "effort_N2s": effort(record), "saturated_s": saturated_s,
             "windows": [win(w) for w in s.windows if w.label != "all"]}
@@ -133,12 +168,36 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None) -> list[
                  for k in controllers]  # all validated before any run
     rows = []
     for kind, sc in zip(controllers, scenarios, strict=True):
-        res = run_scenario(sc, notify=notify)
-        rows.append({"controller": kind, "scenario": sc.name,
+        try:
+            res = run_scenario(sc, notify=notify)
+        except RUN_FAILURES as e:
+            rows.append(failed_row(kind, sc, e))
+            continue
+        rows.append({"controller": kind, "scenario": sc.name, "status": "ok", "error": None,
                      "simulator": "fast" if res.reason is None else "clean",
                      **run_metrics(res.record, sc),
                      "_record": res.record, "_geometry": res.geometry, "_text": sc.text})
     return rows
+
+
+def failed_row(kind: str, scenario, exc: Exception) -> dict[str, Any]:
+    """The row of a run that raised ``exc`` (one of :data:`RUN_FAILURES`): status
+    ``failed``, the message in one line, every metric NaN (``null`` in JSON), the
+    scenario's windows with their labels and bounds."""
+    from .metrics import disturbance_windows
+
+    nan = math.nan
+    return {"controller": kind, "scenario": scenario.name, "status": "failed",
+            "error": " ".join(str(exc).split()) or type(exc).__name__, "simulator": None,
+            **dict.fromkeys(RUN_KEYS, nan),
+            "windows": [{"window": label, "start_s": a, "end_s": b,
+                         **dict.fromkeys(METRIC_KEYS, nan), "settling_s": nan, "settled": None}
+                        for label, a, b in disturbance_windows(scenario) if label != "all"]}
+
+
+def failed(rows: list[dict]) -> list[dict]:
+    """The rows of the runs that failed."""
+    return [r for r in rows if r["status"] == "failed"]
 
 
 def _json_value(v: Any) -> Any:
@@ -160,26 +219,47 @@ def _num(x: float, prec: int) -> str:
     return "nan" if not math.isfinite(x) else f"{x:.{prec}f}"
 
 
+TABLE_REASON_CHARS = 100
+"""A failed run's reason in the text table is cut to this many characters (one readable
+line; ``--json`` carries it whole)."""
+
+
+def _cut(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def format_table(rows: list[dict]) -> str:
-    """The side-by-side table: one line per controller, then the windows."""
+    """The side-by-side table: one line per controller (``failed: REASON`` for a run that
+    failed), then position and heading error per window."""
     head = (f"{'controller':13s} {'RMS pos [m]':>11s} {'max pos [m]':>11s} "
             f"{'RMS psi [deg]':>13s} {'max psi [deg]':>13s} {'effort [N²s]':>13s} "
             f"{'saturated [s]':>13s}  simulator")
     lines = [f"{rows[0]['scenario']}: controllers compared on the same vehicle, thrusters, "
              "noise draws and disturbances", head]
     for r in rows:
+        if r["status"] == "failed":
+            lines.append(f"{r['controller']:13s} failed: {_cut(r['error'], TABLE_REASON_CHARS)}")
+            continue
         lines.append(f"{r['controller']:13s} {_num(r['rms_position_m'], 4):>11s} "
                      f"{_num(r['max_position_m'], 4):>11s} {_num(r['rms_heading_deg'], 3):>13s} "
                      f"{_num(r['max_heading_deg'], 3):>13s} {r['effort_N2s']:>13.4g} "
                      f"{r['saturated_s']:>13.2f}  {r['simulator']}")
-    if rows[0]["windows"]:
+    if rows[0]["windows"] and len(failed(rows)) < len(rows):
         lines.append("per disturbance window: RMS / max position [m] / settling [s] after "
                      f"the switch (to ‖e‖ ≤ {SETTLE_BAND_M:g} m; nan: not settled)")
         lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>24s}" for r in rows))
         for i, w in enumerate(rows[0]["windows"]):
             cells = [f"{_num(r['windows'][i]['rms_position_m'], 4)} / "
                      f"{_num(r['windows'][i]['max_position_m'], 3)} / "
-                     f"{_num(r['windows'][i]['settling_s'], 2) if i else '-'}" for r in rows]
+                     f"{_num(r['windows'][i]['settling_s'], 2) if i else '-'}"
+                     if r["status"] == "ok" else "failed" for r in rows]
+            lines.append(f"{w['window']:13s} " + " ".join(f"{c:>24s}" for c in cells))
+        lines.append("per disturbance window: RMS / max heading error [deg]")
+        lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>24s}" for r in rows))
+        for i, w in enumerate(rows[0]["windows"]):
+            cells = [f"{_num(r['windows'][i]['rms_heading_deg'], 3)} / "
+                     f"{_num(r['windows'][i]['max_heading_deg'], 3)}"
+                     if r["status"] == "ok" else "failed" for r in rows]
             lines.append(f"{w['window']:13s} " + " ".join(f"{c:>24s}" for c in cells))
     return "\n".join(lines)
 
@@ -256,7 +336,7 @@ def write_outputs(rows: list[dict], paths: list[Path] | None, *, rrd: Path | Non
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .cli import _scenario_path
+    from .cli import EXIT_OK, EXIT_SIMULATION, _error, _scenario_path
     from .output_safety import run_inputs, same_file
     from .scenario import load_scenario
 
@@ -286,17 +366,29 @@ def cmd_compare(args: argparse.Namespace) -> int:
         args.scenario = p  # a variant's ScenarioError names its file
         tables.append(compare(p, args.controllers))
     args.scenario = None
-    if csvs is not None or rrd is not None:
-        write_outputs([r for rows in tables for r in rows],
-                      None if csvs is None else [p for ps in csvs for p in ps], rrd=rrd,
-                      force=args.force)
+    every = [r for rows in tables for r in rows]
+    ok = [r["status"] == "ok" for r in every]
+    done = [r for r, k in zip(every, ok, strict=True) if k]  # failed runs write nothing
+    csv_out = None if csvs is None else [
+        p for p, k in zip([p for ps in csvs for p in ps], ok, strict=True) if k]
+    rrd_out = rrd if done else None  # no recording of zero runs
+    if csv_out or rrd_out is not None:
+        write_outputs(done, csv_out or None, rrd=rrd_out, force=args.force)
     if args.json:
-        print(json.dumps([public(r) for rows in tables for r in rows], indent=2))
+        print(json.dumps([public(r) for r in every], indent=2))
     else:
         print("\n\n".join(format_table(rows) for rows in tables))
-        for p in [*(p for ps in csvs or () for p in ps), *([rrd] if rrd else [])]:
+        for p in [*(csv_out or ()), *([rrd_out] if rrd_out else [])]:
             print(f"wrote {p}")
-    return 0
+        if rrd is not None and rrd_out is None:
+            print(f"not written: {rrd} (every run failed)")
+    bad = failed(every)
+    if not bad:
+        return EXIT_OK
+    names = ", ".join(f"{r['scenario']}/{r['controller']}" for r in bad)
+    _error(f"{len(bad)} of {len(every)} runs failed: {names} (first: "
+           f"{_cut(bad[0]['error'], TABLE_REASON_CHARS)})")
+    return EXIT_SIMULATION
 
 
 def add_compare_command(sub: argparse._SubParsersAction) -> None:
@@ -307,23 +399,35 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                     "scenario does not configure get their tuned default gains) with the "
                     "same vehicle, thrusters, noise draws and disturbances, and print one "
                     "table: RMS / max position and heading error overall and per "
-                    "disturbance window, effort ∫‖τc‖² dt, time saturated, simulator. "
+                    "disturbance window (with the settling time after each switch), "
+                    "effort ∫‖τc‖² dt, time saturated, simulator. "
                     "--out writes every run into one rerun recording (rerun FILE.rrd) "
-                    "with views overlaying their paths, errors and effort.")
+                    "with views overlaying their paths, errors and effort. Every run is "
+                    "attempted: one that fails while running (diverges, reaches the pitch "
+                    "singularity, ...) is a row 'failed: REASON' (in --json status "
+                    "\"failed\", error, null metrics) and writes no output; the others are "
+                    "shown and written. Exit status: 0 every run ok, 1 any run failed "
+                    "(one stderr line names them), 2 bad input (nothing written).")
     cp.add_argument("scenarios", nargs="+", metavar="SCENARIO",
                     help="scenario YAML files or names of bundled scenarios (one table each)")
     cp.add_argument("--controllers", type=parse_controllers, default=DEFAULT_CONTROLLERS,
                     metavar="LIST",
-                    help=f"comma-separated controller types (default: {DEFAULT_CONTROLLERS})")
+                    help="comma-separated distinct controller types, no empty item "
+                         f"(default: {DEFAULT_CONTROLLERS})")
     cp.add_argument("--json", action="store_true",
                     help="print a JSON list, one object per run (controller, scenario, "
-                         "metrics with units in their names)")
+                         "status ok|failed, error, simulator, metrics with units in their "
+                         "names, windows with settling_s and settled: null for the first "
+                         "window, else true|false)")
     cp.add_argument("--csv", metavar="DIR",
-                    help="also write one CSV per run, DIR/SCENARIO-CONTROLLER.csv")
+                    help="also write one CSV per successful run, "
+                         "DIR/SCENARIO-CONTROLLER.csv; DIR must exist (it is not created); "
+                         "a failed run writes none and leaves a file of its name as it was")
     cp.add_argument("--out", metavar="FILE.rrd",
-                    help="also write one rerun recording of all runs, each under "
-                         "runs/SCENARIO/CONTROLLER, with a blueprint overlaying their "
-                         "x-y paths, vehicles, position and heading errors and effort")
+                    help="also write one rerun recording of the successful runs, each "
+                         "under runs/SCENARIO/CONTROLLER, with a blueprint overlaying their "
+                         "x-y paths, vehicles, position and heading errors and effort "
+                         "(not written if every run failed)")
     cp.add_argument("--force", action="store_true",
                     help="replace existing output files (CSV, recording)")
     cp.set_defaults(func=cmd_compare)
