@@ -9,9 +9,10 @@ switch (:func:`settling_time`), the control effort ∫‖τc‖² dt
 (:func:`marine_pbc.study.worker.effort`), the time any thruster was saturated and which
 simulator ran.  ``--json`` prints a list of objects, one per run, with ``controller``,
 ``scenario``, ``status`` (``"ok"`` / ``"failed"``), ``error`` (``null``, or the failure in
-one line) and snake_case metrics carrying their units; each of its ``windows`` has
-``settling_s`` and ``settled``: ``null`` for the first window (no switch at its start),
-else ``true`` (``settling_s`` is the time) or ``false`` (not settled, ``settling_s`` null).
+one line), ``simulator`` (null if failed), snake_case metrics with their units; each of
+its ``windows`` has ``settling_s`` and ``settled``: ``null`` for the first window (no
+switch at its start), else ``true`` (``settling_s`` is the time) or ``false`` (not
+settled, ``settling_s`` null).
 
 Every run is attempted: one that fails while running (:class:`SimulationError`, among
 them :class:`SimulationDiverged`, or :class:`SingularityError`: a result, not a user
@@ -85,10 +86,9 @@ RUN_FAILURES = (SimulationError, SingularityError)
 (a callback error, divergence, the pitch singularity), not a user error."""
 
 METRIC_KEYS = ("rms_position_m", "max_position_m", "rms_heading_deg", "max_heading_deg")
-"""The error metrics overall and per window (a failed run has them null)."""
-
 RUN_KEYS = (*METRIC_KEYS, "final_position_m", "effort_N2s", "saturated_s")
-"""Every metric of a row besides ``windows``."""
+"""The error metrics overall and per window, and every metric of a row besides
+``windows`` (a failed run has them all NaN, null in JSON)."""
 
 SETTLE_BAND_M = 0.05
 """Settling band [m]: after a disturbance switches (a window's start t₀ > 0), the settling
@@ -181,9 +181,8 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None) -> list[
 
 
 def failed_row(kind: str, scenario, exc: Exception) -> dict[str, Any]:
-    """The row of a run that raised ``exc`` (one of :data:`RUN_FAILURES`): status
-    ``failed``, the message in one line, every metric NaN (``null`` in JSON), the
-    scenario's windows with their labels and bounds."""
+    """The row of a run that raised ``exc`` (:data:`RUN_FAILURES`): status ``failed``, the
+    message in one line, no simulator, every metric NaN, the scenario's windows."""
     from .metrics import disturbance_windows
 
     nan = math.nan
@@ -245,22 +244,21 @@ def format_table(rows: list[dict]) -> str:
                      f"{_num(r['max_heading_deg'], 3):>13s} {r['effort_N2s']:>13.4g} "
                      f"{r['saturated_s']:>13.2f}  {r['simulator']}")
     if rows[0]["windows"] and len(failed(rows)) < len(rows):
-        lines.append("per disturbance window: RMS / max position [m] / settling [s] after "
-                     f"the switch (to ‖e‖ ≤ {SETTLE_BAND_M:g} m; nan: not settled)")
-        lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>24s}" for r in rows))
-        for i, w in enumerate(rows[0]["windows"]):
-            cells = [f"{_num(r['windows'][i]['rms_position_m'], 4)} / "
-                     f"{_num(r['windows'][i]['max_position_m'], 3)} / "
-                     f"{_num(r['windows'][i]['settling_s'], 2) if i else '-'}"
-                     if r["status"] == "ok" else "failed" for r in rows]
-            lines.append(f"{w['window']:13s} " + " ".join(f"{c:>24s}" for c in cells))
-        lines.append("per disturbance window: RMS / max heading error [deg]")
-        lines.append(f"{'window':13s} " + " ".join(f"{r['controller']:>24s}" for r in rows))
-        for i, w in enumerate(rows[0]["windows"]):
-            cells = [f"{_num(r['windows'][i]['rms_heading_deg'], 3)} / "
-                     f"{_num(r['windows'][i]['max_heading_deg'], 3)}"
-                     if r["status"] == "ok" else "failed" for r in rows]
-            lines.append(f"{w['window']:13s} " + " ".join(f"{c:>24s}" for c in cells))
+        blocks = ((f"RMS / max position [m] / settling [s] after the switch (to ‖e‖ ≤ "
+                   f"{SETTLE_BAND_M:g} m; nan: not settled)",
+                   lambda w, i: f"{_num(w['rms_position_m'], 4)} / "
+                                f"{_num(w['max_position_m'], 3)} / "
+                                f"{_num(w['settling_s'], 2) if i else '-'}"),
+                  ("RMS / max heading error [deg]",
+                   lambda w, i: f"{_num(w['rms_heading_deg'], 3)} / "
+                                f"{_num(w['max_heading_deg'], 3)}"))
+        for title, cell in blocks:
+            lines += [f"per disturbance window: {title}",
+                      f"{'window':13s} " + " ".join(f"{r['controller']:>24s}" for r in rows)]
+            for i, w in enumerate(rows[0]["windows"]):
+                cells = [cell(r["windows"][i], i) if r["status"] == "ok" else "failed"
+                         for r in rows]
+                lines.append(f"{w['window']:13s} " + " ".join(f"{c:>24s}" for c in cells))
     return "\n".join(lines)
 
 
@@ -367,10 +365,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
         tables.append(compare(p, args.controllers))
     args.scenario = None
     every = [r for rows in tables for r in rows]
-    ok = [r["status"] == "ok" for r in every]
-    done = [r for r, k in zip(every, ok, strict=True) if k]  # failed runs write nothing
-    csv_out = None if csvs is None else [
-        p for p, k in zip([p for ps in csvs for p in ps], ok, strict=True) if k]
+    done = [r for r in every if r["status"] == "ok"]  # failed runs write nothing
+    csv_out = None if csvs is None else [p for p, r in zip([p for ps in csvs for p in ps],
+                                                           every, strict=True)
+                                         if r["status"] == "ok"]
     rrd_out = rrd if done else None  # no recording of zero runs
     if csv_out or rrd_out is not None:
         write_outputs(done, csv_out or None, rrd=rrd_out, force=args.force)
@@ -401,7 +399,7 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                     "table: RMS / max position and heading error overall and per "
                     "disturbance window (with the settling time after each switch), "
                     "effort ∫‖τc‖² dt, time saturated, simulator. "
-                    "--out writes every run into one rerun recording (rerun FILE.rrd) "
+                    "--out writes the runs into one rerun recording (rerun FILE.rrd) "
                     "with views overlaying their paths, errors and effort. Every run is "
                     "attempted: one that fails while running (diverges, reaches the pitch "
                     "singularity, ...) is a row 'failed: REASON' (in --json status "
