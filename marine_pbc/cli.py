@@ -275,9 +275,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _ArgumentParser(
         prog=PROG,
-        description="Simulate an open-frame UUV in MuJoCo under the IDA-PBC tracking controller "
-                    "with integral action (Donaire, Romero & Perez 2017). Runs are headless; "
-                    "view the written .rrd recordings with `rerun FILE.rrd`.",
+        description="Simulate underwater vehicles in MuJoCo under the IDA-PBC tracking "
+                    "controller with integral action (Donaire, Romero & Perez 2017) or the PID "
+                    "and backstepping baselines. Runs are headless; view the written .rrd "
+                    "recordings with `rerun FILE.rrd`.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_ArgumentParser)
@@ -324,7 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
         "validate", help="check scenario files without running them",
         description="Load and validate each SCENARIO; print `ok PATH (...)` or one error line "
                     "per file. Exit status 2 if any file is invalid.")
-    val.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files")
+    val.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                     help="scenario YAML files or names of bundled scenarios")
     val.set_defaults(func=cmd_validate)
 
     lst = sub.add_parser("list", help="list the bundled scenarios and models",

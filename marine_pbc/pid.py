@@ -12,9 +12,9 @@ reference acceleration mapped through the design model's inertia, as ArduSub-sty
 autopilots do when given a trajectory; it is off unless asked for.
 
 Anti-windup (conditional integration): :meth:`PidController.integrator_rate` returns
-ż = 0 on every axis while the thrusters saturate and the integral term pushes further
-into saturation, ż = η̃ otherwise.  The closed loop asks the allocator whether the
-command was feasible and passes that flag.
+ż_i = 0 on each axis i whose integral term pushes further into saturation while the
+thrusters saturate (sign η̃_i = sign (K_i z)_i), ż_i = η̃_i otherwise.  The closed loop
+asks the allocator whether the command was feasible and passes that flag.
 
 Pure numpy: the plant (design model) needs ``n``, ``M`` and ``G(eta)``.
 """

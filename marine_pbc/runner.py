@@ -185,7 +185,7 @@ def build(scenario: Scenario, *, fast: bool | None = None,
         if rank < n:
             raise ModelError(
                 f"{vehicle.path}: its thrusters actuate {rank} of the {n} DOF of "
-                f"joints: {scenario.model.joints}; the IDA-PBC controller needs a fully "
+                f"joints: {scenario.model.joints}; the controllers need a fully "
                 "actuated vehicle (for 6 DOF use open_frame_uuv_6dof.xml or bluerov2_heavy.xml)"
             )
     except ModelError as exc:
