@@ -160,15 +160,20 @@ def _fmt_time(x: float) -> str:
 
 
 def disturbance_windows(scenario) -> list[tuple[str, float, float]]:
-    """Windows between the disturbance and thruster-fault switching times, then ``"all"``.
+    """Windows between the disturbance, thruster-fault and current switching times, then
+    ``"all"``.
 
-    Boundaries are 0, the duration and every disturbance or fault (``faults:``)
-    start/end strictly inside (0, duration); labels read like ``"20–70 s"``.
+    Boundaries are 0, the duration and every disturbance, fault (``faults:``) or current
+    (``current:``) start/end strictly inside (0, duration); labels read like ``"20–70 s"``.
     """
     T = float(scenario.simulation.duration)
     bounds = {0.0, round(T, BOUNDARY_DECIMALS)}
-    for d in (*scenario.disturbances, *getattr(scenario, "faults", ())):
-        for b in (d.start, d.end):
+    times = [(d.start, d.end) for d in (*scenario.disturbances, *getattr(scenario, "faults", ()))]
+    current = getattr(scenario, "current", None)
+    if current is not None:
+        times.append((current.params.get("start", 0.0), current.params.get("end", math.inf)))
+    for start, end in times:
+        for b in (start, end):
             if 0.0 < b < T:
                 bounds.add(round(float(b), BOUNDARY_DECIMALS))
     edges = sorted(bounds)

@@ -142,6 +142,17 @@ def test_disturbance_windows_edge_cases():
     assert [x[0] for x in w] == ["0–2.5 s", "2.5–4 s", "4–10 s", "all"]
 
 
+def test_windows_split_at_the_current_onset():
+    """A current switching on is an onset like a disturbance (settling time after it)."""
+    sc = _scenario(90.0, [])
+    sc.current = SimpleNamespace(params={"velocity": (0.3, 0.0), "start": 10.0,
+                                         "end": math.inf})
+    assert disturbance_windows(sc) == [("0–10 s", 0.0, 10.0), ("10–90 s", 10.0, 90.0),
+                                       ("all", 0.0, 90.0)]
+    sc.current = SimpleNamespace(params={"start": 0.0, "end": math.inf})  # from the start
+    assert disturbance_windows(sc) == [("all", 0.0, 90.0)]
+
+
 def test_format_summary():
     t, err = planar_constant_error()
     sat = np.zeros((11, 4), dtype=bool)
