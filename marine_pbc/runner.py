@@ -309,6 +309,24 @@ def simulator_meta(reason: str | None) -> dict:
                                                           "simulator_reason": reason}
 
 
+def gains_meta(controller: Controller) -> dict:
+    """The gains a baseline ran with (its tuned defaults included), for the record's meta:
+    ``{"controller_gains": {name: diagonal or matrix, flag: bool}}``; ``{}`` for IDA-PBC,
+    whose gains are the scenario's (stored with it)."""
+    gains = getattr(controller, "gains", None)
+    if not isinstance(gains, (PidGains, BacksteppingGains)):
+        return {}
+    out = {}
+    for name, value in vars(gains).items():
+        if isinstance(value, np.ndarray):
+            diag = np.diag(value)
+            full = np.array_equal(value, np.diag(diag))
+            out[name] = (diag if full else value).tolist()
+        else:
+            out[name] = value
+    return {"controller_gains": out}
+
+
 def run_meta(scenario: Scenario) -> dict:
     """Deterministic metadata stored with the record (no wall-clock values)."""
     sim = scenario.simulation
@@ -360,7 +378,8 @@ def run_scenario(
         setup = build(scenario, fast=fast, notify=notify)
         if setup.reason is not None and notify is not None:
             notify(clean_path_warning(setup.reason))
-        meta = {**run_meta(scenario), **simulator_meta(setup.reason)}
+        meta = {**run_meta(scenario), **gains_meta(setup.controller),
+                **simulator_meta(setup.reason)}
         if started is not None:
             started()
         t1 = time.perf_counter()

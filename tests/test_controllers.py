@@ -179,3 +179,21 @@ def test_anti_windup_hook_freezes_growing_integral():
         _, z_dot = hook(0.0, np.array([0.5, -0.5, -0.5]), np.zeros(3), z)
         expected = [0.0, 0.0, -0.5] if aw else [0.5, -0.5, -0.5]
         np.testing.assert_array_equal(z_dot, expected)
+
+
+def test_the_gains_a_baseline_ran_with_are_in_the_meta(tmp_path):
+    """Tuned defaults are not in the scenario text: the record's meta has them, also
+    through a CSV round trip."""
+    from marine_pbc.export import read_csv_with_meta, write_csv
+
+    data = station("pid", K_p=[7, 8, 9])
+    data["simulation"]["duration"] = 0.5
+    res = run_scenario(load(data))
+    g = res.record.meta["controller_gains"]
+    s = build(load(data), fast=False)
+    assert g["K_p"] == [7.0, 8.0, 9.0]
+    assert g["K_d"] == np.diag(s.controller.gains.K_d).tolist() and g["anti_windup"] is True
+    write_csv(res.record, tmp_path / "r.csv")
+    assert read_csv_with_meta(tmp_path / "r.csv")[1]["controller_gains"] == g
+    assert "controller_gains" not in run_scenario(load(station("ida_pbc") | {
+        "controller": paper_data()["controller"]})).record.meta
