@@ -40,7 +40,8 @@ ODE_ATOL = 1e-12
 POSITION_TOL = 1e-5
 """As the still-water open-loop tests (issue requirement: within 1e-5 m of the ODE over
 60 s, RK4 at dt = 0.01).  Measured: planar 4.3e-8 m (constant current) and 1.2e-8 m
-(sine), 6-DOF 9.0e-9 m and 3.1e-8 m; larger than in still water (~1.5e-9 m) because
+(sine), 6-DOF 9.0e-9 m and 3.1e-8 m, BlueROV2 1.8e-9 m (sine); larger than in still
+water (~1.5e-9 m) because
 components of ν_r cross zero, where |u_r|, |v_r| make RK4 locally O(dt²) (DESIGN §10)."""
 HEADING_TOL = 1e-6
 """Planar heading against the ODE [rad], as the still-water test (measured ≤ 1.2e-9 rad)."""
@@ -188,13 +189,25 @@ def coupled_vehicle():
     return dataclasses.replace(base, params=params, plant=Plant(params, base.plant.dofs))
 
 
-@pytest.mark.parametrize("kind", ["constant", "sine"])
-def test_free_6dof_open_loop_in_a_current_matches_the_ode(kind):
-    veh = coupled_vehicle()
+def rov_thrust(t: float) -> np.ndarray:
+    """sixdof_thrust scaled to the BlueROV2's T200s (≤ 3 N a thruster)."""
+    return 0.2 * sixdof_thrust(t)
+
+
+@pytest.mark.parametrize("vehicle, kind", [("coupled", "constant"), ("coupled", "sine"),
+                                           ("bluerov2", "sine")])
+def test_free_6dof_open_loop_in_a_current_matches_the_ode(vehicle, kind):
+    """The coupled 6-DOF UUV (full added mass, offset CB) and the BlueROV2 Heavy."""
+    if vehicle == "coupled":
+        veh, thrust = coupled_vehicle(), sixdof_thrust
+    else:
+        veh = load_vehicle(SCENARIOS.parent / "models" / "bluerov2_heavy.xml", "free",
+                           thruster_limits=None)
+        thrust = rov_thrust
     params = veh.params
     current = ConstantCurrent(CURRENT_6) if kind == "constant" else \
         SineCurrent([0.1, -0.05, 0.02], [0.08, 0.1, 0.03], 0.15)
-    sim = Simulator(veh, OpenLoop(sixdof_thrust), current=current)
+    sim = Simulator(veh, OpenLoop(thrust), current=current)
     eta0 = np.array([0.0, 0.0, 1.0, 0.1, -0.05, 0.4])
     nu0 = np.array([0.2, -0.1, 0.05, 0.02, 0.0, -0.03])
     sim.reset(eta0, nu0)
@@ -213,7 +226,7 @@ def test_free_6dof_open_loop_in_a_current_matches_the_ode(kind):
         down = R.T @ np.array([0, 0, 1.0])
         weight, buoy = W * down, -Bf * down
         G = -np.concatenate([weight + buoy, np.cross(r_g, weight) + np.cross(r_b, buoy)])
-        f = (B6 @ sixdof_thrust(t) - kirchhoff(M_RB, nu) - kirchhoff(M_A, nu_r)
+        f = (B6 @ thrust(t) - kirchhoff(M_RB, nu) - kirchhoff(M_A, nu_r)
              - params.D(nu_r) @ nu_r - G + M_A @ nu_c_dot)
         return np.concatenate([R @ nu[:3], quat_dot(q, w), np.linalg.solve(M, f)])
 
