@@ -52,19 +52,27 @@ SCENARIOS = resources.scenarios_dir()
 CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml",
            "saturate": "station_keeping_saturation.yaml",
            "bluerov2": "bluerov2_survey_gauss_markov.yaml",
+           "planar_real": "paper_circle_current.yaml",
            "pid": "paper_circle.yaml", "backstepping": "paper_circle.yaml",
            "pid_6dof": "helix_6dof.yaml", "backstepping_6dof": "helix_6dof.yaml"}
-TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "bluerov2": 5.0, "pid": 3.0,
+TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "bluerov2": 5.0, "planar_real": 3.0,
+           "pid": 3.0,
            "backstepping": 3.0, "pid_6dof": 5.0, "backstepping_6dof": 5.0}
 """Issue 5: closed loop / bare step, per configuration (issue 9: saturate allocation with
 limited, lagged thrusters on the planar vehicle, planar target; the BlueROV2 with a
-Gauss–Markov current, the T200 curve, saturate allocation and a fault, 6-DOF target;
+Gauss–Markov current, the T200 curve, saturate allocation and a fault, 6-DOF target; the
+paper vehicle in its current with ±150 N thrusters, a dead band, a rate limit, saturate
+fault-aware allocation and a fault, planar target;
 issue 10: the baseline controllers with their tuned default gains, their vehicle's target)."""
 EDITS = {"bluerov2": (("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n"),
                       ("initial:\n", "faults:\n  - {thruster: 3, type: efficiency, value: 0.5, "
-                                     "start: 20}\ninitial:\n"))}
+                                     "start: 20}\ninitial:\n")),
+         "planar_real": (("  limit: null\n", "  limit: 150\n  dead_band: 0.5\n  rate_limit: 500\n"),
+                         ("  mode: pseudo_inverse\n", "  mode: saturate\n  fault_aware: true\n"),
+                         ("initial:\n", "faults:\n  - {thruster: 2, type: efficiency, "
+                                        "value: 0.5, start: 30}\ninitial:\n"))}
 """Text edits of a configuration's scenario (the BlueROV2 survey gets a thruster at half
-efficiency from 20 s and a fault-aware allocator)."""
+efficiency from 20 s and a fault-aware allocator; ``planar_real`` as described above)."""
 CONTROLLER_TYPE = {"pid": "pid", "backstepping": "backstepping", "pid_6dof": "pid",
                    "backstepping_6dof": "backstepping"}
 """Configurations that replace the scenario's controller (``controller.type``, default gains)."""
