@@ -235,9 +235,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
         try:
             path = _scenario_path(path)
             s = load_scenario(path)
+            from .adapter.callbacks import mujoco_warnings_collected
             from .runner import build  # compiles the model, builds the controller: no stepping
 
-            with _quiet_numerics():
+            with _quiet_numerics(), mujoco_warnings_collected():  # no MuJoCo lines on stderr
                 build(s, fast=False)
         except MarinePbcError as e:
             _error(_scenario_message(path, e))
@@ -420,8 +421,9 @@ def _main(argv: Sequence[str] | None) -> int:
         _error(_scenario_message(getattr(args, "scenario", ""), e)
                if getattr(args, "scenario", None) else str(e))
         return EXIT_BAD_INPUT
-    except MarinePbcError as e:
-        _error(str(e))
+    except MarinePbcError as e:  # e.g. a ModelError of the scenario's model: name the file
+        _error(_scenario_message(args.scenario, e)
+               if isinstance(getattr(args, "scenario", None), str) else str(e))
         return EXIT_BAD_INPUT
     except _UsageError as e:
         _error(str(e))

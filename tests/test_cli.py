@@ -430,3 +430,18 @@ def test_a_closed_output_pipe_is_not_a_traceback():
     err = proc.stderr.decode()
     assert proc.returncode == 141, err
     assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+@pytest.mark.parametrize("command", [["validate"], ["run", "--no-rrd", "--quiet"]])
+def test_a_model_that_is_not_mjcf_is_one_line_naming_the_file(tmp_path, capfd, command):
+    """The scenario is read, its model compile fails: one line with the scenario's name and
+    the key, no MuJoCo warning lines (MuJoCo prints one for an unknown file type)."""
+    (tmp_path / "model").write_text("not a model\n")  # no extension: MuJoCo warns
+    text = (SCENARIOS_DIR / "paper_circle.yaml").read_text()
+    (tmp_path / "s.yaml").write_text(text.replace("../models/open_frame_uuv.xml",
+                                                  str(tmp_path / "model")))
+    rc = cli.main([command[0], str(tmp_path / "s.yaml"), *command[1:]])
+    out, err = capfd.readouterr()  # file-descriptor level: MuJoCo's C prints too
+    err = [line for line in (out + err).splitlines() if line.strip()]
+    assert rc == 2 and len(err) == 1, err
+    assert "s.yaml: model.file: " in err[0] and "cannot parse MJCF" in err[0], err
