@@ -3,7 +3,7 @@
  * them and IDA-PBC (controller(), energy() of _fastpath.c).
  *
  * #included by _fastpath.c after its controller (it uses mpbc_ctx, mv, mtv, kin_J,
- * kin_Jinv_dot, coriolis, damping, rotation, cross).  Same equations, term by term, as the
+ * kin_Jinv_dot, design_restoring, design_cd).  Same equations, term by term, as the
  * numpy classes, which are the oracle (tests/test_controller_fastpath.py):
  *
  *   PID:          τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇ + K_i z) [+ M J⁻¹ η̈*],   ż = η̃
@@ -14,21 +14,6 @@
  */
 
 enum { CTRL_IDA_PBC = 0, CTRL_PID = 1, CTRL_BACKSTEPPING = 2 };
-
-/* g(η) of the design model, n-vector (zero in the plane), as in controller(). */
-static void restoring_n(const mpbc_ctx *c, const double *eta, double *g) {
-  const int n = c->n;
-  double Gv[6] = {0.0};
-  if (n == 6) { /* restoring (Fossen 4.6): −[f_g + f_b; r_g × f_g + r_b × f_b] */
-    double R[9], fg[3], fb[3], t1[3], t2[3];
-    rotation(eta[3], eta[4], eta[5], R);
-    for (int i = 0; i < 3; i++) { fg[i] = c->c_W * R[6 + i]; fb[i] = -c->c_B * R[6 + i]; }
-    cross(c->c_r_g, fg, t1);
-    cross(c->c_r_b, fb, t2);
-    for (int i = 0; i < 3; i++) { Gv[i] = -(fg[i] + fb[i]); Gv[3 + i] = -(t1[i] + t2[i]); }
-  }
-  for (int i = 0; i < n; i++) g[i] = Gv[c->dofs[i]];
-}
 
 static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
                        const double *ref, double *tau, double *zdot) {
@@ -43,7 +28,7 @@ static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, c
   mv(n, c->b_Ki, z, k);   /* K_i z */
   for (int i = 0; i < n; i++) x[i] = a[i] + b[i] + k[i];
   mtv(n, J, x, JTx);
-  restoring_n(c, eta, g);
+  design_restoring(c, eta, g);
   for (int i = 0; i < n; i++) tau[i] = g[i] - JTx[i];
   if (c->b_feed_forward) { /* + M J⁻¹ η̈* */
     double y[6], My[6];
@@ -92,20 +77,10 @@ static int bs_control(const mpbc_ctx *c, const double *eta, const double *nu, co
   mv(n, Jid, erd_r, t1);
   mv(n, Ji, erdd_r, t2);
   for (int i = 0; i < n; i++) { nu_rd[i] = t1[i] + t2[i]; s[i] = ed[i] + Le[i]; }
-  double nu6[6] = {0.0}, C6[36], D6[36], CDnr[6], Mnrd[6], g[6], Kds[6], Kpe[6], x[6], JTx[6];
-  for (int i = 0; i < n; i++) nu6[c->dofs[i]] = nu[i];
-  coriolis(c->c_M6, nu6, C6);
-  damping(c->c_D_lin, c->c_n_quad, c->c_quad_i, c->c_quad_j, c->c_quad_k, c->c_quad_v, nu6, D6);
-  for (int i = 0; i < n; i++) {
-    double acc = 0.0;
-    for (int k = 0; k < n; k++) {
-      int a = c->dofs[i] * 6 + c->dofs[k];
-      acc += (C6[a] + D6[a]) * nu_r[k];
-    }
-    CDnr[i] = acc;
-  }
+  double CDnr[6], Mnrd[6], g[6], Kds[6], Kpe[6], x[6], JTx[6];
+  design_cd(c, nu, nu_r, CDnr);                        /* (C(ν) + D(ν)) ν_r */
   mv(n, c->M, nu_rd, Mnrd);
-  restoring_n(c, eta, g);
+  design_restoring(c, eta, g);
   mv(n, c->b_Kd, s, Kds);
   mv(n, c->b_Kp, e, Kpe);
   for (int i = 0; i < n; i++) x[i] = Kds[i] + Kpe[i];

@@ -288,6 +288,38 @@ static void damping(const double *D_lin, int nq, const int *qi, const int *qj, c
 
 /* ------------------------------------------------------------------ controller (39)–(40) */
 
+/* The design model's restoring force G(η) in the n DOFs (Fossen 4.6: −[f_g + f_b;
+ * r_g × f_g + r_b × f_b]; zero in the plane). */
+static void design_restoring(const mpbc_ctx *c, const double *eta, double *g) {
+  double Gv[6] = {0.0};
+  if (c->n == 6) {
+    double R[9], fg[3], fb[3], t1[3], t2[3];
+    rotation(eta[3], eta[4], eta[5], R);
+    for (int i = 0; i < 3; i++) { fg[i] = c->c_W * R[6 + i]; fb[i] = -c->c_B * R[6 + i]; }
+    cross(c->c_r_g, fg, t1);
+    cross(c->c_r_b, fb, t2);
+    for (int i = 0; i < 3; i++) { Gv[i] = -(fg[i] + fb[i]); Gv[3 + i] = -(t1[i] + t2[i]); }
+  }
+  for (int i = 0; i < c->n; i++) g[i] = Gv[c->dofs[i]];
+}
+
+/* (C(ν) + D(ν)) x of the design model in the n DOFs (ν, x and the result compact). */
+static void design_cd(const mpbc_ctx *c, const double *nu, const double *x, double *out) {
+  const int n = c->n;
+  double nu6[6] = {0.0}, C6[36], D6[36];
+  for (int i = 0; i < n; i++) nu6[c->dofs[i]] = nu[i];
+  coriolis(c->c_M6, nu6, C6);
+  damping(c->c_D_lin, c->c_n_quad, c->c_quad_i, c->c_quad_j, c->c_quad_k, c->c_quad_v, nu6, D6);
+  for (int i = 0; i < n; i++) {
+    double s = 0.0;
+    for (int k = 0; k < n; k++) {
+      int a = c->dofs[i] * 6 + c->dofs[k];
+      s += (C6[a] + D6[a]) * x[k];
+    }
+    out[i] = s;
+  }
+}
+
 static int controller(const mpbc_ctx *c, const double *eta, const double *nu, const double *zeta,
                       const double *ref, double *tau, double *zdot) {
   const int n = c->n;
@@ -314,26 +346,9 @@ static int controller(const mpbc_ctx *c, const double *eta, const double *nu, co
   for (int i = 0; i < n; i++) zdot[i] = -JTg[i] + y[i];
 
   /* (39), term by term.  Jᵀ∇V = G(η) (A1); J₂ ν = (C(ν) + D(ν)) ν. */
-  double Gv[6] = {0.0}, nu6[6] = {0.0}, C6[36], D6[36], CDnu[6];
-  for (int i = 0; i < n; i++) nu6[c->dofs[i]] = nu[i];
-  if (n == 6) { /* restoring (Fossen 4.6): −[f_g + f_b; r_g × f_g + r_b × f_b] */
-    double R[9], fg[3], fb[3], t1[3], t2[3];
-    rotation(eta[3], eta[4], eta[5], R);
-    for (int i = 0; i < 3; i++) { fg[i] = c->c_W * R[6 + i]; fb[i] = -c->c_B * R[6 + i]; }
-    cross(c->c_r_g, fg, t1);
-    cross(c->c_r_b, fb, t2);
-    for (int i = 0; i < 3; i++) { Gv[i] = -(fg[i] + fb[i]); Gv[3 + i] = -(t1[i] + t2[i]); }
-  }
-  coriolis(c->c_M6, nu6, C6);
-  damping(c->c_D_lin, c->c_n_quad, c->c_quad_i, c->c_quad_j, c->c_quad_k, c->c_quad_v, nu6, D6);
-  for (int i = 0; i < n; i++) {
-    double s = 0.0;
-    for (int k = 0; k < n; k++) {
-      int a = c->dofs[i] * 6 + c->dofs[k];
-      s += (C6[a] + D6[a]) * nu[k];
-    }
-    CDnu[i] = s;
-  }
+  double Gv[6], CDnu[6];
+  design_restoring(c, eta, Gv);
+  design_cd(c, nu, nu, CDnu);
   double t_dS[6], t_MS[6], t_MKz[6], t_dr[6], t_Mr[6], t_S22nu[6], t_S22a1[6], t_S22a2[6], t_z[6];
   mv(n, dMJi, s11g, t_dS);                                /* d/dt(M J⁻¹) S11 ∇Vd */
   for (int i = 0; i < n; i++) x[i] = eta_dot[i] - erd[i];
@@ -347,7 +362,7 @@ static int controller(const mpbc_ctx *c, const double *eta, const double *nu, co
   mv(n, c->S22, a2, t_S22a2);                             /* S22 J⁻¹ η̇* */
   mv(n, c->S22S33T_K_I, zeta, t_z);                       /* (S22 + S33ᵀ) K_I ζ */
   for (int i = 0; i < n; i++) {
-    tau[i] = Gv[c->dofs[i]] + CDnu[i] + t_dS[i] + t_MS[i] + t_MKz[i] + t_dr[i] + t_Mr[i]
+    tau[i] = Gv[i] + CDnu[i] + t_dS[i] + t_MS[i] + t_MKz[i] + t_dr[i] + t_Mr[i]
              - JTg[i] + t_S22nu[i] - t_S22a1[i] - t_S22a2[i] - t_z[i];
     if (!isfinite(tau[i])) return ST_NONFINITE;
   }

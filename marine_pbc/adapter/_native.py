@@ -151,26 +151,17 @@ class Native:
         if missing:
             raise FastPathUnavailable(f"{path} is not the fast-path library (it exports no "
                                       f"{', '.join(missing)})")
-        lib.mpbc_ctx_size.restype = c_long
-        if lib.mpbc_ctx_size() != ctypes.sizeof(Ctx):
-            raise FastPathUnavailable(
-                f"fast-path context layout mismatch (C {lib.mpbc_ctx_size()} bytes, "
-                f"Python {ctypes.sizeof(Ctx)}) in {path}"
-            )
-        lib.mpbc_act_size.restype = c_long
-        if lib.mpbc_act_size() != ctypes.sizeof(Act):
-            raise FastPathUnavailable(
-                f"fast-path allocation/thruster layout mismatch (C {lib.mpbc_act_size()} bytes, "
-                f"Python {ctypes.sizeof(Act)}): rebuild with "
-                "marine_pbc.adapter._native.build(force=True)"
-            )
-        lib.mpbc_faults_size.restype = c_long
-        if lib.mpbc_faults_size() != ctypes.sizeof(Faults):
-            raise FastPathUnavailable(
-                f"fast-path fault layout mismatch (C {lib.mpbc_faults_size()} bytes, "
-                f"Python {ctypes.sizeof(Faults)}): rebuild with "
-                "marine_pbc.adapter._native.build(force=True)"
-            )
+        # the C structures and their ctypes mirrors must have the same layout
+        for what, size, mirror in (("context", lib.mpbc_ctx_size, Ctx),
+                                   ("allocation/thruster", lib.mpbc_act_size, Act),
+                                   ("fault", lib.mpbc_faults_size, Faults)):
+            size.restype = c_long
+            if size() != ctypes.sizeof(mirror):
+                raise FastPathUnavailable(
+                    f"fast-path {what} layout mismatch (C {size()} bytes, Python "
+                    f"{ctypes.sizeof(mirror)}) in {path}: rebuild with "
+                    "marine_pbc.adapter._native.build(force=True)"
+                )
         lib.mpbc_set_ctx.argtypes = [c_void_p]
         lib.mpbc_set_ctx.restype = None
         lib.mpbc_installed.restype = c_void_p
