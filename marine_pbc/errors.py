@@ -98,3 +98,7 @@ class RecordingError(MarinePbcError):
 
 class ThrusterError(MarinePbcError):
     """A thruster model cannot be set up (curve table, limits, dead band, rate limit)."""
+
+
+class DeadBandError(ThrusterError):
+    """A dead band that leaves a thruster no force in a direction its range allows."""

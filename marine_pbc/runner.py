@@ -24,7 +24,14 @@ from marine_pbc.backstepping import BacksteppingController, BacksteppingGains
 from marine_pbc.closed_loop import ClosedLoop, Controller
 from marine_pbc.controller import IdaPbcController
 from marine_pbc.disturbances import BodyStep, DisturbanceSum
-from marine_pbc.errors import GainError, ModelError, ScenarioError, SingularityError, ThrusterError
+from marine_pbc.errors import (
+    DeadBandError,
+    GainError,
+    ModelError,
+    ScenarioError,
+    SingularityError,
+    ThrusterError,
+)
 from marine_pbc.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.pid import PidController, PidGains
 from marine_pbc.record import RunRecord
@@ -125,17 +132,15 @@ def thruster_model(scenario: Scenario, vehicle: CompiledVehicle) -> ThrusterMode
     if cfg.model == "table":
         curve = TableCurve(cfg.curve)
     try:
-        th = ThrusterModel(vehicle.m, curve, limits, cfg.dead_band, cfg.rate_limit)
+        return ThrusterModel(vehicle.m, curve, limits, cfg.dead_band, cfg.rate_limit)
+    except DeadBandError as exc:
+        raise ScenarioError("thrusters.dead_band", cfg.dead_band,
+                            f"a dead band below the ends of the thrusters' command ranges "
+                            f"({exc})") from None
     except ThrusterError as exc:
         raise ScenarioError("thrusters.limit", "model" if cfg.from_model else
                             (None if cfg.limits is None else list(cfg.limits)),
                             f"limits that leave each thruster a command range ({exc})") from None
-    reach = float(np.min(np.minimum(-th.command_range[:, 0], th.command_range[:, 1])))
-    if cfg.dead_band > 0.0 and cfg.dead_band >= reach:
-        raise ScenarioError("thrusters.dead_band", cfg.dead_band,
-                            f"a dead band below the smallest end of the thrusters' command "
-                            f"ranges ({reach:.6g}), else a thruster gives no force one way")
-    return th
 
 
 def check_stuck_values(scenario: Scenario, force_range: np.ndarray | None) -> None:

@@ -41,7 +41,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import ThrusterError
+from .errors import DeadBandError, ThrusterError
 
 __all__ = ["T200", "T200_V_PEAK", "ThrusterModel", "TableCurve", "t200_force", "t200_inverse",
            "t200_slope", "CURVES"]
@@ -231,7 +231,9 @@ class ThrusterModel:
     is within R·(elapsed time) of the step's, and a rate limit that never binds
     changes nothing.
 
-    Raises :class:`ThrusterError` for inconsistent limits (empty command range).
+    Raises :class:`ThrusterError` for inconsistent limits (empty command range), and
+    :class:`~marine_pbc.errors.DeadBandError` for a dead band reaching an end of a
+    thruster's command range (no force that way).
     """
 
     def __init__(self, m: int, curve=None, limits=None, dead_band: float = 0.0,
@@ -263,6 +265,12 @@ class ThrusterModel:
             if not cmd[k, 0] < cmd[k, 1]:
                 raise ThrusterError(f"thruster {k + 1}: empty command range "
                                     f"[{cmd[k, 0]:g}, {cmd[k, 1]:g}]")
+        for k, (c_lo, c_hi) in enumerate(cmd):
+            for end in (c_lo, c_hi):  # a side the range has must outlast the dead band
+                if end != 0.0 and self.dead_band >= abs(end):
+                    raise DeadBandError(
+                        f"dead band {self.dead_band:g} swallows thruster {k + 1}'s command "
+                        f"range [{c_lo:.6g}, {c_hi:.6g}]: no force one way")
         self.command_range = cmd
         """(m, 2) command limits [c_lo, c_hi] (N for ideal, curve units otherwise)."""
         self.force_range = np.array([[self._F(a), self._F(b)] for a, b in cmd])

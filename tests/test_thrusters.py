@@ -188,3 +188,15 @@ def test_validation_errors():
         per_thruster_limits([[1, 2], [3, 4]], 4)
     np.testing.assert_array_equal(per_thruster_limits([-1, 2], 3), [[-1, 2]] * 3)
     assert math.isinf(per_thruster_limits(None, 2)[0, 0])
+
+
+def test_a_dead_band_must_not_swallow_a_side_of_the_command_range():
+    from marine_pbc.errors import DeadBandError
+
+    with pytest.raises(DeadBandError, match="thruster 2"):
+        ThrusterModel(2, T200, [[-30, 30], [-30, 1.0]], dead_band=0.2)  # F⁻¹(1 N) ≈ 0.11
+    with pytest.raises(DeadBandError):
+        ThrusterModel(1, None, [[-5, 5]], dead_band=5.0)
+    # a forward-only thruster has no reverse side to lose: its dead band is fine
+    th = ThrusterModel(1, None, [[0.0, 30.0]], dead_band=0.5)
+    assert th.apply(np.array([10.0]), first=True, elapsed=0.0, h=0.01)[1][0] == 10.0
