@@ -61,7 +61,8 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     if th is None:
         return a, tab
     curve = th.curve
-    a.model = 1 if curve is None else (2 if curve is T200 else 3)
+    a.model = (_native.ThrusterModelId.IDEAL if curve is None else
+               _native.ThrusterModelId.T200 if curve is T200 else _native.ThrusterModelId.TABLE)
     if type(curve) is TableCurve:
         a.n_pts = len(curve.c)
         a.tab_c[: a.n_pts] = curve.c
@@ -77,7 +78,9 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     return a, tab
 
 
-_KIND = {"lost": 0, "stuck": 1, "efficiency": 2}
+_KIND = {"lost": _native.FaultKind.LOST, "stuck": _native.FaultKind.STUCK,
+         "efficiency": _native.FaultKind.EFFICIENCY}
+"""YAML fault type -> ``mpbc_faults.kind``."""
 
 
 def make_faults(act, faults: FaultSet, aware: FaultAwareAllocator | None, n: int, m: int):

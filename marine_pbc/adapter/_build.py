@@ -44,10 +44,12 @@ from marine_pbc import resources
 from marine_pbc.errors import SimulationError
 
 SOURCE = resources.fastpath_source()
-"""The C source of the native callback (the one file compiled; it #includes the others)."""
+"""The C source of the native callback (the one file compiled; it #includes the others
+and the header ``_mpbc.h``)."""
 
-SOURCES = (SOURCE, SOURCE.with_name("_thrusters.c"), SOURCE.with_name("_allocation.c"),
-           SOURCE.with_name("_faults.c"), SOURCE.with_name("_controllers.c"))
+SOURCES = (SOURCE, SOURCE.with_name("_mpbc.h"), SOURCE.with_name("_thrusters.c"),
+           SOURCE.with_name("_allocation.c"), SOURCE.with_name("_faults.c"),
+           SOURCE.with_name("_controllers.c"))
 """Every C source of the library (all of them go into the cache key)."""
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")

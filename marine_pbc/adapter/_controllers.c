@@ -13,7 +13,6 @@
  *                 V = ½ (J⁻¹s)ᵀ M (J⁻¹s) + ½ eᵀ K_p e
  */
 
-enum { CTRL_IDA_PBC = 0, CTRL_PID = 1, CTRL_BACKSTEPPING = 2 };
 
 static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
                        const double *ref, double *tau, double *zdot) {

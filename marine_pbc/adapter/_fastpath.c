@@ -29,127 +29,27 @@
  * d->time against its table entry.
  *
  * Matrices are row-major; n×n matrices are stored compactly (stride n).
- * Compiled at run time by marine_pbc/adapter/_native.py; the layout of
- * mpbc_ctx must match _native.Ctx (checked through mpbc_ctx_size()).
+ * Compiled at run time by marine_pbc/adapter/_native.py; the structures are declared in
+ * _mpbc.h and their ctypes mirrors in _native.py are checked field by field (mpbc_layout).
  */
 #include <math.h>
 #include <string.h>
 
 #include <mujoco/mujoco.h>
 
-#define MPBC_MAXM 16 /* thrusters */
-#define MPBC_MAXQ 36 /* quadratic damping terms */
+#include "_mpbc.h"     /* limits, enums, the context structures (X-macro lists) */
+
 #define MPBC_PI 3.14159265358979323846 /* rounds to numpy.pi */
 
 #include "_thrusters.c"  /* mpbc_act: thruster model (curves, dead band, rate limit) */
 #include "_allocation.c" /* allocate(): pseudo_inverse and saturate (box least squares) */
 #include "_faults.c"     /* thruster faults, fault-aware allocation */
 
-enum {
-  ST_OK = 0,
-  ST_DIVERGED = 1,  /* |q̇| ≥ divergence bound or non-finite after a step */
-  ST_SINGULAR = 2,  /* 6 DOF: measured θ within the margin of ±π/2 */
-  ST_TIME = 3,      /* d->time differs from the table's stage time */
-  ST_TABLE = 4,     /* row outside the filled tables */
-  ST_NONFINITE = 5, /* τc not finite */
-  ST_STAGES = 6,    /* more callback calls per step than the integrator has, or none */
-  ST_CHOLESKY = 7,  /* M_mj + Eᵀ M_A E not positive definite */
-  ST_ROWS = 8,      /* record full */
-  ST_NOSAMPLE = 9,  /* sampled mode called before its first sample */
-  ST_MJRESET = 10,  /* MuJoCo found a bad qpos/qvel/qacc/ctrl and reset the data */
-  ST_COMMAND = 11,  /* thruster command non-finite or beyond MPBC_MAX_COMMAND; ζ̇ non-finite */
-};
-
 /* |thruster command| at or above this [N] counts as divergence (thrusters give ~1e2 N);
  * the same value as DIVERGENCE_COMMAND in adapter/simulator.py. */
 #define MPBC_MAX_COMMAND 1e6
 
-typedef struct {
-  /* ---- layout ---- */
-  int n;          /* controlled DOFs: 3 (slide x, slide y, hinge z) or 6 (free joint) */
-  int free_joint; /* 1: free joint (nq 7, nv 6); 0: planar (nq = nv = 3) */
-  int m;          /* thrusters */
-  int n_int;      /* ζ integrator actuators (n in continuous mode, 0 in sampled mode) */
-  int rk4;        /* 1: RK4 (4 calls per step), 0: Euler (1 call) */
-  int sampled;    /* 0: continuous control; 1: sampled (zero-order hold, Euler ζ) */
-  int every;      /* sampled: control period in steps */
-  int has_noise;  /* measurement noise table present */
-  int thr_id[MPBC_MAXM];
-  int int_id[6];
-  int int_act[6];
-  int dofs[6];    /* indices of the controlled DOFs in 6-vectors */
-  /* ---- simulated water (the vehicle) ---- */
-  double M_A[36];   /* added mass, 6×6 */
-  double D_lin[36]; /* linear damping, 6×6 */
-  int n_quad;       /* quadratic damping: D[i, j] += v |ν_k| */
-  int quad_i[MPBC_MAXQ], quad_j[MPBC_MAXQ], quad_k[MPBC_MAXQ];
-  double quad_v[MPBC_MAXQ];
-  double buoyancy;  /* B [N] */
-  double r_b[3];    /* centre of buoyancy (body) */
-  /* ---- the controller's design model (Plant params, 6-DOF coefficients) ---- */
-  double c_M6[36];  /* M_RB + M_A */
-  double c_D_lin[36];
-  int c_n_quad;
-  int c_quad_i[MPBC_MAXQ], c_quad_j[MPBC_MAXQ], c_quad_k[MPBC_MAXQ];
-  double c_quad_v[MPBC_MAXQ];
-  double c_W, c_B, c_r_g[3], c_r_b[3];
-  /* ---- controller constants, n×n compact ---- */
-  double M[36], M_inv[36], S11[36], S22[36], S33[36], K_I[36], K_d[36];
-  double hess_Vd[36];     /* ∇²Vd = 2 K_d */
-  double S11_hess[36];    /* S11 ∇²Vd */
-  double M_K_I[36];       /* M K_I */
-  double S22S33T_K_I[36]; /* (S22 + S33ᵀ) K_I */
-  double alpha_mat[36];   /* ((S22 + S33ᵀ) K_I)⁻¹, α = alpha_mat d̄ (49) */
-  double sin_margin;      /* |cos θ| below this is singular (6 DOF) */
-  double period;          /* sampled: control period T [s] */
-  double B_pinv[MPBC_MAXM * 6]; /* m×n allocation pseudo-inverse */
-  /* ---- time tables (Python-owned) ----
-   * entry j: RK4 j = 3 (row − tab_row0) + {0, 1, 1, 2}[stage]; Euler j = row − tab_row0 */
-  double *tab_t;    /* (tab_len,) stage times */
-  double *tab_ref;  /* (tab_len, 3, n): η*, η̇*, η̈* */
-  double *tab_body; /* (tab_len, n): time-only body-frame disturbance */
-  double *tab_ned;  /* (tab_len, 6): NED force [3] and moment [3] (planar: [F_N, F_E, 0, 0, 0, M_z]) */
-  long tab_len;
-  double *tab_noise; /* (tab_rows, 2n): scaled normal draws [w_η, w_ν] of each row */
-  double *tab_dbar;  /* (tab_rows, n): d̄(t) for α in H_d */
-  long tab_row0, tab_rows;
-  /* ---- record (Python-owned RunRecord arrays, C-contiguous) ---- */
-  double *rec_t, *rec_eta, *rec_nu, *rec_eta_ref, *rec_error, *rec_tau_c, *rec_thrust;
-  double *rec_zeta, *rec_Hd, *rec_tau_d;
-  long rec_rows;
-  /* ---- run state ---- */
-  void *data;  /* the mjData this context serves; calls for other data are ignored */
-  long row;    /* record row of the current step */
-  int stage;   /* callback calls so far in this step */
-  double eta_prev[6];          /* pose of the previous row (unwrapping) */
-  double noise_eta[6], noise_nu[6]; /* continuous: offsets held over the step */
-  double zeta[6], held_zeta[6], u_held[MPBC_MAXM], tau_held[6]; /* sampled */
-  int have_u;
-  double divergence; /* |q̇| bound */
-  /* ---- diagnostics ---- */
-  int status;
-  double status_t, status_val;
-  double status_eta[6], status_nu[6], status_u[MPBC_MAXM]; /* state and commands of the failing
-                                                             call (fail_at: the messages name them) */
-  long calls;
-  long written; /* record rows written so far (row k written -> k + 1) */
-  /* ---- clock (as the clean Simulator.step): step k starts at t = time0 + k h exactly ---- */
-  double time0, h;
-  /* ---- allocation and thrusters (_thrusters.c, _allocation.c; Python-owned) ---- */
-  mpbc_act *act;
-  /* ---- ocean current (DESIGN.md §10) ---- */
-  int has_current; /* 1: tab_cur holds the current; 0: still water (ν_r = ν) */
-  int n_cur;       /* recorded current components: 2 (planar) or 3 */
-  double *tab_cur; /* (tab_len, 6): v_c^n [3], v̇_c^n [3] in NED, at the stage times */
-  double *rec_cur; /* (rec_rows, n_cur) recorded v_c^n, or NULL */
-  /* ---- baseline controllers (_controllers.c; DESIGN.md §11) ---- */
-  int ctrl_type;      /* CTRL_IDA_PBC (0), CTRL_PID (1), CTRL_BACKSTEPPING (2) */
-  int b_feed_forward; /* PID: + M J⁻¹ η̈* */
-  int b_anti_windup;  /* PID: conditional integration while the allocation is infeasible */
-  int b_integral;     /* backstepping: integral action (z = ∫η̃) */
-  double b_Kp[36], b_Kd[36], b_Ki[36], b_Lambda[36]; /* n×n compact; M above is the design M */
-  double feasible_rtol; /* allocation.FEASIBLE_RTOL (the anti-windup's feasibility test) */
-} mpbc_ctx;
+/* mpbc_ctx: MPBC_CTX_FIELDS in _mpbc.h */
 
 static mpbc_ctx *G = 0;
 static const int RK4_OFS[4] = {0, 1, 1, 2}; /* stage times t, t + h/2, t + h/2, t + h */
@@ -664,6 +564,48 @@ void mpbc_set_ctx(mpbc_ctx *c) { G = c; }
 long mpbc_ctx_size(void) { return (long)sizeof(mpbc_ctx); }
 long mpbc_act_size(void) { return (long)sizeof(mpbc_act); }
 long mpbc_faults_size(void) { return (long)sizeof(mpbc_faults); }
+
+/* Field and enum tables generated from the X-macro lists of _mpbc.h (the ctypes mirrors in
+ * _native.py are checked against them when the library is loaded). */
+#define MPBC_FIELD_S(type, name) \
+  {#name, #type, (long)offsetof(MPBC_STRUCT, name), (long)sizeof(((MPBC_STRUCT *)0)->name)},
+#define MPBC_FIELD_A(type, name, count) MPBC_FIELD_S(type, name)
+#define MPBC_STRUCT mpbc_ctx
+static const mpbc_field CTX_FIELDS[] = {MPBC_CTX_FIELDS(MPBC_FIELD_S, MPBC_FIELD_A){0, 0, 0, 0}};
+#undef MPBC_STRUCT
+#define MPBC_STRUCT mpbc_act
+static const mpbc_field ACT_FIELDS[] = {MPBC_ACT_FIELDS(MPBC_FIELD_S, MPBC_FIELD_A){0, 0, 0, 0}};
+#undef MPBC_STRUCT
+#define MPBC_STRUCT mpbc_faults
+static const mpbc_field FAULTS_FIELDS[] = {
+    MPBC_FAULTS_FIELDS(MPBC_FIELD_S, MPBC_FIELD_A){0, 0, 0, 0}};
+#undef MPBC_STRUCT
+
+const mpbc_field *mpbc_layout(int which) {
+  switch (which) {
+    case MPBC_LAYOUT_CTX: return CTX_FIELDS;
+    case MPBC_LAYOUT_ACT: return ACT_FIELDS;
+    case MPBC_LAYOUT_FAULTS: return FAULTS_FIELDS;
+    default: return 0;
+  }
+}
+
+#define MPBC_ENUM_ENTRY(cname, value, pyname) {#pyname, (long)(cname)},
+static const mpbc_enum_member STATUS_MEMBERS[] = {MPBC_STATUS_LIST(MPBC_ENUM_ENTRY){0, 0}};
+static const mpbc_enum_member THRUSTER_MEMBERS[] = {MPBC_THRUSTER_LIST(MPBC_ENUM_ENTRY){0, 0}};
+static const mpbc_enum_member FAULT_MEMBERS[] = {MPBC_FAULT_LIST(MPBC_ENUM_ENTRY){0, 0}};
+static const mpbc_enum_member CONTROLLER_MEMBERS[] = {
+    MPBC_CONTROLLER_LIST(MPBC_ENUM_ENTRY){0, 0}};
+
+const mpbc_enum_member *mpbc_enum(int which) {
+  switch (which) {
+    case MPBC_ENUM_STATUS: return STATUS_MEMBERS;
+    case MPBC_ENUM_THRUSTER: return THRUSTER_MEMBERS;
+    case MPBC_ENUM_FAULT: return FAULT_MEMBERS;
+    case MPBC_ENUM_CONTROLLER: return CONTROLLER_MEMBERS;
+    default: return 0;
+  }
+}
 void *mpbc_installed(void) { return (void *)mjcb_control; }
 void *mpbc_callback_address(void) { return (void *)&mpbc_callback; }
 

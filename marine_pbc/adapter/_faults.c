@@ -8,25 +8,8 @@
  * fault-aware allocation (fault_allocate) subtracts the stuck forces B_k f_s from τ and
  * allocates with the mpbc_act of the current fault state, filled by Python from numpy's
  * Allocator of B_f (faults.FaultAwareAllocator), so both paths use the same matrices.
- * The layout of mpbc_faults must match _native.Faults (checked through mpbc_faults_size()).
+ * mpbc_faults is declared in _mpbc.h (MPBC_FAULTS_FIELDS); _native.Faults mirrors it, checked field by field.
  */
-
-#define MPBC_MAXF 16                /* faults of one run (faults.MAX_FAULTS) */
-#define MPBC_MAXFS (2 * MPBC_MAXF + 1) /* fault states: none + one per window boundary */
-
-enum { FLT_LOST = 0, FLT_STUCK = 1, FLT_EFFICIENCY = 2 };
-
-struct mpbc_faults_s {
-  int n_f;
-  int thr[MPBC_MAXF], kind[MPBC_MAXF], has_value[MPBC_MAXF];
-  double value[MPBC_MAXF], start[MPBC_MAXF], end[MPBC_MAXF];
-  int flags[MPBC_MAXF], latched[MPBC_MAXF];
-  double held[MPBC_MAXF];
-  double last[MPBC_MAXM];           /* applied force at the last step's first call */
-  int aware, n_states, state;
-  int state_mask[MPBC_MAXFS];       /* bit i: fault i active */
-  mpbc_act *alloc;                  /* n_states allocators (Python-owned) */
-};
 
 /* FaultSet.begin_step */
 static void fault_begin(mpbc_act *a, double t) {

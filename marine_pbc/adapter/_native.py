@@ -13,7 +13,8 @@ process.
 from __future__ import annotations
 
 import ctypes
-from ctypes import POINTER, c_double, c_int, c_long, c_void_p
+from ctypes import POINTER, c_char_p, c_double, c_int, c_long, c_void_p
+from enum import IntEnum
 from pathlib import Path
 
 from marine_pbc.adapter._build import (  # noqa: F401  (re-exported)
@@ -36,17 +37,69 @@ MAXQ = 36
 MAXPTS = 64
 """Points of a user thrust table (``MPBC_MAXPTS``, ``thrusters.T200_TABLE_POINTS_MAX``)."""
 
+MAXF = 16
+"""Most faults of one run on the fast path (``MPBC_MAXF`` in ``_mpbc.h``)."""
+
+class Status(IntEnum):
+    """Status of a run (``MPBC_STATUS_LIST`` in ``_mpbc.h``; checked at load)."""
+
+    OK = 0
+    DIVERGED = 1
+    SINGULAR = 2
+    TIME = 3
+    TABLE = 4
+    NONFINITE = 5
+    STAGES = 6
+    CHOLESKY = 7
+    ROWS = 8
+    NOSAMPLE = 9
+    MJRESET = 10
+    COMMAND = 11
+
+
+class ThrusterModelId(IntEnum):
+    """``mpbc_act.model`` (``MPBC_THRUSTER_LIST`` in ``_mpbc.h``; checked at load)."""
+
+    NONE = 0
+    IDEAL = 1
+    T200 = 2
+    TABLE = 3
+
+
+class FaultKind(IntEnum):
+    """``mpbc_faults.kind`` (``MPBC_FAULT_LIST`` in ``_mpbc.h``; checked at load)."""
+
+    LOST = 0
+    STUCK = 1
+    EFFICIENCY = 2
+
+
+class ControllerType(IntEnum):
+    """``mpbc_ctx.ctrl_type`` (``MPBC_CONTROLLER_LIST`` in ``_mpbc.h``; checked at load)."""
+
+    IDA_PBC = 0
+    PID = 1
+    BACKSTEPPING = 2
+
+
 STATUS = {
-    0: "ok", 1: "diverged", 2: "singular", 3: "stage time differs from the table",
-    4: "row outside the filled tables", 5: "non-finite control force",
-    6: "unexpected number of callback calls", 7: "mass matrix not positive definite",
-    8: "record full", 9: "sampled controller called before its first sample",
-    10: "MuJoCo reset the state", 11: "thruster command beyond bounds",
+    Status.OK: "ok", Status.DIVERGED: "diverged", Status.SINGULAR: "singular",
+    Status.TIME: "stage time differs from the table",
+    Status.TABLE: "row outside the filled tables",
+    Status.NONFINITE: "non-finite control force",
+    Status.STAGES: "unexpected number of callback calls",
+    Status.CHOLESKY: "mass matrix not positive definite", Status.ROWS: "record full",
+    Status.NOSAMPLE: "sampled controller called before its first sample",
+    Status.MJRESET: "MuJoCo reset the state",
+    Status.COMMAND: "thruster command beyond bounds",
 }
-"""Status codes of the C context (see the enum in ``_fastpath.c``)."""
+"""What each :class:`Status` means, as the error messages say it."""
+
+ENUMS = ((0, Status), (1, ThrusterModelId), (2, FaultKind), (3, ControllerType))
+"""``mpbc_enum`` ids (``MPBC_ENUM_*`` in ``_mpbc.h``) and the IntEnum that mirrors each."""
 
 ENTRY_POINTS = ("mpbc_ctx_size", "mpbc_set_ctx", "mpbc_installed", "mpbc_callback_address",
-                "mpbc_run_steps", "mpbc_finish", "mpbc_callback")
+                "mpbc_run_steps", "mpbc_finish", "mpbc_callback", "mpbc_layout", "mpbc_enum")
 """Symbols a library must export to be the fast path (checked right after loading)."""
 
 
@@ -54,7 +107,7 @@ _D = POINTER(c_double)
 
 
 class Ctx(ctypes.Structure):
-    """Mirror of ``mpbc_ctx`` in ``_fastpath.c`` (same order; size checked at load)."""
+    """Mirror of ``mpbc_ctx`` (``MPBC_CTX_FIELDS`` in ``_mpbc.h``; checked field by field)."""
 
     _fields_ = [
         ("n", c_int), ("free_joint", c_int), ("m", c_int), ("n_int", c_int), ("rk4", c_int),
@@ -94,7 +147,8 @@ class Ctx(ctypes.Structure):
 
 
 class Act(ctypes.Structure):
-    """Mirror of ``mpbc_act`` in ``_thrusters.c``: allocation and thruster model constants."""
+    """Mirror of ``mpbc_act`` (``MPBC_ACT_FIELDS`` in ``_mpbc.h``): allocation and thruster
+    model constants."""
 
     _fields_ = [
         ("saturate", c_int), ("k_null", c_int), ("B", c_double * (6 * MAXM)),
@@ -110,12 +164,9 @@ class Act(ctypes.Structure):
     ]
 
 
-MAXF = 16
-"""Most faults of one run on the fast path (``MPBC_MAXF`` in ``_faults.c``)."""
-
-
 class Faults(ctypes.Structure):
-    """Mirror of ``mpbc_faults`` in ``_faults.c``: fault windows, state, fault-aware allocators."""
+    """Mirror of ``mpbc_faults`` (``MPBC_FAULTS_FIELDS`` in ``_mpbc.h``): fault windows, state,
+    fault-aware allocators."""
 
     _fields_ = [
         ("n_f", c_int), ("thr", c_int * MAXF), ("kind", c_int * MAXF),
@@ -128,6 +179,96 @@ class Faults(ctypes.Structure):
 
 
 CALLBACK_TYPE = ctypes.CFUNCTYPE(None, c_void_p, c_void_p)
+
+
+class CField(ctypes.Structure):
+    """``mpbc_field``: one field of a C structure as the compiler laid it out."""
+
+    _fields_ = [("name", c_char_p), ("type", c_char_p), ("offset", c_long), ("size", c_long)]
+
+
+class CEnumMember(ctypes.Structure):
+    """``mpbc_enum_member``: one member of a C enum (its Python name and value)."""
+
+    _fields_ = [("name", c_char_p), ("value", c_long)]
+
+
+LAYOUTS = ((0, "mpbc_ctx", Ctx), (1, "mpbc_act", Act), (2, "mpbc_faults", Faults))
+"""``mpbc_layout`` ids (``MPBC_LAYOUT_*`` in ``_mpbc.h``), C names and ctypes mirrors
+(``<C name>_size()`` gives each structure's ``sizeof``)."""
+
+_C_TYPES = {c_int: "int", c_long: "long", c_double: "double", _D: "double *"}
+"""The C element type each ctypes type stands for (``c_void_p``: any pointer)."""
+
+
+def _element(ctype: type) -> type:
+    while issubclass(ctype, ctypes.Array):
+        ctype = ctype._type_
+    return ctype
+
+
+def _table(lib: ctypes.CDLL, which: int, function: str, limit: int = 1000) -> list:
+    entries = getattr(lib, function)(which)
+    rows = []
+    while entries and entries[len(rows)].name is not None and len(rows) < limit:
+        rows.append(entries[len(rows)])
+    return rows
+
+
+def mirror_mismatch(c_fields: list[tuple[str, str, int, int]], mirror: type) -> str | None:
+    """The first difference between a C field table and a ctypes mirror, or ``None``.
+
+    ``c_fields`` are (name, C element type, offset, size) in declaration order; the mirror
+    must have the same fields in the same order, each with the same offset and size and
+    an element type that stands for the C one (``c_void_p`` for any pointer).
+    """
+    py = [(name, ctype) for name, ctype in mirror._fields_]
+    for k in range(max(len(py), len(c_fields))):
+        if k >= len(py):
+            return f"{mirror.__name__} lacks field {c_fields[k][0]!r} (#{k} in C)"
+        if k >= len(c_fields):
+            return f"{mirror.__name__}.{py[k][0]} (#{k}) is not in the C structure"
+        name, ctype = py[k]
+        c_name, c_type, c_offset, c_size = c_fields[k]
+        field = getattr(mirror, name)
+        element = _element(ctype)
+        if name != c_name:
+            return f"field #{k} is {name!r} in {mirror.__name__}, {c_name!r} in C"
+        wanted = _C_TYPES.get(element)
+        if (wanted is None and not (element is c_void_p and c_type.endswith("*"))) or \
+                (wanted is not None and wanted != c_type):
+            return f"{mirror.__name__}.{name} is {element.__name__}, C has {c_type!r}"
+        if (field.offset, field.size) != (c_offset, c_size):
+            return (f"{mirror.__name__}.{name} at offset {field.offset} size {field.size}, "
+                    f"C at offset {c_offset} size {c_size}")
+    return None
+
+
+def layout_mismatch(lib: ctypes.CDLL) -> str | None:
+    """The first difference between the library's structures and their mirrors, or None."""
+    for which, c_name, mirror in LAYOUTS:
+        rows = [(f.name.decode(), f.type.decode(), f.offset, f.size)
+                for f in _table(lib, which, "mpbc_layout")]
+        if not rows:
+            return f"the library exports no layout of {c_name}"
+        problem = mirror_mismatch(rows, mirror)
+        if problem:
+            return f"{c_name}: {problem}"
+        size = getattr(lib, f"{c_name}_size")
+        size.restype = c_long
+        if size() != ctypes.sizeof(mirror):  # trailing padding
+            return f"{c_name} is {size()} bytes in C, {ctypes.sizeof(mirror)} in Python"
+    return None
+
+
+def enum_mismatch(lib: ctypes.CDLL) -> str | None:
+    """The first difference between the library's enums and the IntEnums, or None."""
+    for which, enum in ENUMS:
+        c_members = {m.name.decode(): m.value for m in _table(lib, which, "mpbc_enum")}
+        py_members = {m.name: int(m) for m in enum}
+        if c_members != py_members:
+            return f"{enum.__name__} is {py_members}, C has {c_members}"
+    return None
 
 
 def build(force: bool = False, notify: Notify | None = None) -> Path:
@@ -151,17 +292,15 @@ class Native:
         if missing:
             raise FastPathUnavailable(f"{path} is not the fast-path library (it exports no "
                                       f"{', '.join(missing)})")
-        # the C structures and their ctypes mirrors must have the same layout
-        for what, size, mirror in (("context", lib.mpbc_ctx_size, Ctx),
-                                   ("allocation/thruster", lib.mpbc_act_size, Act),
-                                   ("fault", lib.mpbc_faults_size, Faults)):
-            size.restype = c_long
-            if size() != ctypes.sizeof(mirror):
-                raise FastPathUnavailable(
-                    f"fast-path {what} layout mismatch (C {size()} bytes, Python "
-                    f"{ctypes.sizeof(mirror)}) in {path}: rebuild with "
-                    "marine_pbc.adapter._native.build(force=True)"
-                )
+        lib.mpbc_layout.restype = POINTER(CField)
+        lib.mpbc_layout.argtypes = [c_int]
+        lib.mpbc_enum.restype = POINTER(CEnumMember)
+        lib.mpbc_enum.argtypes = [c_int]
+        problem = layout_mismatch(lib) or enum_mismatch(lib)
+        if problem:
+            raise FastPathUnavailable(
+                f"fast-path library {path} does not match its Python mirror: {problem}; "
+                "rebuild with marine_pbc.adapter._native.build(force=True)")
         lib.mpbc_set_ctx.argtypes = [c_void_p]
         lib.mpbc_set_ctx.restype = None
         lib.mpbc_installed.restype = c_void_p

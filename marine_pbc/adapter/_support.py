@@ -33,7 +33,9 @@ pseudo-inverse of every subset of free thrusters from a table of 2^m subsets (m 
 _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT_EULER: False}
 
 
-_CTRL_TYPES = {IdaPbcController: 0, PidController: 1, BacksteppingController: 2}
+_CTRL_TYPES = {IdaPbcController: _native.ControllerType.IDA_PBC,
+               PidController: _native.ControllerType.PID,
+               BacksteppingController: _native.ControllerType.BACKSTEPPING}
 """The controllers the C code runs and their ``ctrl_type`` (``_controllers.c``)."""
 
 

@@ -7,42 +7,10 @@
  * [c_lo, c_hi] → dead band (|c| < δ: 0) → F(c) → rate limit (state s per thruster, the
  * force at the step's start: at the first call f = clip(f⁰, s ± R h), s ← f unless this
  * is the final row; at later stages f = clip(f⁰, s ± R (t − t_k))) → ctrl.
- * The layout of mpbc_act must match _native.Act (checked through mpbc_act_size()).
+ * mpbc_act is declared in _mpbc.h (MPBC_ACT_FIELDS); _native.Act mirrors it, checked field by field.
  */
 
-#define MPBC_MAXPTS 64     /* points of a user thrust table (thrusters.T200_TABLE_POINTS_MAX) */
 #define MPBC_INV_ITER 200  /* thrusters.INVERSE_MAX_ITER */
-
-typedef struct mpbc_faults_s mpbc_faults; /* _faults.c */
-
-enum { THR_NONE = 0, THR_IDEAL = 1, THR_T200 = 2, THR_TABLE = 3 };
-
-typedef struct {
-  /* ---- allocation (Allocator) ---- */
-  int saturate;                     /* 0: u = B⁺ τ; 1: box-constrained least squares */
-  int k_null;                       /* columns of N = m − rank B */
-  double B[6 * MPBC_MAXM];          /* n×m */
-  double B_pinv[MPBC_MAXM * 6];     /* m×n */
-  double lo[MPBC_MAXM], hi[MPBC_MAXM];
-  int fixed[MPBC_MAXM];             /* lo == hi */
-  int null_row[MPBC_MAXM];          /* ‖N_j‖ > RANK_RTOL */
-  double N[MPBC_MAXM * MPBC_MAXM];  /* m×k_null, row-major (stride k_null) */
-  double norm_B, bound_tol, bound_tol2, kkt_rtol;
-  double *pinv_tab;                 /* (2^m, m, n): pinv(B[:, free]) by free mask (Python-owned) */
-  /* ---- thruster model (ThrusterModel) ---- */
-  int model;                        /* THR_* */
-  int n_pts;
-  double tab_c[MPBC_MAXPTS], tab_f[MPBC_MAXPTS];
-  double cmd_lo[MPBC_MAXM], cmd_hi[MPBC_MAXM], frc_lo[MPBC_MAXM], frc_hi[MPBC_MAXM];
-  double dead_band;
-  int has_rate;
-  double rate_limit;
-  double rate_state[MPBC_MAXM];
-  int commit;                       /* 0 while evaluating the final row */
-  double step_t;                    /* start time of the current step */
-  double *rec_cmd;                  /* (rows, m) record of the commands */
-  mpbc_faults *faults;              /* thruster faults (_faults.c), NULL: none */
-} mpbc_act;
 
 static double t200_force(double V) {
   double V2 = V * V;

@@ -34,6 +34,7 @@ import math
 import os
 from collections.abc import Callable, Iterator
 
+import mujoco
 import numpy as np
 
 from marine_pbc.adapter import _native, _tables
@@ -61,6 +62,11 @@ __all__ = ["FastSimulator", "FastPathUnavailable", "SATURATE_MAXM", "make_simula
 
 TABLE_STEPS = 2000
 """Steps per chunk of time tables (bounds their memory; Python runs once per chunk)."""
+
+_W = mujoco.mjtWarning
+_MJ_WARNING_STATE = {int(_W.mjWARN_BADQPOS): "qpos", int(_W.mjWARN_BADQVEL): "qvel",
+                     int(_W.mjWARN_BADQACC): "qacc", int(_W.mjWARN_BADCTRL): "ctrl"}
+"""MuJoCo's warning (the C code reports which) -> the state it found bad and reset."""
 
 _C_SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "Hd", "tau_d")
 """Record series the C code writes (``saturated`` is set in Python after each chunk)."""
@@ -347,34 +353,34 @@ class FastSimulator(Simulator):
         c, n = self._ctx, self.n
         at = (f"eta = {np.array2string(np.array(c.status_eta[:n]), precision=4)}, "
               f"nu = {np.array2string(np.array(c.status_nu[:n]), precision=4)}")
-        if code == 1:
+        if code == _native.Status.DIVERGED:
             eta, nu = self.state()
             raise SimulationDiverged(
                 f"simulation diverged at t = {self.data.time:.4f} s: "
                 f"eta = {np.array2string(eta, precision=4)}, "
                 f"nu = {np.array2string(nu, precision=4)}"
             )
-        if code == 10:  # MuJoCo has reset the data: the last recorded row is the last state
-            what = {3: "qpos", 4: "qvel", 5: "qacc", 6: "ctrl"}.get(int(val), "state")
+        if code == _native.Status.MJRESET:  # MuJoCo reset the data: the last row is the last state
+            what = _MJ_WARNING_STATE.get(int(val), "state")
             raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: MuJoCo found a "
                                      f"non-finite or huge {what} and reset the state; "
                                      f"{self._last_recorded()}")
-        if code == 11:
+        if code == _native.Status.COMMAND:
             u = np.array(c.status_u[: self.vehicle.m])
             raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: controller output "
                                      f"u = {np.array2string(u, precision=4)} (thruster commands "
                                      f"must stay below {DIVERGENCE_COMMAND:g} N, ζ̇ finite); {at}")
-        if code == 7:
+        if code == _native.Status.CHOLESKY:
             raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: the mass matrix "
                                      f"M_mj + Eᵀ M_A E is not positive definite; {at}")
-        if code == 2:  # the controller's own message for the measured pitch
+        if code == _native.Status.SINGULAR:  # the controller's own message for the measured pitch
             try:
                 self.hook.controller.check_singularity(np.array([0, 0, 0, 0, val, 0], dtype=float))
             except SingularityError as exc:
                 raise SimulationError(f"at t = {t:.4f} s: {exc}") from exc
-        if code == 5:
+        if code == _native.Status.NONFINITE:
             raise SimulationError(f"at t = {t:.4f} s: tau has non-finite entries; {at}")
-        if code == 9:
+        if code == _native.Status.NOSAMPLE:
             raise SimulationError(f"control callback failed at t = {t:.4f} s: RuntimeError: "
                                   "sampled controller called before its first sample")
         what = _native.STATUS.get(code, code)
