@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
 from . import __version__
+from .compare import CONTROLLER_TYPES
 from .errors import MarinePbcError, ScenarioError, SimulationError, short_repr
 from .progress import PROGRESS_DELAY_S, PROGRESS_INTERVAL_S, Progress
 from .signals import Terminated, install_signal_handlers, restore_signal_handlers
@@ -165,17 +166,65 @@ def _with_flag_overrides(args: argparse.Namespace, scenario: Scenario) -> Scenar
         raise _UsageError(f"--duration: got {args.duration:g}, expected {e.expected}") from None
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from .run_outputs import output_paths
+CSV_STDOUT = "-"
+"""``run --csv -``: the CSV goes to standard output (and what ``run`` would print there,
+the summary and ``wrote`` lines, goes to stderr instead)."""
+
+
+def _load_with_controller(path: str, controller: str | None) -> Scenario:
+    """The scenario file, with ``controller.type`` set by ``--controller`` (a baseline the
+    scenario does not configure gets its tuned default gains, as in ``compare``)."""
     from .scenario import load_scenario
 
+    if controller is None:
+        return load_scenario(path)
+    from .compare import variant_data
+    from .scenario.loader import read_scenario_data, scenario_from_data
+
+    data, text = read_scenario_data(path)
+    try:
+        data = variant_data(data, controller)
+    except ScenarioError as e:
+        raise _UsageError(f"--controller: got {controller!r}, but {_shown_path(path)} has "
+                          f"controller.type {e.value!r} and no IDA-PBC gains (controller.gains "
+                          "S11 ... K_d); expected pid or backstepping, or no --controller"
+                          ) from None
+    return scenario_from_data(data, path, text)
+
+
+def _write_csv_stream(record, stream) -> None:
+    """The CSV of ``record`` (exactly what :func:`marine_pbc.export.write_csv` writes to a
+    file) to the binary ``stream``, chunk by chunk."""
+    from . import export
+
+    columns = export.csv_columns(record.n, record.m, record.current is not None)
+    n_rows, blocks = export._blocks(record)
+    head = "".join(line + "\n" for line in export.meta_lines(record.meta))
+    stream.write((head + export.DELIMITER.join(columns) + "\n").encode("ascii"))
+    step = max(1, export.CSV_CHUNK_BYTES // (8 * len(columns)))
+    for s in range(0, n_rows, step):
+        export._write_rows(stream, export._table(blocks, s, min(s + step, n_rows)), columns)
+    stream.flush()
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .run_outputs import output_paths
+
     args.scenario = _scenario_path(args.scenario)
-    scenario = load_scenario(args.scenario)
+    scenario = _load_with_controller(args.scenario, args.controller)
     scenario = _with_flag_overrides(args, scenario)
+    to_stdout = args.csv == CSV_STDOUT
+    if to_stdout:  # replaces the scenario's output.csv, as any --csv does
+        import dataclasses
+
+        scenario = dataclasses.replace(scenario,
+                                       output=dataclasses.replace(scenario.output, csv=None))
     rrd, csv = output_paths(scenario, scenario_path=Path(args.scenario), out=args.out,
-                            no_rrd=args.no_rrd, csv=args.csv, force=args.force)
+                            no_rrd=args.no_rrd, csv=None if to_stdout else args.csv,
+                            force=args.force)
     if args.spawn and rrd is None:
         raise _UsageError("--spawn needs a recording (drop --no-rrd)")
+    report = sys.stderr if to_stdout else sys.stdout  # the CSV alone on stdout
 
     import dataclasses
 
@@ -199,10 +248,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["seed"] = scenario.seed
     if args.duration is not None:
         overrides["duration"] = scenario.simulation.duration
+    if args.controller is not None:
+        overrides["controller"] = args.controller
     record = dataclasses.replace(result.record, meta={**result.record.meta,
                                                       "overrides": overrides})
     written = write_outputs(record, scenario_text=scenario.text, geometry=result.geometry,
                             rrd=rrd, csv=csv, force=args.force)
+    if to_stdout:  # after the files are in place; a reader that leaves is exit 141
+        _write_csv_stream(record, sys.stdout.buffer)
 
     if not args.quiet:
         from .metrics import disturbance_windows, fault_lines, format_summary, summarize
@@ -210,15 +263,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         with _quiet_numerics():
             summary = summarize(record, disturbance_windows(scenario))
         print(f"{scenario.name}: {scenario.n} DOF, {scenario.simulation.duration:g} s, "
-              f"{scenario.reference.kind} reference, seed {scenario.seed}")
-        print(format_summary(summary, result.wall_time_s, scenario.simulation.duration))
+              f"{scenario.reference.kind} reference, seed {scenario.seed}", file=report)
+        print(format_summary(summary, result.wall_time_s, scenario.simulation.duration),
+              file=report)
         for line in fault_lines(scenario):
-            print(line)
-        print(f"simulator: {result.path}")
+            print(line, file=report)
+        print(f"simulator: {result.path}", file=report)
         for p in written:
-            print(f"wrote {p}")
+            print(f"wrote {p}", file=report)
     if args.spawn and rrd is not None:
-        _spawn_viewer(rrd, sys.stdout)
+        _spawn_viewer(rrd, report)
     return EXIT_OK
 
 
@@ -227,19 +281,64 @@ def _describe(s: Scenario) -> str:
             f"{s.reference.kind} reference")
 
 
+def _is_study_file(path: str) -> bool:
+    """Whether ``path`` is a YAML mapping with a top-level ``base:`` key (a study file)."""
+    from .catalog import is_file
+    from .scenario.loader import read_scenario_data
+
+    if not is_file(path):
+        return False
+    try:
+        data, _ = read_scenario_data(path)
+    except ScenarioError:
+        return False  # the scenario loader reports it
+    return isinstance(data, dict) and "base" in data
+
+
+def _build_checked(s: Scenario) -> None:
+    """Compile the scenario's model and build its controller (no stepping)."""
+    from .adapter.callbacks import mujoco_warnings_collected
+    from .runner import build
+
+    with _quiet_numerics(), mujoco_warnings_collected():  # no MuJoCo lines on stderr
+        build(s, fast=False)
+
+
+def _validate_study(arg: str) -> str:
+    """Validate a study file (or a bundled study name, where :func:`load_study` resolves
+    one): every run resolved and validated, the first run's model compiled. Returns the
+    ``ok`` line's description."""
+    from .study.spec import load_study
+
+    study = load_study(arg)
+    runs = study.runs()
+    if runs:
+        _build_checked(runs[0].scenario)
+    return (f"study {study.name}: {study.size} run{'s' if study.size != 1 else ''} "
+            f"of {study.base_path.stem}")
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
 
     failed = 0
-    for path in args.scenarios:
+    for arg in args.scenarios:
+        path = arg
         try:
-            path = _scenario_path(path)
+            if _is_study_file(arg):
+                print(f"ok {arg} ({_validate_study(arg)})")
+                continue
+            try:
+                path = _scenario_path(arg)
+            except ScenarioError as not_found:  # perhaps a bundled study's name
+                try:
+                    described = _validate_study(arg)
+                except MarinePbcError:
+                    raise not_found from None
+                print(f"ok {arg} ({described})")
+                continue
             s = load_scenario(path)
-            from .adapter.callbacks import mujoco_warnings_collected
-            from .runner import build  # compiles the model, builds the controller: no stepping
-
-            with _quiet_numerics(), mujoco_warnings_collected():  # no MuJoCo lines on stderr
-                build(s, fast=False)
+            _build_checked(s)
         except MarinePbcError as e:
             _error(_scenario_message(path, e))
             failed += 1
@@ -305,9 +404,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "with / replaced by _)")
     out.add_argument("--no-rrd", action="store_true",
                      help="do not write a rerun recording")
-    run.add_argument("--csv", metavar="PATH",
-                     help="also write the run as CSV (default: the scenario's output.csv, "
-                          "else none)")
+    run.add_argument("--csv", metavar="FILE",
+                     help="also write the run as CSV to this one file (default: the "
+                          "scenario's output.csv, else none); '-' writes it to standard "
+                          "output, and the summary then goes to stderr")
     run.add_argument("--force", action="store_true",
                      help="replace existing output files (never an input of the run)")
     run.add_argument("--seed", type=_nonnegative_int, metavar="N",
@@ -315,6 +415,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_float, metavar="S",
                      help="simulated time in seconds, overriding simulation.duration "
                           "(a whole number of steps of simulation.dt)")
+    run.add_argument("--controller", choices=CONTROLLER_TYPES, metavar="TYPE",
+                     help="controller.type to run instead of the scenario's: "
+                          f"{', '.join(CONTROLLER_TYPES)} (as in `compare`: a baseline the "
+                          "scenario does not configure gets its tuned default gains)")
     run.add_argument("--spawn", action="store_true",
                      help="open the rerun viewer on the written recording (if the `rerun` "
                           "executable is available)")
@@ -323,11 +427,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
 
     val = sub.add_parser(
-        "validate", help="check scenario files without running them",
-        description="Load and validate each SCENARIO; print `ok PATH (...)` or one error line "
-                    "per file. Exit status 2 if any file is invalid.")
-    val.add_argument("scenarios", nargs="+", metavar="SCENARIO",
-                     help="scenario YAML files or names of bundled scenarios")
+        "validate", help="check scenario and study files without running them",
+        description="Load and validate each FILE (compiling the scenario's model) and print "
+                    "`ok PATH (...)` or one error line per file. A YAML file with a "
+                    "top-level `base:` key is a study: every one of its runs is resolved and "
+                    "validated, and the first run's model compiled. Exit status 2 if any "
+                    "file is invalid.")
+    val.add_argument("scenarios", nargs="+", metavar="FILE",
+                     help="scenario or study YAML files, or names of bundled scenarios "
+                          "(or studies)")
     val.set_defaults(func=cmd_validate)
 
     lst = sub.add_parser("list", help="list the bundled scenarios and models",

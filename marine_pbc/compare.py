@@ -18,7 +18,8 @@ Every run is attempted: one that fails while running (:class:`SimulationError`, 
 them :class:`SimulationDiverged`, or :class:`SingularityError`: a result, not a user
 error) becomes a row with status ``failed``, its reason and null metrics, and the command
 exits 1 after printing the table; any other error (bad input) aborts with exit 2.
-``--csv DIR`` (an existing directory) writes one CSV per successful run and ``--out
+``--csv-dir DIR`` (an existing directory; ``--csv`` is a deprecated alias) writes one CSV
+per successful run and ``--out
 FILE.rrd`` one rerun recording holding every successful run under
 ``runs/<scenario>/<controller>`` with a blueprint overlaying their paths, errors and
 effort (:mod:`marine_pbc.recording.multi`; none if every run failed); a failed run writes
@@ -157,15 +158,24 @@ def run_metrics(record, scenario) -> dict[str, Any]:
             "windows": [win(w) for w in s.windows if w.label != "all"]}
 
 
-def compare(scenario_path: str, controllers: list[str], *, notify=None) -> list[dict]:
+def compare(scenario_path: str, controllers: list[str], *, notify=None, adjust=None,
+            overrides: dict[str, Any] | None = None) -> list[dict]:
     """Run the scenario once per controller; returns the rows (dicts) and keeps each run's
-    record and geometry under the private keys ``_record``, ``_geometry``, ``_text``."""
+    record and geometry under the private keys ``_record``, ``_geometry``, ``_text``.
+
+    ``adjust(scenario) -> scenario`` is applied to every variant before any run (``--seed``,
+    ``--duration``); ``overrides``, when given, is stored as the records' ``overrides`` meta
+    (as ``run`` does)."""
+    import dataclasses
+
     from .runner import run_scenario
     from .scenario.loader import read_scenario_data, scenario_from_data
 
     data, text = read_scenario_data(scenario_path)
     scenarios = [scenario_from_data(variant_data(data, k), scenario_path, text)
                  for k in controllers]  # all validated before any run
+    if adjust is not None:
+        scenarios = [adjust(sc) for sc in scenarios]
     rows = []
     for kind, sc in zip(controllers, scenarios, strict=True):
         try:
@@ -173,10 +183,13 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None) -> list[
         except RUN_FAILURES as e:
             rows.append(failed_row(kind, sc, e))
             continue
+        record = res.record
+        if overrides:
+            record = dataclasses.replace(record, meta={**record.meta, "overrides": overrides})
         rows.append({"controller": kind, "scenario": sc.name, "status": "ok", "error": None,
                      "simulator": "fast" if res.reason is None else "clean",
-                     **run_metrics(res.record, sc),
-                     "_record": res.record, "_geometry": res.geometry, "_text": sc.text})
+                     **run_metrics(record, sc),
+                     "_record": record, "_geometry": res.geometry, "_text": sc.text})
     return rows
 
 
@@ -270,9 +283,9 @@ def csv_paths(directory: str, scenario_name: str, controllers: list[str], *, inp
 
     d = Path(directory)
     if not d.is_dir():
-        raise OutputError(f"--csv: got {directory!r}, expected an existing directory")
+        raise OutputError(f"--csv-dir: got {directory!r}, expected an existing directory")
     return [check_output_path(str(d / default_output_name(f"{scenario_name}-{k}", ".csv")),
-                              "--csv", inputs=inputs, force=force) for k in controllers]
+                              "--csv-dir", inputs=inputs, force=force) for k in controllers]
 
 
 RRD_SUFFIX = ".rrd"
@@ -334,7 +347,7 @@ def write_outputs(rows: list[dict], paths: list[Path] | None, *, rrd: Path | Non
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .cli import EXIT_OK, EXIT_SIMULATION, _error, _scenario_path
+    from .cli import EXIT_OK, EXIT_SIMULATION, _error, _scenario_path, _with_flag_overrides
     from .output_safety import run_inputs, same_file
     from .scenario import load_scenario
 
@@ -343,26 +356,30 @@ def cmd_compare(args: argparse.Namespace) -> int:
         args.scenario = a
         args.scenario = _scenario_path(a)
         paths_in.append(args.scenario)
-        bases.append(load_scenario(args.scenario))
+        bases.append(_with_flag_overrides(args, load_scenario(args.scenario)))
     args.scenario = None
     inputs = {}
     for p, b in zip(paths_in, bases, strict=True):
         inputs.update(run_inputs(Path(p), b.model.path))
     csvs: list[list[Path]] | None = None
-    if args.csv is not None:
-        csvs = [csv_paths(args.csv, b.name, args.controllers, inputs=inputs, force=args.force)
+    if args.csv_dir is not None:
+        csvs = [csv_paths(args.csv_dir, b.name, args.controllers, inputs=inputs, force=args.force)
                 for b in bases]
         flat = [str(p) for ps in csvs for p in ps]
         if len(set(flat)) != len(flat):
-            raise OutputError("--csv: two scenarios have the same name, their CSV files "
-                              "would collide")
+            raise OutputError("--csv-dir: two scenarios have the same name, their CSV "
+                              "files would collide")
     rrd = None if args.out is None else rrd_path(args.out, inputs=inputs, force=args.force)
     if rrd is not None and any(same_file(rrd, p) for ps in csvs or () for p in ps):
-        raise OutputError(f"--out and --csv name the same file ({rrd})")
+        raise OutputError(f"--out and --csv-dir name the same file ({rrd})")
+    overrides = {**({"seed": args.seed} if args.seed is not None else {}),
+                 **({"duration": args.duration} if args.duration is not None else {})}
     tables = []
     for p in paths_in:
         args.scenario = p  # a variant's ScenarioError names its file
-        tables.append(compare(p, args.controllers))
+        tables.append(compare(p, args.controllers,
+                              adjust=lambda sc: _with_flag_overrides(args, sc),
+                              overrides=overrides or None))
     args.scenario = None
     every = [r for rows in tables for r in rows]
     done = [r for r in every if r["status"] == "ok"]  # failed runs write nothing
@@ -372,7 +389,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     rrd_out = rrd if done else None  # no recording of zero runs
     if csv_out or rrd_out is not None:
         write_outputs(done, csv_out or None, rrd=rrd_out, force=args.force)
-    if args.json:
+    if args.quiet:
+        pass  # nothing on success; a failed run is still the one error line below
+    elif args.json:
         print(json.dumps([public(r) for r in every], indent=2))
     else:
         print("\n\n".join(format_table(rows) for rows in tables))
@@ -412,15 +431,25 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                     metavar="LIST",
                     help="comma-separated distinct controller types, no empty item "
                          f"(default: {DEFAULT_CONTROLLERS})")
-    cp.add_argument("--json", action="store_true",
-                    help="print a JSON list, one object per run (controller, scenario, "
-                         "status ok|failed, error, simulator, metrics with units in their "
-                         "names, windows with settling_s and settled: null for the first "
-                         "window, else true|false)")
-    cp.add_argument("--csv", metavar="DIR",
-                    help="also write one CSV per successful run, "
-                         "DIR/SCENARIO-CONTROLLER.csv; DIR must exist (it is not created); "
-                         "a failed run writes none and leaves a file of its name as it was")
+    shown = cp.add_mutually_exclusive_group()
+    shown.add_argument("--json", action="store_true",
+                       help="print a JSON list, one object per run (controller, scenario, "
+                            "status ok|failed, error, simulator, metrics with units in their "
+                            "names, windows with settling_s and settled: null for the first "
+                            "window, else true|false)")
+    shown.add_argument("--quiet", "-q", action="store_true",
+                       help="print nothing on success (no table, no 'wrote' lines); a failed "
+                            "run is still one error line on stderr")
+    cp.add_argument("--csv-dir", "--csv", dest="csv_dir", metavar="DIR",
+                    help="also write one CSV per successful run (many runs: a directory, "
+                         "where `run --csv` takes one file), DIR/SCENARIO-CONTROLLER.csv; DIR "
+                         "must exist (it is not created); a failed run writes none and leaves "
+                         "a file of its name as it was. --csv is a deprecated alias")
+    cp.add_argument("--seed", type=_nonnegative_int, metavar="N",
+                    help="measurement-noise seed of every run, overriding the scenario's seed")
+    cp.add_argument("--duration", type=_positive_float, metavar="S",
+                    help="simulated time of every run in seconds, overriding "
+                         "simulation.duration (a whole number of steps of simulation.dt)")
     cp.add_argument("--out", metavar="FILE.rrd",
                     help="also write one rerun recording of the successful runs, each "
                          "under runs/SCENARIO/CONTROLLER, with a blueprint overlaying their "
@@ -429,3 +458,15 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
     cp.add_argument("--force", action="store_true",
                     help="replace existing output files (CSV, recording)")
     cp.set_defaults(func=cmd_compare)
+
+
+def _nonnegative_int(text: str):
+    from .cli import _nonnegative_int as parse
+
+    return parse(text)
+
+
+def _positive_float(text: str):
+    from .cli import _positive_float as parse
+
+    return parse(text)
