@@ -1,4 +1,5 @@
-"""Command-line interface: ``marine-pbc run | validate | list``.
+"""Command-line interface: ``marine-pbc run | validate | list | plot`` (and ``compare``,
+``sweep``, ``report`` from :mod:`marine_pbc.compare` and :mod:`marine_pbc.study.cli`).
 
 Exit codes: 0 success; 1 the simulation failed (:class:`SimulationError`,
 the message carries the time and state); 2 bad input (any other
@@ -367,6 +368,16 @@ def cmd_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .plotting import plot_file
+
+    with _quiet_numerics():
+        out = plot_file(args.input, args.out, force=args.force, metric=args.metric, x=args.x)
+    if not args.quiet:
+        print(f"wrote {out}")
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------------------
 # Parser and entry point
 # ---------------------------------------------------------------------------
@@ -442,6 +453,34 @@ def build_parser() -> argparse.ArgumentParser:
                          description="List the bundled scenario files (with their "
                                      "description) and MJCF models.")
     lst.set_defaults(func=cmd_list)
+    plt = sub.add_parser(
+        "plot", help="draw the figure of a run or a study to an image file",
+        description="Draw a paper-style figure (needs matplotlib: pip install "
+                    "'marine-pbc[plot]'). For a run (its .rrd recording or .csv): the path "
+                    "against the reference, north up and east right, coloured by the active "
+                    "disturbances (a recording holds the scenario; a CSV does not), the "
+                    "position and heading errors and the control forces and moments τc "
+                    "(the disturbance τd dashed); a `compare` recording gives one colour per "
+                    "controller. For a study's results (.parquet of `marine-pbc sweep`): "
+                    "the figure of `marine-pbc report --plot`. The figure is written to a "
+                    "temporary file beside --out and renamed into place; an existing file is "
+                    "replaced only with --force, the input never. Exit status: 0 ok, "
+                    "2 bad input (nothing written).")
+    plt.add_argument("input", metavar="INPUT",
+                     help="RUN.rrd or RUN.csv (of `marine-pbc run` or `compare`), or "
+                          "RESULTS.parquet (of `marine-pbc sweep`)")
+    plt.add_argument("--out", metavar="FIG", required=True,
+                     help="figure file to write: .png, .pdf or .svg")
+    plt.add_argument("--force", action="store_true",
+                     help="replace an existing --out file (never the input)")
+    plt.add_argument("--metric", metavar="NAME",
+                     help="study results only: the metric to plot (default: as `report`)")
+    plt.add_argument("--x", metavar="KEY",
+                     help="study results only: the varied key on the x axis (default: as "
+                          "`report`)")
+    plt.add_argument("--quiet", "-q", action="store_true",
+                     help="print nothing on success (no 'wrote' line)")
+    plt.set_defaults(func=cmd_plot)
     from .study.cli import add_study_commands  # sweep, report
 
     add_study_commands(sub)
