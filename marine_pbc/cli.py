@@ -132,8 +132,9 @@ def _spawn_viewer(path: Path, out: TextIO) -> None:
         return
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
-        print(f"note: no display to open the viewer on; `rerun --web-viewer {path}` serves "
-              "it to a browser at http://127.0.0.1:9090 (see the README)", file=out)
+        print(f"note: no display to open the viewer on; `rerun --web-viewer --bind 127.0.0.1 "
+              f"{path}` serves it to a browser on this machine at http://127.0.0.1:9090 "
+              "(see the README)", file=out)
         return
     subprocess.Popen([exe, str(path)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, start_new_session=True)

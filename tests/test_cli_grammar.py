@@ -1,0 +1,188 @@
+"""One grammar for all commands (issue 16, part C): ``run --controller``, ``run --csv -``,
+``compare --seed/--duration/-q`` and ``--csv-dir``, ``validate`` of study files and the
+headless-viewing note. Each test names what failed before.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import pytest
+from test_cli import assert_one_error_line, run_cli
+
+from marine_pbc import cli
+from marine_pbc.export import read_csv_with_meta
+from marine_pbc.scenario import SCENARIOS_DIR
+
+CLEAN = SCENARIOS_DIR / "paper_circle_clean.yaml"
+STUDIES = SCENARIOS_DIR / "studies"
+
+SHORT_S = "0.5"
+"""Simulated time of these runs [s]: long enough to write every output, short enough to
+keep the file fast."""
+
+
+def pid_scenario(tmp_path: Path) -> Path:
+    """A copy of paper_circle_clean whose controller is the PID baseline (no IDA-PBC
+    gains)."""
+    text = CLEAN.read_text().replace("../models/", f"{SCENARIOS_DIR.parent / 'models'}/")
+    start = text.index("controller:")
+    end = text.index("\n", text.index("gains:", start))
+    # Keep the lines up to the gains header, then replace everything indented under it.
+    lines = text[end + 1:].splitlines(keepends=True)
+    while lines and (lines[0].startswith("    ") or not lines[0].strip()):
+        lines.pop(0)
+    path = tmp_path / "pid.yaml"
+    path.write_text(text[:start] + "controller:\n  type: pid\n" + "".join(lines))
+    return path
+
+
+# --------------------------------------------------------------------------- run --controller
+
+
+def test_run_controller_runs_the_baseline_with_its_tuned_defaults(tmp_path):
+    """Before: ``--controller`` was an unknown option (exit 2)."""
+    csv = tmp_path / "pid.csv"
+    r = run_cli("run", "paper_circle_clean", "--controller", "pid", "--no-rrd",
+                "--duration", SHORT_S, "--csv", csv, "-q", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    _, meta = read_csv_with_meta(csv)
+    assert meta["controller_type"] == "pid"
+    assert set(meta["controller_gains"]) >= {"K_p", "K_i", "K_d"}  # the tuned defaults
+    assert meta["overrides"] == {"controller": "pid", "duration": float(SHORT_S)}
+
+
+def test_run_controller_ida_pbc_needs_ida_pbc_gains(tmp_path):
+    path = pid_scenario(tmp_path)
+    assert run_cli("validate", path, cwd=tmp_path).returncode == 0  # the copy is valid
+    r = run_cli("run", path, "--controller", "ida_pbc", "--out", tmp_path / "x.rrd",
+                cwd=tmp_path)
+    assert r.returncode == 2
+    assert_one_error_line(r.stderr, "--controller", "'ida_pbc'", "pid")
+    assert not (tmp_path / "x.rrd").exists()
+    r = run_cli("run", path, "--controller", "lqr", cwd=tmp_path)
+    assert r.returncode == 2
+    assert_one_error_line(r.stderr, "--controller", "lqr")
+
+
+# --------------------------------------------------------------------------- run --csv -
+
+
+def test_run_csv_dash_writes_the_csv_alone_on_stdout(tmp_path):
+    """Before: ``--csv -`` wrote a file named ``-`` (and ``--csv /dev/stdout --force`` as
+    root replaced the link). Now stdout holds exactly the bytes ``--csv FILE`` writes, and
+    the summary goes to stderr."""
+    args = ("run", "paper_circle", "--duration", SHORT_S)
+    r_file = run_cli(*args, "--no-rrd", "--csv", "run.csv", "-q", cwd=tmp_path)
+    assert r_file.returncode == 0, r_file.stderr
+    r = run_cli(*args, "--out", "run.rrd", "--csv", "-", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.encode() == (tmp_path / "run.csv").read_bytes()
+    assert not (tmp_path / "-").exists()
+    assert "RMS pos" in r.stderr and "wrote run.rrd" in r.stderr
+    assert (tmp_path / "run.rrd").is_file()
+    quiet = run_cli(*args, "--no-rrd", "--csv", "-", "-q", cwd=tmp_path)
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    assert quiet.stdout == r.stdout
+
+
+def test_run_csv_dash_replaces_the_scenarios_output_csv(tmp_path):
+    """``--csv -`` is a ``--csv``: the scenario's own ``output.csv`` is not written (and an
+    existing one is no reason to refuse)."""
+    text = CLEAN.read_text().replace("../models/", f"{SCENARIOS_DIR.parent / 'models'}/")
+    path = tmp_path / "s.yaml"
+    path.write_text(text + "\noutput: {csv: own.csv}\n")
+    (tmp_path / "own.csv").write_text("keep")
+    r = run_cli("run", path, "--no-rrd", "--duration", SHORT_S, "--csv", "-", "-q",
+                cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("# ")
+    assert (tmp_path / "own.csv").read_text() == "keep"
+
+
+# --------------------------------------------------------------------------- compare
+
+
+def test_compare_seed_duration_quiet_and_csv_dir(tmp_path):
+    """Before: ``compare --seed/--duration/-q/--csv-dir`` were unknown options."""
+    d = tmp_path / "csv"
+    d.mkdir()
+    r = run_cli("compare", "paper_circle", "--controllers", "pid,backstepping", "--seed", "7",
+                "--duration", SHORT_S, "-q", "--csv-dir", d, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "" and r.stderr == ""
+    assert sorted(p.name for p in d.iterdir()) == ["paper_circle-backstepping.csv",
+                                                    "paper_circle-pid.csv"]
+    for p in d.iterdir():
+        cols, meta = read_csv_with_meta(p)
+        assert meta["seed"] == 7 and meta["duration"] == float(SHORT_S)
+        assert meta["overrides"] == {"seed": 7, "duration": float(SHORT_S)}
+        assert cols["t"][-1] == pytest.approx(float(SHORT_S))
+    # --csv stays an alias of --csv-dir; the refusal names the flag
+    r = run_cli("compare", "paper_circle", "--controllers", "pid", "--duration", SHORT_S,
+                "--csv", d, "--json", cwd=tmp_path)
+    assert r.returncode == 2
+    assert_one_error_line(r.stderr, "--csv-dir", "exists", "--force")
+    r = run_cli("compare", "paper_circle", "--controllers", "pid", "--duration", SHORT_S,
+                "--csv", d, "--json", "--force", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    (row,) = json.loads(r.stdout)
+    assert row["controller"] == "pid" and row["status"] == "ok"
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["--duration", "0.001"], "--duration"),
+    (["--seed", "-1"], "--seed"),
+    (["--json", "-q"], "--json"),
+])
+def test_compare_bad_flags_are_one_line(tmp_path, args, fragment):
+    r = run_cli("compare", "paper_circle", *args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and fragment in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- validate
+
+
+def test_validate_accepts_study_files(tmp_path):
+    """Before: ``validate kd_grid.yaml`` said "'base' is unknown" (exit 2)."""
+    r = run_cli("validate", *sorted(STUDIES.glob("*.yaml")), CLEAN, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert len(lines) == len(list(STUDIES.glob("*.yaml"))) + 1
+    assert any("study kd_grid: 20 runs of paper_circle" in line for line in lines), lines
+
+
+def test_validate_checks_every_run_of_a_study(tmp_path):
+    bad = tmp_path / "bad_study.yaml"
+    bad.write_text("base: paper_circle\ngrid:\n  controller.gains.K_d: "
+                   "[[0.3, 0.5, 0.1], [-1, 0.5, 0.1]]\n")
+    r = run_cli("validate", bad, CLEAN, cwd=tmp_path)
+    assert r.returncode == 2
+    assert_one_error_line(r.stderr, str(bad), "run 1", "controller.gains.K_d")
+    assert r.stdout.startswith(f"ok {CLEAN}")
+    unknown = tmp_path / "unknown_key.yaml"
+    unknown.write_text("base: paper_circle\ngird: {seed: [1, 2]}\n")
+    r = run_cli("validate", unknown, cwd=tmp_path)
+    assert r.returncode == 2
+    assert_one_error_line(r.stderr, "gird")
+
+
+# --------------------------------------------------------------------------- viewer note
+
+
+def test_headless_note_binds_the_web_viewer_to_localhost(monkeypatch):
+    """``rerun --web-viewer`` listens on 0.0.0.0 unless told ``--bind 127.0.0.1``; the note
+    (and the README) gave the unsafe command before."""
+    monkeypatch.setattr(cli, "_rerun_executable", lambda: "/opt/rerun")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(cli.sys, "platform", "linux")
+    out = io.StringIO()
+    cli._spawn_viewer(Path("x.rrd"), out)
+    assert "rerun --web-viewer --bind 127.0.0.1 x.rrd" in out.getvalue()
+    readme = (SCENARIOS_DIR.parent / "README.md").read_text()
+    assert "--web-viewer --bind 127.0.0.1" in readme
