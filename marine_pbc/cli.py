@@ -13,7 +13,9 @@ warning: ...`` when the clean numpy path runs or the cache falls back); ``-q`` d
 
 ``run`` stores the scenario file's text as written in the recording; the
 recording's meta holds the seed and duration actually used and, under
-``overrides``, those set by ``--seed`` / ``--duration`` (``{}`` when none).
+``overrides``, those set by ``--seed`` / ``--duration`` / ``--controller`` (``{}`` when
+none). ``run --csv -`` writes the CSV to stdout once the files are in place, and then
+prints the summary and ``wrote`` lines on stderr, so that stdout holds the CSV alone.
 
 This module imports only the standard library at import time: the signal
 handlers are installed first thing in :func:`main`, before numpy, yaml or MuJoCo

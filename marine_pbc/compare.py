@@ -14,6 +14,10 @@ its ``windows`` has ``settling_s`` and ``settled``: ``null`` for the first windo
 switch at its start), else ``true`` (``settling_s`` is the time) or ``false`` (not
 settled, ``settling_s`` null).
 
+``--seed N`` and ``--duration S`` override the scenario's seed and duration for every run
+(validated as ``run`` does; the records' meta then has ``overrides``); ``-q`` prints nothing
+on success.
+
 Every run is attempted: one that fails while running (:class:`SimulationError`, among
 them :class:`SimulationDiverged`, or :class:`SingularityError`: a result, not a user
 error) becomes a row with status ``failed``, its reason and null metrics, and the command

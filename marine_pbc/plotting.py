@@ -630,10 +630,24 @@ def plot_file(input_arg: str, out_arg: str, *, force: bool, metric: str | None =
         from .study.results import read_results
         from .study.summary import DEFAULT_METRIC
 
+        from .errors import StudyError
+
         rows, meta, _ = read_results(src)
-        _write_atomically(out, lambda tmp: plot_results(rows, meta, tmp, x=x,
-                                                        metric=metric or DEFAULT_METRIC),
-                          force=force)
+        metric = metric or DEFAULT_METRIC
+        columns = {c for r in rows for c in r}
+        if metric not in columns:  # as `report` checks them
+            raise PlotError(f"--metric: got {short_repr(metric)}, expected a column of {src} "
+                            f"such as {DEFAULT_METRIC}")
+        varied = [*meta.get("grid_keys", []), *meta.get("random_keys", [])]
+        if x is not None and x not in varied:
+            raise PlotError(f"--x: got {short_repr(x)}, expected a varied key of the study "
+                            f"({', '.join(varied) or 'none'})")
+        try:
+            _write_atomically(out, lambda tmp: plot_results(rows, meta, tmp, x=x,
+                                                            metric=metric), force=force)
+        except StudyError as e:  # its messages name report's flag
+            msg = str(e).removeprefix("--plot: ")
+            raise PlotError(msg if msg.startswith("--") else f"{src}: {msg}") from None
         return out
     if metric is not None or x is not None:
         raise PlotError("--metric/--x: only for a study's results (.parquet)")

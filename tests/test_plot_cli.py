@@ -154,8 +154,11 @@ def test_a_study_results_file_gives_its_figure(tmp_path, capsys):
     assert rc == 0, err
     assert_figure(out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["st.parquet", "st.png", "st.yaml"]
-    rc, _, err = call(capsys, "plot", results, "--out", tmp_path / "x.png", "--x", "nope")
-    assert rc == 2 and "Traceback" not in err
+    for flag in ("--x", "--metric"):  # checked as `report` checks them; nothing written
+        rc, _, err = call(capsys, "plot", results, "--out", tmp_path / "x.png", flag, "nope")
+        assert rc == 2
+        assert_one_error_line(err, flag, "'nope'")
+    assert not (tmp_path / "x.png").exists()
 
 
 def test_the_script_uses_the_package(run_files, tmp_path):
