@@ -32,7 +32,7 @@ import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, BinaryIO, TextIO
 
 from . import __version__
 from .compare import CONTROLLER_TYPES
@@ -196,19 +196,43 @@ def _load_with_controller(path: str, controller: str | None) -> Scenario:
     return scenario_from_data(data, path, text)
 
 
-def _write_csv_stream(record, stream) -> None:
+def _stdout_binary() -> BinaryIO:
+    """Standard output as a binary stream, or :class:`_UsageError` when it is closed."""
+    stream = getattr(sys.stdout, "buffer", None)
+    try:
+        if stream is None or stream.closed:
+            raise ValueError
+        os.fstat(stream.fileno())
+    except (OSError, ValueError, AttributeError):
+        raise _UsageError("--csv -: standard output is closed; give a file name") from None
+    return stream
+
+
+def _write_csv_stream(record, stream: BinaryIO) -> None:
     """The CSV of ``record`` (exactly what :func:`marine_pbc.export.write_csv` writes to a
-    file) to the binary ``stream``, chunk by chunk."""
+    file) to the binary ``stream``, chunk by chunk. A reader that went away is
+    ``BrokenPipeError`` (exit 141); any other write failure an :class:`OutputError`."""
+    import errno
+
     from . import export
+    from .errors import OutputError
 
     columns = export.csv_columns(record.n, record.m, record.current is not None)
     n_rows, blocks = export._blocks(record)
     head = "".join(line + "\n" for line in export.meta_lines(record.meta))
-    stream.write((head + export.DELIMITER.join(columns) + "\n").encode("ascii"))
     step = max(1, export.CSV_CHUNK_BYTES // (8 * len(columns)))
-    for s in range(0, n_rows, step):
-        export._write_rows(stream, export._table(blocks, s, min(s + step, n_rows)), columns)
-    stream.flush()
+    try:
+        stream.write((head + export.DELIMITER.join(columns) + "\n").encode("ascii"))
+        for s in range(0, n_rows, step):
+            export._write_rows(stream, export._table(blocks, s, min(s + step, n_rows)),
+                               columns)
+        stream.flush()
+    except OSError as e:
+        if isinstance(e, BrokenPipeError) or e.errno == errno.EPIPE:
+            raise BrokenPipeError(errno.EPIPE, "the reader went away") from None
+        reason = e.strerror or str(e)
+        raise OutputError(f"--csv -: cannot write the CSV to standard output "
+                          f"({' '.join(reason.split())})") from None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -221,6 +245,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if to_stdout:  # replaces the scenario's output.csv, as any --csv does
         import dataclasses
 
+        stdout = _stdout_binary()
         scenario = dataclasses.replace(scenario,
                                        output=dataclasses.replace(scenario.output, csv=None))
     rrd, csv = output_paths(scenario, scenario_path=Path(args.scenario), out=args.out,
@@ -259,7 +284,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     written = write_outputs(record, scenario_text=scenario.text, geometry=result.geometry,
                             rrd=rrd, csv=csv, force=args.force)
     if to_stdout:  # after the files are in place; a reader that leaves is exit 141
-        _write_csv_stream(record, sys.stdout.buffer)
+        try:
+            _write_csv_stream(record, stdout)
+        except MarinePbcError as e:
+            done = f"; {' and '.join(map(str, written))} written" if written else ""
+            raise type(e)(f"{e}{done}") from None
 
     if not args.quiet:
         from .metrics import disturbance_windows, fault_lines, format_summary, summarize
@@ -372,9 +401,12 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    import warnings
+
     from .plotting import plot_file
 
-    with _quiet_numerics():
+    with _quiet_numerics(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # matplotlib's layout notes: no stderr lines
         out = plot_file(args.input, args.out, force=args.force, metric=args.metric, x=args.x)
     if not args.quiet:
         print(f"wrote {out}")

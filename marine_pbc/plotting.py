@@ -441,9 +441,11 @@ def run_figure(runs: list[Run]):
         a.set_title(title + (" (dashed: disturbance τd)" if single else
                              " (line style: component)"), fontsize=10)
         a.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # off the data
+    t0, t1 = min(float(r.t[0]) for r in runs), max(float(r.t[-1]) for r in runs)
     for a in panels:
         a.grid(True, alpha=0.3)
-        a.set_xlim(min(float(r.t[0]) for r in runs), max(float(r.t[-1]) for r in runs))
+        if t1 > t0:
+            a.set_xlim(t0, t1)
     for a in panels[:-1]:
         a.tick_params(labelbottom=False)
     m_ax.set_xlabel("t [s]")

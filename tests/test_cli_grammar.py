@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from test_cli import assert_one_error_line, run_cli
+from test_cli import REPO, SUBPROCESS_TIMEOUT_S, assert_one_error_line, run_cli
 
 from marine_pbc import cli
 from marine_pbc.export import read_csv_with_meta
@@ -186,3 +189,44 @@ def test_headless_note_binds_the_web_viewer_to_localhost(monkeypatch):
     assert "rerun --web-viewer --bind 127.0.0.1 x.rrd" in out.getvalue()
     readme = (SCENARIOS_DIR.parent / "README.md").read_text()
     assert "--web-viewer --bind 127.0.0.1" in readme
+
+
+def _cli_with_stdout(args, cwd: Path, stdout) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.run([sys.executable, "-m", "marine_pbc", *map(str, args)], cwd=cwd,
+                          env=env, stdout=stdout, stderr=subprocess.PIPE, text=True,
+                          timeout=SUBPROCESS_TIMEOUT_S)
+
+
+def test_run_csv_dash_when_stdout_fails(tmp_path):
+    """Closed stdout: refused before the run (exit 2, nothing written). A full device: one
+    line naming the recording already in place. A reader that leaves: 141, quietly."""
+    args = ["run", "paper_circle", "--duration", SHORT_S, "--csv", "-", "-q"]
+    r = _cli_with_stdout([*args, "--out", "x.rrd"], tmp_path, subprocess.DEVNULL)
+    assert r.returncode == 0, r.stderr  # /dev/null takes it all
+    (tmp_path / "x.rrd").unlink()
+    code = ("import os, sys, runpy; os.close(1); sys.stdout = None; "
+            f"sys.argv = ['marine-pbc', *{[*args, '--out', 'x.rrd']!r}]; "
+            "runpy.run_module('marine_pbc', run_name='__main__')")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                       stderr=subprocess.PIPE, text=True, timeout=SUBPROCESS_TIMEOUT_S)
+    assert r.returncode == 2
+    assert_one_error_line(r.stderr, "--csv -", "closed")
+    assert list(tmp_path.iterdir()) == []
+    if os.path.exists("/dev/full"):
+        with open("/dev/full", "w") as full:
+            r = _cli_with_stdout([*args, "--out", "x.rrd"], tmp_path, full)
+        assert r.returncode == 2
+        assert_one_error_line(r.stderr, "--csv -", "No space left", "x.rrd written")
+    # The whole 150 s run (8 MB of CSV, far more than a pipe buffers), so the reader
+    # leaving always hits a write.
+    p = subprocess.Popen([sys.executable, "-m", "marine_pbc", "run", "paper_circle", "--csv",
+                          "-", "-q", "--no-rrd"], cwd=tmp_path,
+                         env=dict(env, PYTHONPATH=str(REPO)), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    p.stdout.read(10)
+    p.stdout.close()  # the reader leaves
+    _, err = p.communicate(timeout=SUBPROCESS_TIMEOUT_S)
+    assert p.returncode == cli.EXIT_BROKEN_PIPE, err
+    assert err == b""
