@@ -628,11 +628,10 @@ def plot_file(input_arg: str, out_arg: str, *, force: bool, metric: str | None =
     out = figure_path(out_arg, inputs=inputs, force=force)
     pyplot()  # matplotlib missing: say so before reading anything
     if src.suffix.lower() == ".parquet":
+        from .errors import StudyError
         from .study.plot import plot_results
         from .study.results import read_results
         from .study.summary import DEFAULT_METRIC
-
-        from .errors import StudyError
 
         rows, meta, _ = read_results(src)
         metric = metric or DEFAULT_METRIC

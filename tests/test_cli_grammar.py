@@ -230,3 +230,17 @@ def test_run_csv_dash_when_stdout_fails(tmp_path):
     _, err = p.communicate(timeout=SUBPROCESS_TIMEOUT_S)
     assert p.returncode == cli.EXIT_BROKEN_PIPE, err
     assert err == b""
+
+
+def test_validate_takes_a_bundled_study_name(tmp_path):
+    """Where ``load_study`` resolves bundled study names, ``validate kd_grid`` works too."""
+    from marine_pbc.errors import StudyError
+    from marine_pbc.study import load_study
+
+    try:
+        load_study("kd_grid")
+    except StudyError:
+        pytest.skip("load_study does not resolve bundled study names here")
+    r = run_cli("validate", "kd_grid", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("ok kd_grid (study kd_grid: 20 runs")
