@@ -604,7 +604,8 @@ def _write_atomically(out: Path, draw, *, force: bool) -> None:
 
     pending = PendingOutputs()
     try:
-        draw(pending.temp_path(out))
+        # A short name inside the temporary directory: writers may add to it.
+        draw(pending.temp_path(out, f"figure{out.suffix.lower()}"))
         if not force and os.path.lexists(out):
             raise OutputError(f"{short_repr(str(out))} was created while the figure was drawn; "
                               "pass --force to replace it")
