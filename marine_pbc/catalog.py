@@ -1,4 +1,4 @@
-"""The bundled scenarios and models, for ``marine-pbc list`` and scenario names.
+"""The bundled scenarios, studies and models, for ``marine-pbc list`` and bundled names.
 
 Nothing here validates a file: a listing must work even when a file is broken.
 """
@@ -12,6 +12,9 @@ import textwrap
 from pathlib import Path
 
 from .scenario.config import MODELS_DIR, SCENARIOS_DIR
+
+STUDIES_DIR = SCENARIOS_DIR / "studies"
+"""Bundled study files (``scenarios/studies/``, :func:`marine_pbc.resources.studies_dir`)."""
 
 LIST_WIDTH_FALLBACK = 100
 """Line width of ``list`` when stdout is not a terminal."""
@@ -43,11 +46,34 @@ def _exists(path: str) -> bool:
 def resolve_scenario(arg: str) -> str:
     """A scenario argument as a path: a bundled scenario may be named without its
     directory and ``.yaml`` (``marine-pbc run paper_circle``)."""
+    return _bundled(arg, SCENARIOS_DIR)
+
+
+def bundled_studies() -> list[Path]:
+    """The bundled study files (``marine-pbc sweep NAME``), sorted."""
+    return sorted(STUDIES_DIR.glob("*.yaml")) if STUDIES_DIR.is_dir() else []
+
+
+def _bundled(arg: str, directory: Path) -> str:
     if not _exists(arg) and "/" not in arg and "\\" not in arg and "\0" not in arg:
-        bundled = SCENARIOS_DIR / (arg if arg.endswith((".yaml", ".yml")) else f"{arg}.yaml")
+        bundled = directory / (arg if arg.endswith((".yaml", ".yml")) else f"{arg}.yaml")
         if is_file(bundled):
             return str(bundled)
     return arg
+
+
+def resolve_study(arg: str) -> str:
+    """A study argument as a path: a bundled study may be named without its directory
+    and ``.yaml`` (``marine-pbc sweep kd_grid``); a file of that name in the current
+    directory wins."""
+    return _bundled(arg, STUDIES_DIR)
+
+
+def study_suggestion(arg: str) -> str | None:
+    """The bundled study name closest to a missing ``arg`` (``kd_gird`` → ``kd_grid``)."""
+    stem = Path(arg).name.removesuffix(".yaml").removesuffix(".yml")
+    hits = difflib.get_close_matches(stem, [p.stem for p in bundled_studies()], n=1)
+    return hits[0] if hits else None
 
 
 def suggestion(arg: str) -> str | None:

@@ -71,7 +71,7 @@ def test_rows_and_statuses(one_worker):
         else:
             assert r["status"] == "ok" and r["message"] == "" and r["simulator"] == "fast"
             assert r["all/rms_position"] > 0 and r["effort"] > 0
-            assert r["samples"] == 401 and r["saturated_time/total"] == 0.0
+            assert r["samples"] == 401 and r["saturated_time/any"] == 0.0
     assert len({r["seed"] for r in rows}) == N_RUNS
 
 

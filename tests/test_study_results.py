@@ -177,7 +177,7 @@ def test_report_table_and_plot(full, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "study kd: 6 runs: 6 ok, 0 diverged, 0 error" in text
     assert "[0.6, 0.5, 0.1]" in text and "RMS pos [m]" in text
-    assert "saturated_time/total: 0 in every ok run" in text  # ideal thrusters
+    assert "saturated_time/any: 0 in every ok run" in text  # ideal thrusters
     assert len(text.strip().splitlines()) == 1 + 1 + N_RUNS + 1
     pytest.importorskip("matplotlib")
     png = tmp_path / "fig.png"

@@ -1,8 +1,8 @@
 """``marine-pbc sweep`` and ``marine-pbc report``: the study subcommands.
 
 :func:`add_study_commands` registers them on the main parser's subparsers;
-errors are :class:`~marine_pbc.errors.StudyError` (one line, exit 2) and
-Ctrl-C returns 130 after keeping the finished rows.
+errors are :class:`~marine_pbc.errors.StudyError` (one line, exit 2); Ctrl-C
+(SIGINT) returns 130 and SIGTERM 143, both after keeping the finished rows.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from .summary import DEFAULT_METRIC
 
 EXIT_OK = 0
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 PROGRESS_INTERVAL_S = 0.5
 """Wall time between redraws of the progress bar (TTY only)."""
@@ -88,54 +89,123 @@ def _positive_int(text: str) -> int:
     return v
 
 
-def _out_path(value: str, option: str, protected: tuple[Path, ...]) -> Path:
-    p = Path(value)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not p.name or value.endswith(("/", os.sep)):
-        raise StudyError(f"{option}: {value!r} is not a file path")
-    if not parent.is_dir():
-        raise StudyError(f"{option}: directory {str(parent)!r} does not exist")
-    if p.is_dir() or (p.exists() and not p.is_file()):
-        raise StudyError(f"{option}: {value!r} exists and is not a regular file")
-    if any(p.resolve() == q.resolve() for q in protected):
-        raise StudyError(f"{option}: {value!r} is an input of the study; choose another path")
+def _output_file(value: str, option: str, inputs: dict, *, force: bool) -> Path:
+    """``value`` checked as an output (:func:`marine_pbc.output_safety.check_output_path`:
+    never an input, a directory or a device; existing only with ``force``), and the path
+    to write: a symbolic link's target, so that the link itself is never replaced."""
+    from ..output_safety import check_output_path
+
+    p = check_output_path(value, option, inputs=inputs, force=force)
+    if os.path.islink(p):
+        target = os.path.realpath(p)
+        p = check_output_path(target, f"{option} (the target of the link {value})",
+                              inputs=inputs, force=force)
     return p
 
 
-def _runs_dir(value: str | None, resume: bool, force: bool) -> str | None:
+def _sweep_out(args: argparse.Namespace, study, inputs: dict) -> Path:
+    """The results file to write and the names beside it (journal, lock), all checked."""
+    from ..run_outputs import default_output_name
+    from .results import journal_path, lock_path
+
+    if args.out is not None:
+        value, option = args.out, "--out"
+    else:  # the name rule of `run`: kept in the working directory (``../x`` -> ``_x``)
+        value = default_output_name(study.name, ".parquet")
+        option = "--out (default from the study's name)"
+    # existing results are the ResultsWriter's business (--resume / --force messages)
+    out = _output_file(value, option, inputs, force=True)
+    for beside, what in ((journal_path(out), "journal"), (lock_path(out), "lock file")):
+        _output_file(str(beside), f"{option} (its {what})", inputs, force=True)
+    return out
+
+
+def _runs_dir(value: str | None, inputs: dict) -> Path | None:
     if value is None:
         return None
+    from ..output_safety import check_output_path
+
     d = Path(value)
     if d.exists() and not d.is_dir():
         raise StudyError(f"--runs-dir: {value!r} exists and is not a directory")
-    if not d.exists():
-        if not (d.parent if str(d.parent) else Path(".")).is_dir():
-            raise StudyError(f"--runs-dir: directory {str(d.parent)!r} does not exist")
-        d.mkdir()
-    elif not (resume or force) and any(d.glob("run-*.rrd")):
-        raise StudyError(f"--runs-dir: {value!r} already holds run files; use --resume or "
-                         "--force")
-    return str(d.resolve())
+    if not d.exists():  # checked like a file (parent exists and is writable), made later
+        check_output_path(value.rstrip("/") or value, "--runs-dir", inputs=inputs, force=False)
+    elif not os.access(d, os.W_OK | os.X_OK):
+        raise StudyError(f"--runs-dir: directory {value!r} is not writable")
+    return d
+
+
+def _check_run_files(d: Path, indices: list[int], done: set[int], inputs: dict, *,
+                     force: bool, resume: bool) -> None:
+    """Every file the sweep will write in the runs dir: none may exist unless ``force``
+    (with ``--resume``, files of the runs already done are left alone and those of the
+    runs still to run may not exist); never an input or a link."""
+    from ..output_safety import check_output_path
+    from .worker import run_files
+
+    if not d.is_dir():
+        return
+    present = set(os.listdir(d))
+    for i in indices:
+        for p in run_files(d, i):
+            if p.name not in present:
+                continue
+            if os.path.islink(p):
+                raise StudyError(f"--runs-dir: {p} is a symbolic link; remove it (the sweep "
+                                 "writes run files in place)")
+            check_output_path(str(p), "--runs-dir", inputs=inputs, force=True)
+            if not force:
+                hint = (" (with --resume only the files of the runs already done may exist)"
+                        if resume else "")
+                raise StudyError(f"--runs-dir: {p} exists and this sweep would write it"
+                                 f"{hint}; remove it or use --force")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .engines import default_workers, run_dask, run_local
-    from .results import ResultsWriter
+    from .engines import check_scheduler
+    from .results import ResultsLock, ResultsWriter
     from .spec import load_study
-    from .summary import summary_text
     from .worker import Task
 
-    if args.scheduler and args.engine == "local":
-        raise StudyError("--scheduler: needs --engine dask (or no --engine)")
-    engine = "dask" if args.scheduler else (args.engine or "local")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+        if args.engine == "local":
+            raise StudyError("--scheduler: needs --engine dask (or no --engine)")
+    engine = "dask" if args.scheduler is not None else (args.engine or "local")
     study = load_study(args.study)
     runs = study.runs()  # every run validated before any starts
-    out = _out_path(args.out or f"{study.name}.parquet", "--out",
-                    (study.path, study.base_path))
-    runs_dir = _runs_dir(args.runs_dir, args.resume, args.force)
-    writer = ResultsWriter(out, study, resume=args.resume, force=args.force)
-    todo = [Task(r.index, r.seed, r.values, r.data, str(study.base_path), runs_dir)
-            for r in runs if r.index not in writer.done]
+    inputs = study.input_ids()
+    out = _sweep_out(args, study, inputs)
+    runs_dir = _runs_dir(args.runs_dir, inputs)
+    lock = ResultsLock(out).acquire()
+    try:
+        writer = ResultsWriter(out, study, resume=args.resume, force=args.force)
+        todo_runs = [r for r in runs if r.index not in writer.done]
+        if runs_dir is not None:
+            _check_run_files(runs_dir, [r.index for r in todo_runs], writer.done, inputs,
+                             force=args.force, resume=args.resume)
+            try:
+                runs_dir.mkdir(exist_ok=True)
+            except OSError as e:
+                raise StudyError(f"--runs-dir: cannot create {str(runs_dir)!r} "
+                                 f"({e.strerror})") from None
+        rd = None if runs_dir is None else str(runs_dir.resolve())
+        todo = [Task(r.index, r.seed, r.values, r.data, str(study.base_path), rd)
+                for r in todo_runs]
+        return _sweep(args, study, engine, out, writer, todo)
+    finally:
+        lock.release()
+
+
+def _sweep(args: argparse.Namespace, study, engine: str, out: Path, writer, todo) -> int:
+    """Run ``todo`` into ``writer`` (the lock is held by the caller)."""
+    from ..errors import MarinePbcError
+    from ..signals import Terminated, signals_blocked
+    from .engines import default_workers, run_dask, run_local
+    from .results import FILES_ERROR, study_description
+    from .summary import summary_text
+    from .worker import PENDING_KEY
+
     workers = args.workers or default_workers()
     if writer.done:
         print(f"resuming: {len(writer.done)} of {study.size} runs already in {out}",
@@ -143,7 +213,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     progress = StudyProgress(study.size, len(writer.done))
 
     def on_row(row: dict[str, Any]) -> None:
-        writer.add(row)
+        pending = row.pop(PENDING_KEY, None)
+        with signals_blocked():  # the row is recorded before its files appear
+            writer.add(row, consolidate=False)
+            if pending is not None:
+                try:
+                    pending.commit()
+                except (OSError, MarinePbcError) as e:
+                    reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+                    row = {**row, FILES_ERROR: " ".join(reason.split())}
+                    writer.add(row, consolidate=False)
+        writer.maybe_consolidate()
         progress(row)
 
     try:
@@ -151,30 +231,39 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             run_local(todo, on_row, workers)
         elif todo:
             run_dask(todo, on_row, workers, args.scheduler)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         progress.close()
         writer.close()
-        print(f"interrupted: {len(writer.done)} of {study.size} runs kept in {out}; "
+        what = "terminated" if isinstance(e, Terminated) else "interrupted"
+        print(f"{what}: {len(writer.done)} of {study.size} runs kept in {out}; "
               f"resume with: marine-pbc sweep {args.study} --out {out} --resume",
               file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return EXIT_TERMINATED if isinstance(e, Terminated) else EXIT_INTERRUPTED
     except BaseException:
         writer.close()
         raise
     progress.close()
     writer.close()
     rows = sorted(writer.rows.values(), key=lambda r: r["run"])
-    from .results import study_description
-
     print(summary_text(rows, study_description(study)))
     print(f"wrote {out}")
     return EXIT_OK
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .results import read_results
+    from ..output_safety import file_id
+    from .results import journal_path, read_results
     from .summary import summary_text
 
+    out = None
+    if args.plot is not None:  # the figure's path and format are checked before reading
+        from .plot import check_format
+
+        inputs = {fid: f"the results {what} {p}" for p, what in
+                  ((Path(args.results), "file"), (journal_path(Path(args.results)), "journal"))
+                  if (fid := file_id(p)) is not None}
+        out = _output_file(args.plot, "--plot", inputs, force=args.force)
+        check_format(out, args.plot)
     rows, meta, _ = read_results(args.results)
     columns = {c for r in rows for c in r}
     if rows and args.metric not in columns:
@@ -183,13 +272,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     varied = [*meta.get("grid_keys", []), *meta.get("random_keys", [])]
     if args.x is not None and args.x not in varied:
         raise StudyError(f"--x: got {args.x!r}, expected a varied key of the study "
-                         f"({', '.join(varied) or 'none'})")
+                         f"({', '.join(map(str, varied)) or 'none'})")
     print(summary_text(rows, meta, args.metric))
-    if args.plot:
+    if out is not None:
         from .plot import plot_results
 
-        out = _out_path(args.plot, "--plot", (Path(args.results),))
-        plot_results(rows, meta, out, x=args.x, metric=args.metric)
+        plot_results(rows, meta, out, x=args.x, metric=args.metric, force=args.force)
         print(f"wrote {out}")
     return EXIT_OK
 
@@ -202,9 +290,13 @@ def add_study_commands(sub: argparse._SubParsersAction) -> None:
                     "grid and/or random) on a local process pool or a Dask cluster and write "
                     "one Parquet row per run (metrics, status, seed, varied values) as runs "
                     "finish. All runs are validated before any starts. A diverging or failing "
-                    "run is a row; a dead worker's runs are retried; Ctrl-C keeps the finished "
-                    "rows (continue with --resume).")
-    sw.add_argument("study", metavar="STUDY", help="study YAML file")
+                    "run is a row; a dead worker's runs are retried; Ctrl-C (exit 130) or "
+                    "SIGTERM (143) keeps the finished rows (continue with --resume). No input "
+                    "of any run (study, base scenario, model files) is ever an output; one "
+                    "sweep at a time writes a results file (a lock beside it).")
+    sw.add_argument("study", metavar="STUDY",
+                    help="study YAML file, or the name of a bundled study (see `marine-pbc "
+                         "list`)")
     sw.add_argument("--out", metavar="PATH",
                     help="results Parquet file (default: STUDY-NAME.parquet in the current "
                          "directory)")
@@ -224,7 +316,10 @@ def add_study_commands(sub: argparse._SubParsersAction) -> None:
     mode.add_argument("--force", action="store_true",
                       help="replace an existing results file")
     sw.add_argument("--runs-dir", metavar="DIR",
-                    help="also keep each run's recording and CSV as DIR/run-NNNNNN.rrd/.csv")
+                    help="also keep each run's recording and CSV as DIR/run-NNNNNN.rrd/.csv "
+                         "(none of them may exist unless --force; with --resume those of the "
+                         "runs already done are kept); a run whose files cannot be written "
+                         "keeps its metrics, the reason in the files_error column")
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser(
@@ -234,7 +329,12 @@ def add_study_commands(sub: argparse._SubParsersAction) -> None:
                     "against a varied key, one line per combination of the other grid keys, "
                     "for grid studies; histogram and CDF for random studies.")
     rp.add_argument("results", metavar="RESULTS", help="results Parquet file of marine-pbc sweep")
-    rp.add_argument("--plot", metavar="PNG", help="write a figure to this file")
+    rp.add_argument("--plot", metavar="FIG",
+                    help="write a figure to this file (format from its extension: .png, .pdf, "
+                         ".svg, ...); never the results file, an existing file only with "
+                         "--force")
+    rp.add_argument("--force", action="store_true",
+                    help="replace an existing --plot file")
     rp.add_argument("--x", metavar="KEY", help="varied key on the x axis (default: the first "
                                                "grid key)")
     rp.add_argument("--metric", metavar="NAME", default=DEFAULT_METRIC,

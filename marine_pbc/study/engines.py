@@ -13,7 +13,11 @@ runs task after task. A worker that dies (killed, crashed) is replaced and
 its tasks are sent again, the one it was running counting as an attempt;
 after :data:`MAX_ATTEMPTS` deaths on the same run that run becomes an
 ``error`` row. (``concurrent.futures.ProcessPoolExecutor`` breaks entirely
-when one worker dies, hence our own pool.)
+when one worker dies, hence our own pool.) A worker whose parent dies (even
+by SIGKILL) exits at once: on Linux the kernel sends it SIGKILL
+(``PR_SET_PDEATHSIG``), elsewhere a thread notices within
+:data:`PARENT_POLL_S`; it also closes its copy of the parent's pipe ends, so
+it sees the pipe close when the parent goes.
 
 ``dask``: ``dask.distributed``: an existing scheduler (``tcp://host:8786``,
 workers from ``dask worker`` or dask-jobqueue) or a ``LocalCluster`` of
@@ -46,6 +50,18 @@ PREFETCH = 2
 MAX_ATTEMPTS = 3
 """Worker deaths tolerated on one run before it is recorded as an error."""
 
+PARENT_POLL_S = 1.0
+"""How often a local worker checks that the sweep that started it is still alive [s]."""
+
+SCHEDULER_TIMEOUT_S = 5
+"""Longest wait for an existing Dask scheduler to answer [s] (a wrong address fails fast)."""
+
+SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+"""Address schemes of dask.distributed's comms (``tcp://host:port`` is the usual one)."""
+
+_PR_SET_PDEATHSIG = 1
+"""prctl(2) option: the signal this process gets when its parent thread exits."""
+
 OnRow = Callable[[dict[str, Any]], None]
 
 DASK_CONFIG = {
@@ -66,9 +82,36 @@ existing cluster set them when starting its workers, e.g.
 ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker ADDRESS``."""
 
 
-def _worker_main(conn: multiprocessing.connection.Connection) -> None:
+def _die_with_parent(parent_pid: int) -> None:
+    """Exit as soon as the process that started us is gone (see the module docstring)."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # it died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            threading.Event().wait(PARENT_POLL_S)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="marine-pbc-parent-watch", daemon=True).start()
+
+
+def _worker_main(conn: multiprocessing.connection.Connection, parent_pid: int,
+                 inherited: list[multiprocessing.connection.Connection]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to all)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # its SIGTERM ends us (not the CLI's handler)
+    for other in inherited:  # forked copies of the parent's pipe ends: ours would keep
+        with contextlib.suppress(OSError):  # our own pipe open after the parent died
+            other.close()
+    _die_with_parent(parent_pid)
     warm()
     while True:
         try:
@@ -81,9 +124,12 @@ def _worker_main(conn: multiprocessing.connection.Connection) -> None:
 
 
 class _Worker:
-    def __init__(self, ctx) -> None:
+    def __init__(self, ctx, others: list[_Worker] = ()) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
-        self.process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        inherited = [self.conn, *(w.conn for w in others)] \
+            if ctx.get_start_method() == "fork" else []
+        self.process = ctx.Process(target=_worker_main, args=(child, os.getpid(), inherited),
+                                   daemon=True)
         self.process.start()
         child.close()
         self.inflight: collections.deque[Task] = collections.deque()
@@ -105,7 +151,9 @@ def run_local(tasks: list[Task], on_row: OnRow, workers: int) -> None:
     ctx = multiprocessing.get_context(start_method())
     pending = collections.deque(tasks)
     attempts: collections.Counter[int] = collections.Counter()
-    pool = [_Worker(ctx) for _ in range(max(1, min(workers, len(tasks))))]
+    pool: list[_Worker] = []
+    for _ in range(max(1, min(workers, len(tasks)))):
+        pool.append(_Worker(ctx, pool))
     try:
         while pending or any(w.inflight for w in pool):
             for w in pool:
@@ -141,7 +189,7 @@ def run_local(tasks: list[Task], on_row: OnRow, workers: int) -> None:
                         pending.appendleft(task)
                 w.inflight.clear()
                 w.stop(terminate=True)
-                pool[pool.index(w)] = _Worker(ctx)
+                pool[pool.index(w)] = _Worker(ctx, [x for x in pool if x is not w])
     except BaseException:
         for w in pool:
             w.stop(terminate=True)
@@ -199,13 +247,19 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         cluster = None
         try:
             if scheduler:
+                check_scheduler(scheduler)
                 try:
-                    client = Client(scheduler, timeout="10s")
-                except OSError as e:
+                    with dask.config.set({"distributed.comm.timeouts.connect":
+                                          f"{SCHEDULER_TIMEOUT_S}s"}):
+                        client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+                except (Exception, MemoryError) as e:  # noqa: BLE001 - OSError, TimeoutError,
+                    # a port that does not speak Dask (garbage frames: ValueError, MemoryError)
                     from ..errors import StudyError
 
-                    raise StudyError(f"--scheduler: cannot connect to {scheduler!r} "
-                                     f"({' '.join(str(e).split())})") from None
+                    why = " ".join(str(e).split())[:160] or type(e).__name__
+                    raise StudyError(f"--scheduler: cannot connect to a Dask scheduler at "
+                                     f"{scheduler!r} within {SCHEDULER_TIMEOUT_S} s "
+                                     f"({why})") from None
             else:
                 warm()  # same machine: compile the fast path once before the workers start
                 with _sigint_ignored():  # inherited: Ctrl-C stops the study, not the workers
@@ -224,6 +278,27 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         finally:
             for n, level in saved.items():
                 logging.getLogger(n).setLevel(level)
+
+
+def check_scheduler(address: str) -> str:
+    """``address`` if it looks like a Dask scheduler address (``[SCHEME://]HOST:PORT``,
+    SCHEME one of :data:`SCHEDULER_SCHEMES`), else :class:`StudyError` naming it."""
+    import re
+
+    from ..errors import StudyError, short_repr
+
+    expected = "a Dask scheduler address such as tcp://host:8786"
+    if not address or not address.strip():
+        raise StudyError(f"--scheduler: got {short_repr(address)}, expected {expected}")
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    m = re.fullmatch(r"(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.\-]+):([0-9]{1,5})/?", rest)
+    if scheme == "inproc" and rest:
+        return address
+    if scheme not in SCHEDULER_SCHEMES or m is None or not 0 < int(m.group(2)) < 65536:
+        raise StudyError(f"--scheduler: got {short_repr(address)}, expected {expected}")
+    return address
 
 
 def run_dask(tasks: list[Task], on_row: OnRow, workers: int,

@@ -30,10 +30,32 @@ def _pyplot():
     return plt
 
 
+def check_format(out: Path, shown: str) -> str:
+    """The figure format named by ``out``'s extension, or :class:`StudyError` listing the
+    formats matplotlib can write."""
+    _pyplot()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    formats = sorted(FigureCanvasAgg.get_supported_filetypes())
+    ext = out.suffix.lstrip(".").lower()
+    if ext not in formats:
+        raise StudyError(f"--plot: got {shown!r}, expected a file name ending in one of "
+                         f"{', '.join('.' + f for f in formats)}")
+    return ext
+
+
 def plot_results(rows: list[dict[str, Any]], meta: dict[str, Any], out: Path, *,
-                 x: str | None, metric: str) -> None:
-    """Draw the figure and write it to ``out`` (atomically)."""
+                 x: str | None, metric: str, force: bool = False) -> None:
+    """Draw the figure and write it to ``out``: to a temporary file beside it, renamed into
+    place (:class:`marine_pbc.output_safety.PendingOutputs`), so that a failure leaves the
+    old file and no temporary; ``out`` created meanwhile is replaced only with ``force``."""
+    import os
+
+    from ..errors import MarinePbcError
+    from ..output_safety import PendingOutputs
+
     plt = _pyplot()
+    fmt = check_format(out, str(out))
     grid_keys = list(meta.get("grid_keys", []))
     ok = [r for r in rows if r.get("status") == "ok"]
     if not ok:
@@ -44,12 +66,19 @@ def plot_results(rows: list[dict[str, Any]], meta: dict[str, Any], out: Path, *,
         fig = _random_figure(plt, rows, x, metric)
     fig.suptitle(f"study {meta.get('name', '')}: {len(ok)} ok of {len(rows)} runs")
     fig.tight_layout()
-    tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+    pending = PendingOutputs()
     try:
-        fig.savefig(tmp, dpi=120)
-        tmp.replace(out)
+        fig.savefig(pending.temp_path(out), dpi=120, format=fmt)
+        if not force and os.path.lexists(out):
+            raise StudyError(f"--plot: {out} was created meanwhile; pass --force to replace it")
+        pending.commit()
+    except OSError as e:
+        raise StudyError(f"--plot: cannot write {out} ({e.strerror or e}); nothing "
+                         "written") from None
+    except MarinePbcError as e:
+        raise StudyError(f"--plot: {e}") from None
     finally:
-        tmp.unlink(missing_ok=True)
+        pending.discard()
         plt.close(fig)
 
 

@@ -35,14 +35,22 @@ integer from it), which depends on ``i`` only, not on ``N``, the engine,
 the worker count or the order runs finish in. It replaces the scenario's
 ``seed`` unless ``seed`` is itself a varied key (listed in ``grid``; in
 ``random`` the keys ``n`` and ``seed`` belong to the draws).
+
+Size: a study of more than :data:`MAX_RUNS` runs is refused when it is read,
+before any run is resolved. Its hash (:attr:`Study.hash`, checked by
+``--resume``) covers the study's values, the base scenario's data and the
+bytes of every file the runs read: each run's MJCF model with the files it
+includes (meshes, textures, ...) and a ``controller.model.file`` design model.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,6 +65,14 @@ from .keypath import parse_path, set_path
 
 STUDY_KEYS = ("name", "description", "base", "seed", "grid", "random")
 DISTRIBUTIONS = ("uniform", "normal", "choice")
+
+MAX_RUNS = 10**6
+"""Most runs one study may have (grid points x random draws): a larger study is refused
+when the file is read, before anything is allocated (a million rows is already a
+results file of ~0.5 GB and hours of computing on a workstation)."""
+
+HASH_CHUNK = 1 << 20
+"""Bytes read at a time when hashing the runs' input files."""
 
 
 @dataclass(frozen=True)
@@ -105,17 +121,76 @@ class Study:
 
     @property
     def size(self) -> int:
-        """Number of runs N."""
-        return len(self.grid_points) * self.n_draws
+        """Number of runs N (computed without expanding the grid)."""
+        return math.prod(len(v) for v in self.grid.values()) * self.n_draws
 
-    @property
+    @functools.cached_property
     def hash(self) -> str:
-        """Digest of everything that determines the runs (base scenario data included)."""
+        """Digest of everything that determines the runs: the study's values, the base
+        scenario data and the content of every input file of the runs
+        (:meth:`input_files`)."""
+        h = hashlib.sha256()
         spec = {"base": self.base_data, "seed": self.seed, "grid": self.grid,
                 "random": {"n": self.random_n, "seed": self.random_seed,
                            "keys": {k: list(v) for k, v in self.distributions.items()}}}
-        text = json.dumps(spec, sort_keys=True, default=str, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()[:32]
+        h.update(json.dumps(spec, sort_keys=True, default=str, separators=(",", ":")).encode())
+        for path in self.input_files():
+            h.update(b"\0file\0" + _file_digest(path))
+        return h.hexdigest()[:32]
+
+    def input_files(self) -> list[Path]:
+        """Every file the runs read, once each, in a fixed order: the study file, the base
+        scenario, then per distinct model of the runs the MJCF file and every file it
+        includes (:func:`marine_pbc.output_safety.model_files`), and the design model
+        (``controller.model.file``) with its files."""
+        from ..output_safety import file_id, model_files
+
+        seen: dict[Any, Path] = {}
+
+        def add(p: Path) -> None:
+            fid = file_id(p)
+            if fid is not None and fid not in seen:
+                seen[fid] = p
+
+        add(self.path)
+        add(self.base_path)
+        models: dict[Path, None] = {}
+        for run in self.runs():
+            models[run.scenario.model.path] = None
+            design = run.scenario.controller.model
+            if design is not None and design.path is not None:
+                models[Path(design.path)] = None
+        for m in models:
+            for p in model_files(Path(m)):
+                add(p)
+        return list(seen.values())
+
+    def input_ids(self) -> dict[Any, str]:
+        """The runs' inputs by file identity, with a description (as
+        :func:`marine_pbc.output_safety.run_inputs` gives for one run)."""
+        from ..output_safety import file_id, run_inputs
+
+        inputs: dict[Any, str] = {}
+        for p in (self.path, self.base_path):
+            fid = file_id(p)
+            if fid is not None:
+                inputs.setdefault(fid, f"the study file {p}" if p == self.path
+                                  else f"the base scenario {p}")
+        seen: set[tuple[Path, Path | None]] = set()
+        for run in self.runs():
+            model = run.scenario.model.path
+            design = run.scenario.controller.model
+            dpath = Path(design.path) if design is not None and design.path is not None \
+                else None
+            if (model, dpath) in seen:
+                continue
+            seen.add((model, dpath))
+            for fid, what in run_inputs(None, Path(model)).items():
+                inputs.setdefault(fid, what)
+            if dpath is not None:
+                for fid, what in run_inputs(None, dpath).items():
+                    inputs.setdefault(fid, f"{what} (the design model)")
+        return inputs
 
     def draws(self) -> list[dict[str, Any]]:
         """The ``n`` random draws (``[{}]`` without ``random``)."""
@@ -127,7 +202,14 @@ class Study:
         return [{k: col[r] for k, col in columns.items()} for r in range(self.random_n)]
 
     def runs(self) -> list[Run]:
-        """Every run, resolved and validated (:class:`StudyError` names the first bad one)."""
+        """Every run, resolved and validated (:class:`StudyError` names the first bad one);
+        resolved once, then cached."""
+        cached = self.__dict__.get("_runs")
+        if cached is None:
+            cached = self.__dict__["_runs"] = self._resolve_runs()
+        return cached
+
+    def _resolve_runs(self) -> list[Run]:
         seeds = run_seeds(self.seed, self.size)
         draws = self.draws()
         out = []
@@ -164,6 +246,18 @@ def run_seeds(study_seed: int, n: int) -> list[int]:
     """The seed of each of ``n`` runs: ``SeedSequence(study_seed).spawn(n)``, 63 bits each."""
     return [int(child.generate_state(1, np.uint64)[0] >> np.uint64(1))
             for child in np.random.SeedSequence(study_seed).spawn(n)]
+
+
+def _file_digest(path: Path) -> bytes:
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            while chunk := f.read(HASH_CHUNK):
+                h.update(chunk)
+    except OSError as e:
+        raise StudyError(f"cannot read {path}, an input of the study's runs "
+                         f"({e.strerror})") from None
+    return h.digest()
 
 
 def _short(v: Any) -> str:
@@ -262,11 +356,23 @@ def resolve_base(base: str, study_dir: Path) -> Path | None:
     return None if found is None else found.resolve()
 
 
+def is_study_data(data: Any) -> bool:
+    """Whether parsed YAML data is a study rather than a scenario: a mapping with a
+    top-level ``base`` key (no scenario section is called ``base``)."""
+    return isinstance(data, dict) and "base" in data
+
+
 def load_study(path: str | Path) -> Study:
-    """Read and check a study file (the runs are validated by :meth:`Study.runs`)."""
-    path = Path(path)
-    if not path.is_file():
-        raise StudyError(f"{path}: got no such file, expected an existing study file")
+    """Read and check a study file, or a bundled study named without its directory and
+    ``.yaml`` (``kd_grid``); the runs are validated by :meth:`Study.runs`."""
+    from ..catalog import is_file, resolve_study, study_suggestion
+
+    path = Path(resolve_study(str(path)))
+    if not is_file(path):
+        hint = study_suggestion(str(path))
+        extra = f"; did you mean {hint!r}?" if hint else " (see marine-pbc list)"
+        raise StudyError(f"{path}: got no such file, expected an existing study file or a "
+                         f"bundled study name{extra}")
     try:  # the scenario reader: duplicate keys rejected, 1e-3 read as a float
         data, _ = read_scenario_data(path)
     except ScenarioError as e:
@@ -324,6 +430,11 @@ def load_study(path: str | Path) -> Study:
             dists[key] = _distribution(v, path, f"random.{key}")
     if g is None and r is None:
         raise _err(path, "grid", None, "a grid and/or a random section (what varies)")
+    size = math.prod(len(v) for v in grid.values()) * (n or 1)
+    if size > MAX_RUNS:
+        shown = " x ".join([*(str(len(v)) for v in grid.values()), *([str(n)] if n else [])])
+        raise StudyError(f"{path}: grid / random.n: {shown} = {size:.3g} runs, expected at "
+                         f"most {MAX_RUNS:,} runs in one study")
     return Study(path=path, name=name, description=description.strip(), base_path=base_path,
                  base_data=base_data, seed=seed, grid=grid, random_n=n, random_seed=rseed,
                  distributions=dists)

@@ -8,6 +8,9 @@ metric over the ok runs, and the worst runs by the chosen metric. Failed runs
 (``diverged``, ``error``) are counted and listed, never averaged.
 Headings are shown in degrees; the file keeps radians. A metric that is 0 in
 every ok run (typically the saturated time) gets one line instead of columns.
+"saturated [s]" is the time during which at least one thruster is saturated
+(``saturated_time/any``), as in ``run`` and ``compare``. Runs whose files
+(``--runs-dir``) could not be written are counted and the first reason shown.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import Any
 import numpy as np
 
 MAIN_METRICS = ("all/rms_position", "all/max_position", "all/rms_heading", "effort",
-                "saturated_time/total")
+                "saturated_time/any")
 """Metrics of the summary table (columns of the results file)."""
 
 DEFAULT_METRIC = "all/rms_position"
@@ -87,7 +90,7 @@ def _table(header: list[str], lines: list[list[str]]) -> list[str]:
 SHORT_NAMES = {"all/rms_position": "RMS pos", "all/max_position": "max pos",
                "all/rms_heading": "RMS psi", "all/max_heading": "max psi",
                "final/position_error": "final pos", "effort": "effort",
-               "saturated_time/total": "saturated"}
+               "saturated_time/any": "saturated"}
 """Column headings of the tables (the file's column names elsewhere)."""
 
 
@@ -188,4 +191,8 @@ def summary_text(rows: list[dict[str, Any]], meta: dict[str, Any],
             lines += percentile_table(rows, metrics)
         lines += worst_runs(rows, [*grid_keys, *random_keys], metric)
     lines += failures(rows)
+    unwritten = [r for r in rows if r.get("files_error")]
+    if unwritten:
+        lines.append(f"{len(unwritten)} runs kept their metrics but not their run files "
+                     f"(run {unwritten[0]['run']}: {unwritten[0]['files_error']})")
     return "\n".join(lines)

@@ -8,7 +8,6 @@ whichever engine or worker ran them (same scenario, same seed, same code).
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -91,17 +90,32 @@ def effort(record) -> float:
     return float(np.sum(sq[:-1] * np.diff(t)))
 
 
+SATURATED_ANY = "saturated_time/any"
+"""Column: the time during which at least one thruster is saturated [s] (what ``run``,
+``compare`` and ``report`` call "saturated [s]"); ``saturated_time/T<j>`` are the
+per-thruster times, which overlap, so they do not add up to it."""
+
+
+def saturated_any_time(record) -> float:
+    """Σ_k any_j saturated[k, j] · (t[k+1] − t[k]) [s]: the time at least one thruster is
+    saturated (each sample stands for the step that follows it)."""
+    t = np.asarray(record.t, float)
+    if t.size < 2 or not record.m:
+        return 0.0
+    sat = np.asarray(record.saturated, bool).any(axis=1)
+    return float(np.sum(sat[:-1] * np.diff(t)))
+
+
 def run_metrics(record, scenario: Scenario) -> dict[str, float]:
     """The summary metrics of a run as row columns: those of
     :func:`marine_pbc.metrics.golden_metrics` plus ``effort`` and
-    ``saturated_time/total`` (summed over thrusters)."""
+    :data:`SATURATED_ANY` (the time any thruster is saturated)."""
     from ..metrics import golden_metrics
 
     out = {k: float(v) if not isinstance(v, int) else v
            for k, v in golden_metrics(record, scenario).items()}
     out["effort"] = effort(record)
-    out["saturated_time/total"] = math.fsum(v for k, v in out.items()
-                                            if k.startswith("saturated_time/T"))
+    out[SATURATED_ANY] = saturated_any_time(record)
     return out
 
 
@@ -115,8 +129,16 @@ def failed_row(task: Task, status: str, message: str, wall: float = 0.0) -> dict
             "wall_time_s": wall, "simulator": "", "version": __version__}
 
 
+PENDING_KEY = "_pending_files"
+"""Row key (removed by the parent before the row is stored) carrying the run's files
+written to temporaries (:class:`marine_pbc.output_safety.PendingOutputs`), which the
+parent renames into place after it has recorded the row."""
+
+
 def execute(task: Task) -> dict[str, Any]:
-    """Run one task and return its row; a failure is a row with its status and message."""
+    """Run one task and return its row; a failure is a row with its status and message.
+    With a runs dir, files that cannot be written leave the metrics in the row and say
+    why in :data:`~marine_pbc.study.results.FILES_ERROR`."""
     _maybe_crash(task.index)
     from ..runner import run_scenario
 
@@ -125,13 +147,18 @@ def execute(task: Task) -> dict[str, Any]:
         scenario = task.scenario()
         result = run_scenario(scenario)
         metrics = run_metrics(result.record, scenario)
-        if task.runs_dir is not None:
-            _write_run(task, scenario, result)
     except SimulationDiverged as e:
         return failed_row(task, "diverged", str(e), time.perf_counter() - t0)
     except Exception as e:  # noqa: BLE001 - any failure is this run's row, not the study's end
         return failed_row(task, "error", f"{type(e).__name__}: {e}", time.perf_counter() - t0)
-    return {**base_row(task), "status": "ok", "message": "", **metrics,
+    extra: dict[str, Any] = {}
+    if task.runs_dir is not None:
+        try:
+            extra[PENDING_KEY] = _write_run(task, scenario, result)
+        except Exception as e:  # noqa: BLE001 - a full disk must not lose the metrics
+            reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+            extra["files_error"] = " ".join(f"{type(e).__name__}: {reason}".split())
+    return {**base_row(task), "status": "ok", "message": "", **extra, **metrics,
             "wall_time_s": time.perf_counter() - t0, "cpu_time_s": time.process_time() - c0,
             "simulator": result.path, "version": __version__}
 
@@ -140,13 +167,31 @@ def run_file_stem(index: int) -> str:
     return f"run-{index:06d}"
 
 
-def _write_run(task: Task, scenario: Scenario, result) -> None:
+RUN_FILE_SUFFIXES = (".rrd", ".csv")
+"""The files of each run in a ``--runs-dir``: ``run-NNNNNN.rrd`` and ``run-NNNNNN.csv``."""
+
+
+def run_files(runs_dir: str | Path, index: int) -> list[Path]:
+    base = Path(runs_dir) / run_file_stem(index)
+    return [base.with_suffix(s) for s in RUN_FILE_SUFFIXES]
+
+
+def _write_run(task: Task, scenario: Scenario, result):
+    """The run's recording and CSV written to temporaries beside their targets: the
+    :class:`~marine_pbc.output_safety.PendingOutputs` to commit (nothing left on error)."""
     from ..export import write_csv
+    from ..output_safety import PendingOutputs
     from ..recording import write_recording
 
-    base = Path(task.runs_dir) / run_file_stem(task.index)
+    rrd, csv = run_files(task.runs_dir, task.index)
     record = result.record
     record.meta = {**record.meta, "study_run": task.index, "study_values": task.values}
-    write_recording(record, base.with_suffix(".rrd"), scenario_text=scenario.text,
-                    vehicle=result.geometry)
-    write_csv(record, base.with_suffix(".csv"))
+    pending = PendingOutputs()
+    try:
+        write_recording(record, pending.temp_path(rrd), scenario_text=scenario.text,
+                        vehicle=result.geometry)
+        write_csv(record, pending.temp_path(csv))
+    except BaseException:
+        pending.discard()
+        raise
+    return pending
