@@ -189,6 +189,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             except OSError as e:
                 raise StudyError(f"--runs-dir: cannot create {str(runs_dir)!r} "
                                  f"({e.strerror})") from None
+        writer.start()
         rd = None if runs_dir is None else str(runs_dir.resolve())
         todo = [Task(r.index, r.seed, r.values, r.data, str(study.base_path), rd)
                 for r in todo_runs]

@@ -256,7 +256,9 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
                     # a port that does not speak Dask (garbage frames: ValueError, MemoryError)
                     from ..errors import StudyError
 
-                    why = " ".join(str(e).split())[:160] or type(e).__name__
+                    why = (" ".join(str(e).split())[:160] or type(e).__name__) \
+                        if isinstance(e, (OSError, TimeoutError)) else \
+                        f"what answers there does not speak the Dask protocol: {type(e).__name__}"
                     raise StudyError(f"--scheduler: cannot connect to a Dask scheduler at "
                                      f"{scheduler!r} within {SCHEDULER_TIMEOUT_S} s "
                                      f"({why})") from None

@@ -305,8 +305,9 @@ def _open_journal(jp: Path) -> Any:
 class ResultsWriter:
     """Collects the rows of one study into its results file (see the module docstring).
 
-    On ``resume`` the rows found (file and journal) are first written to the file, then
-    a fresh journal is started; the old journal is removed, never appended to (so a cut
+    Creating it only checks and reads (nothing is written); :meth:`start` begins: on
+    ``resume`` the rows found (file and journal) are first written to the file, then a
+    fresh journal is started; the old journal is removed, never appended to (so a cut
     or empty journal left by a full disk does not block a resume, and a journal that is
     a link is never written through).
     """
@@ -333,8 +334,14 @@ class ResultsWriter:
                                  "its base scenario or a model file changed); use --force to "
                                  "start over")
             self.rows = {r["run"]: r for r in rows}
-            if self.rows:
-                self.consolidate()
+        self._journal = None
+
+    def start(self) -> None:
+        """Begin writing: on resume the rows found go to the file first; then the old
+        journal is replaced by a new one. Nothing is written before this call."""
+        jp = journal_path(self.path)
+        if self.rows:
+            self.consolidate()
         try:
             jp.unlink(missing_ok=True)
         except OSError as e:
@@ -390,6 +397,8 @@ class ResultsWriter:
             if self.rows:
                 self.consolidate()
         finally:
-            with contextlib.suppress(OSError):
-                self._journal.close()
-        journal_path(self.path).unlink(missing_ok=True)
+            if self._journal is not None:
+                with contextlib.suppress(OSError):
+                    self._journal.close()
+        if self._journal is not None:
+            journal_path(self.path).unlink(missing_ok=True)
