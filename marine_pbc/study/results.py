@@ -3,10 +3,11 @@
 Columns, in order: ``run`` (index), ``seed``, one column per varied key path
 (vectors as list columns; a column whose values do not share one Arrow type
 is stored as JSON text and listed in the metadata), ``status`` (``ok``,
-``diverged``, ``error``), ``message``, the metrics of
+``diverged``, ``error``), ``message``, ``files_error`` (only when some run's
+``--runs-dir`` files could not be written: why), the metrics of
 :func:`marine_pbc.study.worker.run_metrics` (``all/rms_position``,
 ``<window>/max_heading``, ``final/position_error``, ``effort``,
-``saturated_time/total``, ...; null for a run that produced none),
+``saturated_time/any``, ...; null for a run that produced none),
 ``wall_time_s``, ``cpu_time_s`` (of the worker process during the run: unlike
 the wall time, not inflated by other processes competing for the cores; null
 for failed runs), ``simulator`` (:attr:`RunResult.path`), ``version``.
@@ -23,8 +24,13 @@ temporary file, then renamed: never half-written) every
 rewriting stays a small fraction of the parent's time on large studies — and
 at the end, when the journal is removed. A study that finished no run writes
 no file (and ``--force`` leaves the old one). Reading (resume, report) takes the
-Parquet rows and any journal rows, the journal's last, possibly cut, line
-ignored.
+Parquet rows and any journal rows, cut lines ignored; a line that is JSON but
+not a row, or metadata that is not a study's, is a :class:`StudyError`.
+
+Safety: a sweep holds :class:`ResultsLock` (``.NAME.lock``) for its whole
+duration, so two sweeps never write one file; the journal is created anew
+(``O_EXCL | O_NOFOLLOW``) after the old one's rows are in the Parquet file, so
+it is never written through a link nor appended to after a cut line.
 """
 
 from __future__ import annotations
