@@ -31,7 +31,7 @@ without resolving), so that the time per example stays bounded."""
 EXAMPLES = 40
 """Examples per property: enough to reach each section's checks, cheap enough for the suite."""
 
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow])
 

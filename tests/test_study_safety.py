@@ -579,10 +579,8 @@ def test_bundled_studies_by_name_and_suggestion(tmp_path, capsys, monkeypatch):
 def test_study_data_is_told_from_a_scenario_by_its_base_key():
     import yaml
 
-    from marine_pbc.catalog import bundled_scenarios
+    from marine_pbc.catalog import bundled_scenarios, bundled_studies
     from marine_pbc.study.spec import is_study_data
-
-    from marine_pbc.catalog import bundled_studies
 
     assert all(is_study_data(yaml.safe_load(p.read_text())) for p in bundled_studies())
     assert not any(is_study_data(yaml.safe_load(p.read_text())) for p in bundled_scenarios())

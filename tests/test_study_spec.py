@@ -124,6 +124,11 @@ BAD_STUDIES = [
     ("base: paper_circle\nrandom: {n: 2, x: {poisson: 3}}\n", "random.x"),
     ("base: paper_circle\ngrid: {x: [1]}\nrandom: {n: 2, x: {choice: [1]}}\n", "random.x"),
     ("base: paper_circle\nseed: -1\ngrid: {x: [1]}\n", "seed"),
+    # an unknown key inside each study section with fixed keys
+    ("base: paper_circle\nrandom: {n: 2, x: {normal: {mean: 1, std: 1, sd: 1}}}\n",
+     "random.x.normal"),
+    ("base: paper_circle\nrandom: {n: 2, x: {uniform: [1, 2], seed: 3}}\n", "random.x"),
+    ("base: paper_circle\nrandom: {seed: 2, x: {choice: [1]}}\n", "random"),
 ]
 
 
@@ -168,3 +173,12 @@ def test_bundled_example_studies_resolve():
         study = load_study(f)
         runs = study.runs()
         assert len(runs) == study.size > 1
+
+
+def test_validate_helpers_tell_a_study_from_a_scenario(tmp_path):
+    from marine_pbc.study.spec import describe_study, is_study_file
+
+    assert is_study_file("kd_grid") and not is_study_file("paper_circle")
+    assert not is_study_file(tmp_path / "missing.yaml")
+    assert describe_study(load_study("kd_grid")) == (
+        "study kd_grid: 20 runs of paper_circle.yaml, 4 draws, varying controller.gains.K_d")

@@ -362,6 +362,30 @@ def is_study_data(data: Any) -> bool:
     return isinstance(data, dict) and "base" in data
 
 
+def is_study_file(arg: str | Path) -> bool:
+    """Whether ``arg`` (a path, or a bundled study name) is a study file, told by its
+    top-level ``base`` key (:func:`is_study_data`); False for anything unreadable (the
+    scenario loader then reports it). For ``marine-pbc validate``."""
+    from ..catalog import is_file, resolve_study
+
+    path = resolve_study(str(arg))
+    if not is_file(path):
+        return False
+    try:
+        data, _ = read_scenario_data(path)
+    except ScenarioError:
+        return False
+    return is_study_data(data)
+
+
+def describe_study(study: Study) -> str:
+    """One line about a study: its name, number of runs, base and what varies."""
+    varied = [*study.grid, *study.distributions]
+    random = f", {study.random_n} draws" if study.random_n else ""
+    return (f"study {study.name}: {study.size} runs of {study.base_path.name}{random}, "
+            f"varying {', '.join(varied) if varied else 'the seed only'}")
+
+
 def load_study(path: str | Path) -> Study:
     """Read and check a study file, or a bundled study named without its directory and
     ``.yaml`` (``kd_grid``); the runs are validated by :meth:`Study.runs`."""
