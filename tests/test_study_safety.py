@@ -544,16 +544,15 @@ def test_workers_exit_when_the_sweep_is_killed(project):
     assert rows and all(r["status"] == "ok" for r in rows)
 
 
-@pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
-                                                 (signal.SIGINT, 130, "interrupted")])
-def test_sigterm_exits_143_and_sigint_130_keeping_the_rows(project, signum, code, word):
-    """Before: SIGTERM (a subclass of KeyboardInterrupt here) gave 130 like Ctrl-C."""
+def test_sigterm_exits_143_keeping_the_rows(project):
+    """Before: SIGTERM (a subclass of KeyboardInterrupt here) gave 130 like Ctrl-C. (Ctrl-C,
+    130: test_study_results.py::test_ctrl_c_keeps_finished_rows_and_says_how_to_resume.)"""
     out = project / "long.parquet"
     proc = _start_long_sweep(project, out)
-    os.kill(proc.pid, signum)  # the parent only, as `kill PID` or a batch system does
+    os.kill(proc.pid, signal.SIGTERM)  # the parent only, as `kill PID` or a batch system does
     _, err = proc.communicate(timeout=SUBPROCESS_TIMEOUT_S)
-    assert proc.returncode == code, err
-    assert f"{word}: " in err and "--resume" in err and "Traceback" not in err
+    assert proc.returncode == 143, err
+    assert "terminated: " in err and "--resume" in err and "Traceback" not in err
     rows = read_results(out)[0]
     assert 2 <= len(rows) < 30 and not journal_path(out).exists()
     assert not lock_path(out).exists()
