@@ -278,6 +278,15 @@ def test_runs_dir_checks_csv_files_too(project, capsys):
         "run-000000.csv", "run-000000.rrd", "run-000001.csv", "run-000001.rrd"]
 
 
+def test_out_is_not_a_file_of_the_runs_dir(project, capsys):
+    runs = project / "runs"
+    runs.mkdir()
+    assert main(["sweep", str(project / "study.yaml"), "--out", str(runs / "run-000001.csv"),
+                 "--runs-dir", str(runs)]) == 2
+    one_error_line(capsys, "--runs-dir")
+    assert list(runs.iterdir()) == []
+
+
 def test_resume_keeps_the_files_of_done_runs_and_refuses_strangers(project, capsys):
     runs = project / "runs"
     study = str(project / "study.yaml")
@@ -343,6 +352,10 @@ def test_resume_after_a_model_edit_is_refused(results, capsys, edited):
     f = results.parent / edited
     f.write_text(f.read_text() + "\n<!-- edited -->\n")
     assert load_study(study).hash != before_hash
+    base = results.parent / "base.yaml"
+    base.write_text(base.read_text() + "\n# a comment changes no run\n")
+    (results.parent / "study.yaml").write_text(study_text() + "# nor here\n")
+    assert load_study(study).hash == load_study(study).hash  # stable
     before = results.read_bytes()
     capsys.readouterr()
     assert main(["sweep", str(study), "--out", str(results), "--resume"]) == 2
@@ -596,3 +609,13 @@ def test_saturated_time_is_the_time_any_thruster_is_saturated():
                           saturated=[[1, 1], [1, 0], [0, 0], [1, 1]])
     assert saturated_any_time(rec) == 2.0  # samples 0 and 1 (the last has no step after it)
     assert saturated_any_time(SimpleNamespace(t=[0.0], m=2, saturated=[[1, 1]])) == 0.0
+
+
+def test_hash_ignores_yaml_comments_but_not_values(project):
+    study = project / "study.yaml"
+    h = load_study(study).hash
+    (project / "base.yaml").write_text((project / "base.yaml").read_text() + "# note\n")
+    study.write_text(study_text() + "# note\n")
+    assert load_study(study).hash == h
+    study.write_text(study_text().replace("seed: 3", "seed: 4"))
+    assert load_study(study).hash != h

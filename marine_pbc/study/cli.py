@@ -135,14 +135,21 @@ def _runs_dir(value: str | None, inputs: dict) -> Path | None:
     return d
 
 
-def _check_run_files(d: Path, indices: list[int], done: set[int], inputs: dict, *,
+def _check_run_files(d: Path, indices: list[int], out: Path, inputs: dict, *,
                      force: bool, resume: bool) -> None:
     """Every file the sweep will write in the runs dir: none may exist unless ``force``
     (with ``--resume``, files of the runs already done are left alone and those of the
-    runs still to run may not exist); never an input or a link."""
-    from ..output_safety import check_output_path
-    from .worker import run_files
+    runs still to run may not exist); never an input, a link or the results file."""
+    import re
 
+    from ..output_safety import check_output_path
+    from .worker import RUN_FILE_SUFFIXES, run_files
+
+    m = re.fullmatch(r"run-(\d{6,})(\.\w+)", out.name)
+    if m and m.group(2) in RUN_FILE_SUFFIXES and int(m.group(1)) in set(indices) and (
+            os.path.abspath(out.parent) == os.path.abspath(d)
+            or (d.is_dir() and os.path.samefile(out.parent, d))):
+        raise StudyError(f"--out: {out} is also a file of --runs-dir; choose another path")
     if not d.is_dir():
         return
     present = set(os.listdir(d))
@@ -182,7 +189,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         writer = ResultsWriter(out, study, resume=args.resume, force=args.force)
         todo_runs = [r for r in runs if r.index not in writer.done]
         if runs_dir is not None:
-            _check_run_files(runs_dir, [r.index for r in todo_runs], writer.done, inputs,
+            _check_run_files(runs_dir, [r.index for r in todo_runs], out, inputs,
                              force=args.force, resume=args.resume)
             try:
                 runs_dir.mkdir(exist_ok=True)

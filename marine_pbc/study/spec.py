@@ -38,9 +38,10 @@ the worker count or the order runs finish in. It replaces the scenario's
 
 Size: a study of more than :data:`MAX_RUNS` runs is refused when it is read,
 before any run is resolved. Its hash (:attr:`Study.hash`, checked by
-``--resume``) covers the study's values, the base scenario's data and the
-bytes of every file the runs read: each run's MJCF model with the files it
-includes (meshes, textures, ...) and a ``controller.model.file`` design model.
+``--resume``) covers the study's values, the base scenario's data (not their
+comments) and the bytes of every model file the runs read: each run's MJCF
+model with the files it includes (meshes, textures, ...) and a
+``controller.model.file`` design model.
 """
 
 from __future__ import annotations
@@ -134,14 +135,15 @@ class Study:
                 "random": {"n": self.random_n, "seed": self.random_seed,
                            "keys": {k: list(v) for k, v in self.distributions.items()}}}
         h.update(json.dumps(spec, sort_keys=True, default=str, separators=(",", ":")).encode())
-        for path in self.input_files():
+        for path in self.input_files(models_only=True):  # the YAML files: by their data
             h.update(b"\0file\0" + _file_digest(path))
         return h.hexdigest()[:32]
 
-    def input_files(self) -> list[Path]:
-        """Every file the runs read, once each, in a fixed order: the study file, the base
-        scenario, then per distinct model of the runs the MJCF file and every file it
-        includes (:func:`marine_pbc.output_safety.model_files`), and the design model
+    def input_files(self, models_only: bool = False) -> list[Path]:
+        """Every file the runs read, once each, in a fixed order: the study file and the
+        base scenario (unless ``models_only``), then per distinct model of the runs the
+        MJCF file and every file it includes
+        (:func:`marine_pbc.output_safety.model_files`), and the design model
         (``controller.model.file``) with its files."""
         from ..output_safety import file_id, model_files
 
@@ -152,8 +154,9 @@ class Study:
             if fid is not None and fid not in seen:
                 seen[fid] = p
 
-        add(self.path)
-        add(self.base_path)
+        if not models_only:
+            add(self.path)
+            add(self.base_path)
         models: dict[Path, None] = {}
         for run in self.runs():
             models[run.scenario.model.path] = None
