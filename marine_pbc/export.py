@@ -28,12 +28,13 @@ writing needs a bounded amount of memory beyond the record.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import secrets
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -140,32 +141,54 @@ def _write_rows(f, table: np.ndarray, columns: list[str]) -> None:
         np.savetxt(f, table, fmt="%.17g", delimiter=DELIMITER)
 
 
-def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
-    """Write ``record`` as CSV at ``path`` (atomically: temp file + ``os.replace``).
-
-    Rows written: ``record.length`` rows when it is set (> 0), otherwise all
-    rows; before the header, ``record.meta`` as ``# key: value`` lines. The
-    temporary file is ``.mpbc-<8 hex>.tmp`` in the same directory (short and of
-    fixed length). Raises :class:`RecordingError` on bad shapes or I/O failure;
-    on failure neither a temporary file is left behind nor ``path`` changed.
-    """
-    path = Path(path)
+def _prepare(record: RunRecord) -> tuple[list[str], int, list, str]:
+    """Columns, row count, blocks and metadata head of ``record`` (shapes checked)."""
     columns = csv_columns(record.n, record.m, record.current is not None)
     N, blocks = _blocks(record)
     try:
         head = "".join(line + "\n" for line in meta_lines(record.meta))
     except (TypeError, ValueError) as exc:
         raise RecordingError(f"record.meta cannot be written to the CSV: {exc}") from exc
-    if not path.parent.is_dir():
-        raise RecordingError(f"cannot write CSV {path}: directory {path.parent} does not exist")
-    tmp = path.parent / f".mpbc-{secrets.token_hex(4)}.tmp"
+    return columns, N, blocks, head
+
+
+def _write_body(f, columns: list[str], N: int, blocks: list, head: str) -> None:
+    """Metadata lines, header and rows to binary file ``f``, a chunk at a time."""
     step = max(1, CSV_CHUNK_BYTES // (8 * len(columns)))
+    f.write((head + DELIMITER.join(columns) + "\n").encode("ascii"))
+    for s in range(0, N, step):
+        _write_rows(f, _table(blocks, s, min(s + step, N)), columns)
+
+
+def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
+    """Write ``record`` as CSV at ``path`` (atomically: temp file + ``os.replace``).
+
+    Rows written: ``record.length`` rows when it is set (> 0), otherwise all
+    rows; before the header, ``record.meta`` as ``# key: value`` lines. The
+    temporary file is ``.mpbc-<8 hex>.tmp`` in the same directory (short and of
+    fixed length). A ``path`` that is a symbolic link to a regular file is
+    written through (the temporary beside the link's target, renamed onto it:
+    the link stays); a dangling link or a link to anything else is refused.
+    Raises :class:`RecordingError` on bad shapes, a refused link or I/O failure;
+    on failure neither a temporary file is left behind nor ``path`` changed.
+    Returns ``path``. :func:`write_csv_stream` writes to an open stream instead.
+    """
+    from marine_pbc.errors import OutputError
+    from marine_pbc.output_safety import output_target
+
+    path = Path(path)
+    columns, N, blocks, head = _prepare(record)
+    try:
+        target = output_target(path)
+    except OutputError as exc:
+        raise RecordingError(f"cannot write CSV {path}: {exc}") from None
+    if not target.parent.is_dir():
+        raise RecordingError(f"cannot write CSV {path}: directory {target.parent} does not exist")
+    tmp = target.parent / f".mpbc-{secrets.token_hex(4)}.tmp"
     try:
         with open(tmp, "xb") as f:
-            f.write((head + DELIMITER.join(columns) + "\n").encode("ascii"))
-            for s in range(0, N, step):
-                _write_rows(f, _table(blocks, s, min(s + step, N)), columns)
-        os.replace(tmp, path)
+            _write_body(f, columns, N, blocks, head)
+        os.replace(tmp, target)
     except BaseException as exc:
         try:
             os.unlink(tmp)
@@ -175,6 +198,36 @@ def write_csv(record: RunRecord, path: str | os.PathLike[str]) -> Path:
             raise
         raise RecordingError(f"cannot write CSV {path}: {exc}") from exc
     return path
+
+
+def write_csv_stream(record: RunRecord, stream: IO[str] | IO[bytes]) -> None:
+    """Write ``record`` as CSV to an already-open stream (e.g. ``sys.stdout`` for
+    ``--csv -``): the same text as :func:`write_csv`, a chunk at a time.
+
+    ``stream`` is a text stream (anything derived from :class:`io.TextIOBase`, or with
+    an ``encoding`` attribute) or a binary one; it is flushed, not closed. A shape or
+    metadata problem raises :class:`RecordingError` before anything is written; an
+    error of the stream itself (:class:`OSError`, e.g. :class:`BrokenPipeError` when
+    the reader has gone) propagates unchanged, for the caller to report.
+    """
+    columns, N, blocks, head = _prepare(record)
+    text = isinstance(stream, io.TextIOBase) or (
+        not isinstance(stream, (io.RawIOBase, io.BufferedIOBase))
+        and getattr(stream, "encoding", None) is not None)
+    if not text:
+        _write_body(stream, columns, N, blocks, head)
+    else:
+        class _Chunks(io.RawIOBase):  # bytes from the writers, as ASCII text to the stream
+            def writable(self) -> bool:
+                return True
+
+            def write(self, b) -> int:  # type: ignore[override]
+                data = bytes(b)
+                stream.write(data.decode("ascii"))  # type: ignore[arg-type]
+                return len(data)
+
+        _write_body(_Chunks(), columns, N, blocks, head)
+    stream.flush()
 
 
 def read_csv_with_meta(
@@ -217,4 +270,5 @@ def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     return read_csv_with_meta(path)[0]
 
 
-__all__ = ["csv_columns", "meta_lines", "read_csv", "read_csv_with_meta", "write_csv"]
+__all__ = ["csv_columns", "meta_lines", "read_csv", "read_csv_with_meta", "write_csv",
+           "write_csv_stream"]

@@ -10,6 +10,12 @@ Three guarantees for the files ``marine-pbc run`` writes:
 - **Existing files are replaced only on request.** :func:`check_output_path` refuses an
   existing output unless ``force``; it also refuses directories, devices, NUL bytes and
   names longer than the file system allows, before anything runs.
+- **A link is never replaced.** An output path that is a symbolic link (or a chain of
+  them) to a regular file is written *through*: :func:`output_target` gives the file the
+  chain ends at, and the new content replaces that file (temporary beside it, renamed
+  onto it), so the link stays a link. A dangling link, a link loop, a link to anything
+  but a regular file (``/dev/stdout``, ``/dev/null``, a FIFO) and a link through
+  ``/proc`` (a process's open files, the standard streams) are refused.
 - **All outputs or none.** :class:`PendingOutputs` hands out temporary paths inside
   short-named temporary directories (``.mpbc-<8 hex>.tmp/``) next to each target, then
   :meth:`~PendingOutputs.commit` renames every file into place with SIGINT and SIGTERM
@@ -38,6 +44,9 @@ DEFAULT_NAME_MAX = 255
 
 DEFAULT_PATH_MAX = 4096
 """PATH_MAX when ``os.pathconf`` cannot tell (Linux)."""
+
+MAX_LINK_HOPS = 40
+"""Longest chain of symbolic links followed for an output (Linux's own limit, MAXSYMLINKS)."""
 
 MAX_INCLUDE_DEPTH = 32
 """Deepest ``<include>`` chain followed when listing a model's files."""
@@ -136,6 +145,63 @@ def _pathconf(directory: Path, name: str, default: int) -> int:
     return value if value and value > 0 else default
 
 
+def _under_proc(directory: Path) -> bool:
+    """Whether ``directory`` is in ``/proc``, whose links (``/proc/self/fd/1``, what
+    ``/dev/stdout`` leads to) name open files and streams, not places in a directory."""
+    try:
+        real = os.path.realpath(directory)
+    except (OSError, ValueError):
+        return False
+    return real == "/proc" or real.startswith("/proc/")
+
+
+def output_target(path: str | os.PathLike[str], option: str | None = None) -> Path:
+    """The file an output path writes to: ``path`` itself unless it is a symbolic link;
+    for a link (or a chain of links), the regular file the chain ends at, which the new
+    content replaces so that the link stays. :class:`OutputError` (naming ``option``,
+    else the path) for a dangling link, a loop, a link through ``/proc`` or a link to
+    anything but a regular file; a path that is not a link is returned unchecked.
+    """
+    p = Path(path)
+    shown = short_repr(os.fspath(path))
+    where = f"{option}: " if option else ""
+    try:
+        if not stat.S_ISLNK(os.lstat(p).st_mode):
+            return p
+    except (OSError, ValueError):
+        return p  # missing (or unusable: check_output_path reports it)
+    q = p
+    for _ in range(MAX_LINK_HOPS):
+        try:
+            st = os.lstat(q)
+        except FileNotFoundError:
+            raise OutputError(f"{where}{shown} is a symbolic link to "
+                              f"{short_repr(str(q))}, which does not exist; give the "
+                              "target's path or remove the link") from None
+        except (OSError, ValueError) as e:
+            raise OutputError(f"{where}cannot use the symbolic link {shown} "
+                              f"({getattr(e, 'strerror', None) or e})") from None
+        if not stat.S_ISLNK(st.st_mode):
+            break
+        if _under_proc(q.parent):
+            raise OutputError(f"{where}{shown} is a symbolic link to an open file or "
+                              f"stream ({short_repr(str(q))}), not to a regular file; "
+                              "give a file path")
+        try:
+            q = Path(os.path.join(q.parent, os.readlink(q)))
+        except OSError as e:
+            raise OutputError(f"{where}cannot read the symbolic link {shown} "
+                              f"({e.strerror})") from None
+    else:
+        raise OutputError(f"{where}{shown} is a loop of symbolic links (more than "
+                          f"{MAX_LINK_HOPS})")
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise OutputError(f"{where}{shown} is a symbolic link to {short_repr(str(q))}, "
+                          f"which is {kind}; give a regular file's path")
+    return q
+
+
 def check_output_path(value: str, option: str, *, inputs: dict[FileId, str],
                       force: bool) -> Path:
     """``value`` as an output file path, or :class:`OutputError` naming ``option``.
@@ -144,6 +210,11 @@ def check_output_path(value: str, option: str, *, inputs: dict[FileId, str],
     directory, a file name or path longer than the file system allows (NAME_MAX,
     PATH_MAX), anything existing that is not a regular file (or a link to one), any
     input of the run (``inputs``), and an existing file unless ``force``.
+
+    A symbolic link is checked as its target (:func:`output_target`: a dangling link
+    or a link to anything but a regular file is refused; the target's directory must
+    be writable); the path returned is ``value`` as given, and :class:`PendingOutputs`
+    writes through it to the target.
     """
     shown = short_repr(value)
     if value == "":
@@ -172,6 +243,10 @@ def check_output_path(value: str, option: str, *, inputs: dict[FileId, str],
     if name_bytes > name_max:
         raise OutputError(f"{option}: the file name {shown} has {name_bytes} bytes, longer "
                           f"than the file system allows ({name_max})")
+    target = output_target(p, option)
+    if target is not p and not os.access(target.parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{option}: {shown} is a symbolic link to "
+                          f"{short_repr(str(target))}, whose directory is not writable")
     try:
         st = os.stat(p)
     except FileNotFoundError:
@@ -237,7 +312,13 @@ class PendingOutputs:
     def temp_path(self, target: Path, name: str | None = None) -> Path:
         """A path to write ``target``'s new content to, in a fresh temporary directory
         beside ``target``, named ``name`` (default: ``target``'s own name, so that a
-        writer embedding the file name sees the final one)."""
+        writer embedding the file name sees the final one).
+
+        A ``target`` that is a symbolic link is written through: the temporary goes
+        beside the file the link leads to (:func:`output_target`), which :meth:`commit`
+        replaces; the link itself stays."""
+        name = name or Path(target).name
+        target = output_target(target)
         for _ in range(16):
             tmp_dir = _fresh(target.parent, TEMP_SUFFIX)
             try:
@@ -250,7 +331,7 @@ class PendingOutputs:
                                   f"temporary directory beside it ({e.strerror})") from None
         else:  # pragma: no cover - 16 collisions of 32 random bits
             raise OutputError(f"cannot create a temporary directory beside {target}")
-        tmp = tmp_dir / (name or target.name)
+        tmp = tmp_dir / name
         self._items.append((target, tmp_dir, tmp))
         return tmp
 
@@ -265,6 +346,9 @@ class PendingOutputs:
             done: list[tuple[Path, Path | None]] = []  # (target, its backup)
             try:
                 for target, _, tmp in self._items:
+                    if os.path.islink(target):  # made a link since temp_path: never replace it
+                        raise OutputError(f"{short_repr(str(target))} became a symbolic "
+                                          "link while the outputs were written")
                     backup = self._backup(target)
                     try:
                         os.replace(tmp, target)

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from marine_pbc import cli, export, output_safety, recording
-from marine_pbc.errors import OutputError
+from marine_pbc.errors import OutputError, RecordingError
 from marine_pbc.output_safety import PendingOutputs, model_files, run_inputs
 from marine_pbc.record import RunRecord
 
@@ -137,12 +137,137 @@ def test_existing_outputs_need_force(work, capsys):
     assert names(work) == ["good.yaml", "models", "old.csv", "old.rrd"]
 
 
-def test_force_replaces_a_symlink_not_its_target(work):
-    (work / "target.rrd").write_bytes(b"target")
-    os.symlink("target.rrd", work / "link.rrd")
+# --------------------------------------------------------------------------- links
+# An output that is a symbolic link is written through to the regular file it leads to
+# (the link stays a link), or refused with one line; the link itself is never replaced
+# (the issue: `--csv /dev/stdout --force` as root replaced the /dev/stdout link with a
+# regular file). Before write-through, PendingOutputs renamed the new file onto the link.
+
+
+def test_force_writes_through_a_symlink_and_keeps_it(work):
+    (work / "sub").mkdir()
+    (work / "sub" / "target.rrd").write_bytes(b"target")
+    os.symlink("sub/target.rrd", work / "link.rrd")
     assert cli.main(["run", "good.yaml", "--out", "link.rrd", "--force", "-q"]) == 0
-    assert (work / "target.rrd").read_bytes() == b"target"
-    assert not (work / "link.rrd").is_symlink() and (work / "link.rrd").stat().st_size > 100
+    assert os.readlink(work / "link.rrd") == "sub/target.rrd"
+    assert (work / "sub" / "target.rrd").stat().st_size > 100
+    assert names(work / "sub") == ["target.rrd"]  # the temporary was beside the target
+    assert not [n for n in names(work) if n.startswith(output_safety.TEMP_PREFIX)]
+
+
+def test_a_chain_of_links_is_written_through_to_its_end(work):
+    os.symlink("old.csv", work / "b.csv")
+    os.symlink(work / "b.csv", work / "a.csv")  # absolute, then relative
+    assert cli.main(["run", "good.yaml", "--no-rrd", "--csv", "a.csv", "--force", "-q"]) == 0
+    assert (work / "a.csv").is_symlink() and (work / "b.csv").is_symlink()
+    assert csv_header(work / "old.csv").startswith(b"t,")
+    assert (work / "old.rrd").read_bytes() == OLD_RRD
+
+
+def test_a_link_to_an_existing_file_still_needs_force(work, capsys):
+    os.symlink("old.csv", work / "l.csv")
+    assert cli.main(["run", "good.yaml", "--no-rrd", "--csv", "l.csv"]) == 2
+    assert "'l.csv' exists; pass --force" in capsys.readouterr().err
+    assert_old_outputs_intact(work)
+
+
+def _fifo(path: Path) -> Path:
+    os.mkfifo(path)
+    return path
+
+
+@pytest.mark.parametrize("make,fragment", [
+    (lambda w: w / "missing.csv", "which does not exist"),
+    (lambda w: Path("/dev/null"), "which is not a regular file"),
+    (lambda w: Path("/dev/stdout"), "open file or stream"),
+    (lambda w: _fifo(w / "fifo"), "which is not a regular file"),
+    (lambda w: w / "models", "which is a directory"),
+    (lambda w: w / "loop.csv", "loop of symbolic links"),
+], ids=["dangling", "dev_null", "dev_stdout", "fifo", "directory", "loop"])
+def test_a_link_to_anything_but_a_regular_file_is_refused(work, capsys, make, fragment):
+    target = make(work)
+    os.symlink(target, work / "l.csv")
+    if target.name == "loop.csv":
+        os.symlink("l.csv", target)
+    before = {n: os.readlink(work / n) for n in names(work) if (work / n).is_symlink()}
+    rc = cli.main(["run", "good.yaml", "--no-rrd", "--csv", "l.csv", "--force", "-q"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and fragment in err and "--csv: 'l.csv'" in err
+    assert {n: os.readlink(work / n) for n in names(work) if (work / n).is_symlink()} == before
+    assert not os.path.exists(work / "missing.csv")
+    assert_old_outputs_intact(work)
+
+
+def test_a_link_to_an_input_is_refused_by_identity(work, capsys):
+    """Through a chain of two links: the identity check follows them."""
+    os.symlink("models/open_frame_uuv_hull.xml", work / "b.xml")
+    os.symlink("b.xml", work / "a.rrd")
+    assert cli.main(["run", "good.yaml", "--out", "a.rrd", "--force", "-q"]) == 2
+    assert "is an input of the run" in capsys.readouterr().err
+
+
+def test_a_link_into_a_read_only_directory_is_refused(work, capsys):
+    if os.geteuid() == 0:
+        pytest.skip("root writes into a read-only directory")
+    (work / "ro").mkdir()
+    (work / "ro" / "t.csv").write_bytes(b"keep")
+    os.symlink("ro/t.csv", work / "l.csv")
+    (work / "ro").chmod(0o555)
+    try:
+        assert cli.main(["run", "good.yaml", "--no-rrd", "--csv", "l.csv", "--force"]) == 2
+        assert "whose directory is not writable" in capsys.readouterr().err
+    finally:
+        (work / "ro").chmod(0o755)
+    assert (work / "ro" / "t.csv").read_bytes() == b"keep"
+
+
+def test_pending_outputs_write_through_a_link_given_directly(tmp_path):
+    """The library path (no check_output_path before): still never the link replaced."""
+    (tmp_path / "t").write_bytes(b"old")
+    os.symlink("t", tmp_path / "l")
+    pending = PendingOutputs()
+    pending.temp_path(tmp_path / "l").write_bytes(b"new")
+    pending.commit()
+    assert os.readlink(tmp_path / "l") == "t" and (tmp_path / "t").read_bytes() == b"new"
+    os.symlink("/dev/null", tmp_path / "d")
+    with pytest.raises(OutputError, match="not a regular file"):
+        PendingOutputs().temp_path(tmp_path / "d")
+
+
+def test_commit_refuses_a_target_made_a_link_meanwhile(tmp_path):
+    (tmp_path / "t").write_bytes(b"old")
+    (tmp_path / "other").write_bytes(b"other")
+    pending = PendingOutputs()
+    pending.temp_path(tmp_path / "t").write_bytes(b"new")
+    (tmp_path / "t").unlink()
+    os.symlink("other", tmp_path / "t")
+    with pytest.raises(OutputError, match="became a symbolic link"):
+        pending.commit()
+    assert os.readlink(tmp_path / "t") == "other" and (tmp_path / "other").read_bytes() == b"other"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other", "t"]
+
+
+def test_write_csv_writes_through_a_link(tmp_path):
+    rec = fake_result(SimpleNamespace(n=3, seed=1, simulation=SimpleNamespace(dt=0.1))).record
+    (tmp_path / "t.csv").write_bytes(b"old")
+    os.symlink("t.csv", tmp_path / "l.csv")
+    export.write_csv(rec, tmp_path / "l.csv")
+    assert (tmp_path / "l.csv").is_symlink() and csv_header(tmp_path / "t.csv").startswith(b"t,")
+    os.symlink("nowhere.csv", tmp_path / "d.csv")
+    with pytest.raises(RecordingError, match="does not exist"):
+        export.write_csv(rec, tmp_path / "d.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.csv", "l.csv", "t.csv"]
+
+
+def test_write_csv_stream_gives_the_same_text_as_the_file(tmp_path):
+    import io
+
+    rec = fake_result(SimpleNamespace(n=3, seed=1, simulation=SimpleNamespace(dt=0.1))).record
+    export.write_csv(rec, tmp_path / "f.csv")
+    text, raw = io.StringIO(), io.BytesIO()
+    export.write_csv_stream(rec, text)
+    export.write_csv_stream(rec, raw)
+    assert text.getvalue().encode() == raw.getvalue() == (tmp_path / "f.csv").read_bytes()
 
 
 def test_name_with_path_separators_stays_in_the_working_directory(work, capsys):

@@ -8,7 +8,7 @@ from typing import Any
 
 import yaml
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, short_repr
 from .config import Scenario
 from .sections import parse_scenario
 
@@ -58,31 +58,50 @@ class _Loader(yaml.SafeLoader):
 
 
 def _check_expanded_size(root: yaml.Node) -> None:
-    """Refuse a document whose alias-expanded node count exceeds MAX_YAML_NODES.
+    """Refuse a document that, with its aliases expanded, is cyclic, holds more than
+    :data:`MAX_YAML_NODES` nodes or nests deeper than :data:`MAX_YAML_DEPTH` levels.
 
-    Sizes are memoised per node object (an alias is the same object as its anchor), so
-    this costs one visit per distinct node however large the expansion.
+    An alias is the same node object as its anchor, so an alias inside the collection
+    it names (``a: &a [*a]``) makes the node graph cyclic: its expansion is infinite,
+    and PyYAML would build a self-containing list that every later walk of the data
+    loops on. Sizes and depths are memoised per node object, so this costs one visit
+    per distinct node however large the expansion, and it ends on a cycle: a node met
+    again while its own children are still being visited (an ancestor of itself).
     """
     size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    open_: set[int] = set()  # the nodes whose children are being visited: the ancestors
     stack: list[tuple[yaml.Node, bool]] = [(root, False)]
     while stack:
         node, children_done = stack.pop()
-        if id(node) in size:
+        key = id(node)
+        if key in size:
             continue
         if isinstance(node, yaml.SequenceNode):
             children = list(node.value)
         elif isinstance(node, yaml.MappingNode):
             children = [c for pair in node.value for c in pair]
         else:
-            size[id(node)] = 1
+            size[key], depth[key] = 1, 0
             continue
         if children_done:
-            size[id(node)] = 1 + sum(size[id(c)] for c in children)
-            if size[id(node)] > MAX_YAML_NODES:
+            open_.discard(key)
+            size[key] = 1 + sum(size[id(c)] for c in children)
+            depth[key] = 1 + max((depth[id(c)] for c in children), default=0)
+            if size[key] > MAX_YAML_NODES:
                 raise yaml.composer.ComposerError(
                     None, None, f"more than {MAX_YAML_NODES:,} values once aliases are "
                     "expanded (an alias bomb?)", node.start_mark)
+            if depth[key] > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"collections nested deeper than {MAX_YAML_DEPTH} levels "
+                    "once aliases are expanded", node.start_mark)
+        elif key in open_:
+            raise yaml.composer.ComposerError(
+                None, None, "a recursive alias: an alias inside the collection its anchor "
+                "names, whose expansion never ends", node.start_mark)
         else:
+            open_.add(key)
             stack.append((node, True))
             stack.extend((c, False) for c in children if id(c) not in size)
 
@@ -102,11 +121,33 @@ _Loader.yaml_implicit_resolvers = {
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
 
 
+_SURROGATE_RE = re.compile("[\ud800-\udfff]")
+
+
+def _construct_str(loader: _Loader, node: yaml.ScalarNode) -> str:
+    """A string; an escaped surrogate (``"\\ud800"``) is refused: it is not a character,
+    and no file name, message or output could hold it."""
+    value = loader.construct_scalar(node)
+    m = _SURROGATE_RE.search(value)
+    if m:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"found the surrogate code point U+{ord(m.group()):04X} (an escape "
+            "that is not a character) in a string", node.start_mark)
+    return value
+
+
+_Loader.add_constructor("tag:yaml.org,2002:str", _construct_str)
+
+
 def _construct_mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> dict:
     loader.flatten_mapping(node)
     seen: dict[Any, Any] = {}
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=deep)
+        if isinstance(key, str) and not key.isprintable():
+            raise yaml.constructor.ConstructorError(
+                None, None, f"found the key {short_repr(key)}, which holds a control or "
+                "unprintable character (keys must be plain names)", key_node.start_mark)
         try:
             duplicate = key in seen
         except TypeError:
