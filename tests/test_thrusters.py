@@ -200,3 +200,62 @@ def test_a_dead_band_must_not_swallow_a_side_of_the_command_range():
     # a forward-only thruster has no reverse side to lose: its dead band is fine
     th = ThrusterModel(1, None, [[0.0, 30.0]], dead_band=0.5)
     assert th.apply(np.array([10.0]), first=True, elapsed=0.0, h=0.01)[1][0] == 10.0
+
+
+# ----------------------------------------------------------------------------- dead-band edge
+# The dead band is open: |c| < δ gives zero force, |c| = δ gives F(δ). A mutation campaign
+# changed `<` to `<=` in thrusters.py and in _thrusters.c and no test failed (issue D);
+# these pin the edge bit for bit at ±δ and one ulp either side, in numpy and in C.
+
+DEAD_BAND_EDGE = 0.05
+"""δ of the edge tests (any positive double works; 0.05 V is a typical T200 dead band)."""
+
+
+def _edge_commands(delta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Commands ±δ and one ulp either side, and the force an ideal thruster gives each."""
+    inside = [np.nextafter(delta, 0.0), np.nextafter(-delta, 0.0)]
+    edge_and_outside = [delta, -delta, np.nextafter(delta, np.inf), np.nextafter(-delta, -np.inf)]
+    c = np.array([*inside, *edge_and_outside])
+    return c, np.array([0.0, 0.0, *edge_and_outside])
+
+
+@pytest.mark.parametrize("curve", [None, T200, TableCurve([[-1, -20], [0, 0], [1, 35]])],
+                         ids=["ideal", "t200", "table"])
+def test_dead_band_edge_numpy_static_force(curve):
+    th = ThrusterModel(1, curve, None, dead_band=DEAD_BAND_EDGE)
+    c, _ = _edge_commands(DEAD_BAND_EDGE)
+    got = np.array([th.static_force(float(x)) for x in c])
+    expected = np.array([0.0, 0.0, *(th._F(float(x)) for x in c[2:])])
+    assert np.all(expected[2:] != 0.0)  # the edge and beyond: the curve's force
+    np.testing.assert_array_equal(got, expected)
+
+
+def _c_apply(th: ThrusterModel, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    import ctypes
+
+    from marine_pbc.adapter import _native
+    from marine_pbc.adapter._actuation import make_act
+    from marine_pbc.allocation import Allocator
+
+    m = th.m
+    act, keep = make_act(Allocator(np.eye(m)[:3], None), th, 3, m)
+    cmd, f = np.zeros(m), np.zeros(m)
+    _native.load().lib.mpbc_thrusters_apply(
+        ctypes.addressof(act), m, u.ctypes.data_as(_native._D), 1, 0.0, 0.01,
+        cmd.ctypes.data_as(_native._D), f.ctypes.data_as(_native._D))
+    del keep
+    return cmd, f
+
+
+@pytest.mark.parametrize("simulator", ["numpy", "c"])
+def test_dead_band_edge_bit_for_bit(simulator):
+    """Ideal thrusters (command = requested force, exactly): requests at ±δ and one ulp
+    either side; inside gives +0.0, the edge and outside give the command itself."""
+    c, expected = _edge_commands(DEAD_BAND_EDGE)
+    th = ThrusterModel(len(c), None, None, dead_band=DEAD_BAND_EDGE)
+    u = c.copy()
+    cmd, f = (th.apply(u, first=True, elapsed=0.0, h=0.01) if simulator == "numpy"
+              else _c_apply(th, u))
+    np.testing.assert_array_equal(cmd, c)
+    np.testing.assert_array_equal(f, expected)
+    assert f.tobytes() == expected.tobytes()  # bit for bit (zeros are +0.0)
