@@ -35,15 +35,13 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings  # the `test` extra
+from hypothesis import strategies as st
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from marine_pbc import cli  # noqa: E402
-from marine_pbc.errors import MarinePbcError  # noqa: E402
-from marine_pbc.scenario import TOP_KEYS, read_scenario_data  # noqa: E402
-from marine_pbc.study.spec import STUDY_KEYS, load_study  # noqa: E402
+from marine_pbc import cli
+from marine_pbc.errors import MarinePbcError
+from marine_pbc.scenario import TOP_KEYS, read_scenario_data
+from marine_pbc.study.spec import STUDY_KEYS, load_study
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent

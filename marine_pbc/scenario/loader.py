@@ -18,7 +18,9 @@ MAX_SCENARIO_BYTES = 1 << 20
 MAX_YAML_DEPTH = 32
 """Deepest nesting of YAML collections (the schema needs 4: gains rows in a mapping in a
 mapping in the document); PyYAML composes recursively, so a bound also keeps a deeply
-nested file from exhausting Python's stack."""
+nested file from exhausting Python's stack. The bound holds with aliases expanded too
+(an alias of a deep collection placed deep), so no walk of the loaded data recurses
+deeper than this."""
 
 MAX_YAML_NODES = 100_000
 """Most YAML nodes in the document *with aliases expanded*: a scenario has a few hundred;
