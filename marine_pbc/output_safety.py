@@ -221,6 +221,11 @@ def check_output_path(value: str, option: str, *, inputs: dict[FileId, str],
         raise OutputError(f"{option}: got '', expected a file path")
     if "\0" in value:
         raise OutputError(f"{option}: got {shown}, expected a file path without NUL characters")
+    try:
+        os.fsencode(value)
+    except UnicodeError:  # e.g. a lone surrogate from a library caller
+        raise OutputError(f"{option}: got {shown}, expected a file path the file system can "
+                          "encode") from None
     p = Path(value)
     if value.endswith(("/", os.sep)) or p.name in ("", ".", ".."):
         raise OutputError(f"{option}: {shown} is not a file path")

@@ -413,3 +413,43 @@ def test_a_recursive_alias_in_a_study_or_its_base_is_refused(capsys, workdir):
     finally:
         for n in ("rbase.yaml", "st1.yaml", "st2.yaml"):
             (scen / n).unlink()
+
+
+# ---------------------------------------------------------------------------
+# Output paths (the values of --out, --csv, output.rrd, output.csv)
+# ---------------------------------------------------------------------------
+
+path_parts = st.one_of(st.sampled_from(["", ".", "..", "sub", "file", "link", "dangling",
+                                        "loop", "devnull", "x" * 300, "\0", "\ud800",
+                                        "\udcff", "/"]),
+                       st.text(max_size=10))
+
+
+@settings(FUZZ_SETTINGS, max_examples=MAX_EXAMPLES_DOCUMENTS)
+@given(parts=st.lists(path_parts, min_size=1, max_size=4), force=st.booleans(),
+       absolute=st.booleans())
+def test_output_paths_are_checked_or_refused(parts, force, absolute, workdir):
+    """``check_output_path`` returns a path or raises OutputError (one line), for any text,
+    in a directory holding a file, a directory, links to each, a dangling link, a loop and
+    a link to /dev/null; nothing is created or changed."""
+    from marine_pbc.errors import OutputError
+    from marine_pbc.output_safety import check_output_path, file_id
+
+    base = workdir / "out"
+    if not base.exists():
+        (base / "sub").mkdir(parents=True)
+        (base / "file").write_bytes(b"x")
+        for name, target in (("link", "file"), ("dangling", "nowhere"), ("loop", "loop"),
+                             ("devnull", "/dev/null"), ("sublink", "sub")):
+            os.symlink(target, base / name)
+    value = "/".join(parts)
+    if absolute:
+        value = f"{base}/{value}"
+    inputs = {file_id(base / "file"): "an input"} if force else {}
+    before = listing(workdir)
+    with contextlib.chdir(base), hang_limit(HANG_LIMIT_S):
+        try:
+            check_output_path(value, "--out", inputs=inputs, force=force)
+        except OutputError as e:
+            assert "\n" not in str(e) and str(e).startswith("--out: ")
+    assert listing(workdir) == before
