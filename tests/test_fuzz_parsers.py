@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import io
 import json
 import os
 import shutil
@@ -48,10 +49,11 @@ REPO = HERE.parent
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
 MODELS = REPO / "models"
 
-EXAMPLE_TIME_BOUND_S = 5.0
+EXAMPLE_TIME_BOUND_S = 10.0
 """Deadline of one example. A refusal takes milliseconds and a validation (which
-compiles the model) ~0.1 s once warm; the bound is loose for a loaded 2-core machine,
-yet a hang or an alias expansion is far beyond it."""
+compiles the model) 0.01-0.1 s once warm (the fixture warms every bundled model up);
+the bound is loose for a 2-core machine loaded by other test workers (a random
+campaign saw 5.5 s once), yet a hang or an alias expansion is far beyond it."""
 
 HANG_LIMIT_S = 20
 """Hard stop of one example (SIGALRM): a hang fails the test instead of stalling it."""
@@ -152,6 +154,9 @@ def workdir(tmp_path_factory) -> Path:
     for p in SCENARIOS:
         shutil.copy(p, root / "scenarios" / p.name)
     (root / "work").mkdir()
+    with contextlib.redirect_stdout(io.StringIO()):  # warm-up: imports, model compiles
+        for p in SCENARIOS:
+            assert cli.main(["validate", str(root / "scenarios" / p.name)]) == 0
     return root
 
 
