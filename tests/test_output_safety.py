@@ -259,9 +259,11 @@ def test_write_csv_writes_through_a_link(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.csv", "l.csv", "t.csv"]
 
 
-def test_write_csv_stream_gives_the_same_text_as_the_file(tmp_path):
+def test_write_csv_stream_gives_the_same_text_as_the_file(tmp_path, monkeypatch):
+    """For ``--csv -``: a text or a binary stream gets the file's bytes, in several chunks."""
     import io
 
+    monkeypatch.setattr(export, "CSV_CHUNK_BYTES", 3 * 8 * 40)  # 3 rows a chunk: 4 chunks
     rec = fake_result(SimpleNamespace(n=3, seed=1, simulation=SimpleNamespace(dt=0.1))).record
     export.write_csv(rec, tmp_path / "f.csv")
     text, raw = io.StringIO(), io.BytesIO()
