@@ -86,16 +86,14 @@ def suggestion(arg: str) -> str | None:
 
 
 def description_line(path: Path) -> str:
-    """The ``description`` of a scenario file (first paragraph) without validating it."""
-    import yaml
-
-    from .scenario.loader import MAX_SCENARIO_BYTES
+    """The ``description`` of a scenario or study file (first paragraph) without validating
+    it, read with the scenario loader's bounds (size, nesting, aliases)."""
+    from .errors import ScenarioError
+    from .scenario.loader import read_scenario_data
 
     try:
-        if path.stat().st_size > MAX_SCENARIO_BYTES:
-            return "(too large)"
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError):
+        data, _ = read_scenario_data(path)
+    except ScenarioError:
         return "(unreadable)"
     if isinstance(data, dict) and isinstance(data.get("description"), str):
         return _first_paragraph(data["description"])

@@ -217,16 +217,8 @@ def _write_csv_stream(record, stream: BinaryIO) -> None:
     from . import export
     from .errors import OutputError
 
-    columns = export.csv_columns(record.n, record.m, record.current is not None)
-    n_rows, blocks = export._blocks(record)
-    head = "".join(line + "\n" for line in export.meta_lines(record.meta))
-    step = max(1, export.CSV_CHUNK_BYTES // (8 * len(columns)))
     try:
-        stream.write((head + export.DELIMITER.join(columns) + "\n").encode("ascii"))
-        for s in range(0, n_rows, step):
-            export._write_rows(stream, export._table(blocks, s, min(s + step, n_rows)),
-                               columns)
-        stream.flush()
+        export.write_csv_stream(record, stream)
     except OSError as e:
         if isinstance(e, BrokenPipeError) or e.errno == errno.EPIPE:
             raise BrokenPipeError(errno.EPIPE, "the reader went away") from None
@@ -314,20 +306,6 @@ def _describe(s: Scenario) -> str:
             f"{s.reference.kind} reference")
 
 
-def _is_study_file(path: str) -> bool:
-    """Whether ``path`` is a YAML mapping with a top-level ``base:`` key (a study file)."""
-    from .catalog import is_file
-    from .scenario.loader import read_scenario_data
-
-    if not is_file(path):
-        return False
-    try:
-        data, _ = read_scenario_data(path)
-    except ScenarioError:
-        return False  # the scenario loader reports it
-    return isinstance(data, dict) and "base" in data
-
-
 def _build_checked(s: Scenario) -> None:
     """Compile the scenario's model and build its controller (no stepping)."""
     from .adapter.callbacks import mujoco_warnings_collected
@@ -338,38 +316,29 @@ def _build_checked(s: Scenario) -> None:
 
 
 def _validate_study(arg: str) -> str:
-    """Validate a study file (or a bundled study name, where :func:`load_study` resolves
-    one): every run resolved and validated, the first run's model compiled. Returns the
-    ``ok`` line's description."""
-    from .study.spec import load_study
+    """Validate a study file or a bundled study's name: every run resolved and validated,
+    the first run's model compiled. Returns the ``ok`` line's description."""
+    from .study.spec import describe_study, load_study
 
     study = load_study(arg)
     runs = study.runs()
     if runs:
         _build_checked(runs[0].scenario)
-    return (f"study {study.name}: {study.size} run{'s' if study.size != 1 else ''} "
-            f"of {study.base_path.stem}")
+    return describe_study(study)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
+    from .study.spec import is_study_file
 
     failed = 0
     for arg in args.scenarios:
         path = arg
         try:
-            if _is_study_file(arg):
+            if is_study_file(arg):  # a top-level `base:` key (a path or a bundled name)
                 print(f"ok {arg} ({_validate_study(arg)})")
                 continue
-            try:
-                path = _scenario_path(arg)
-            except ScenarioError as not_found:  # perhaps a bundled study's name
-                try:
-                    described = _validate_study(arg)
-                except MarinePbcError:
-                    raise not_found from None
-                print(f"ok {arg} ({described})")
-                continue
+            path = _scenario_path(arg)
             s = load_scenario(path)
             _build_checked(s)
         except MarinePbcError as e:
@@ -382,7 +351,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_list(args: argparse.Namespace) -> int:
     from .catalog import (
+        STUDIES_DIR,
         bundled_scenarios,
+        bundled_studies,
         description_line,
         listing_lines,
         model_comment,
@@ -393,6 +364,10 @@ def cmd_list(args: argparse.Namespace) -> int:
     scenarios = bundled_scenarios()
     print(f"scenarios ({SCENARIOS_DIR}):")
     for line in listing_lines([(p.stem, description_line(p)) for p in scenarios]) or ["  (none)"]:
+        print(line)
+    print(f"studies ({STUDIES_DIR}):")
+    studies = [(p.stem, description_line(p)) for p in bundled_studies()]
+    for line in listing_lines(studies) or ["  (none)"]:
         print(line)
     print(f"models ({MODELS_DIR}):")
     for line in listing_lines([(p.name, model_comment(p)) for p in model_files()]) or ["  (none)"]:

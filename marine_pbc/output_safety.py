@@ -184,9 +184,10 @@ def output_target(path: str | os.PathLike[str], option: str | None = None) -> Pa
         if not stat.S_ISLNK(st.st_mode):
             break
         if _under_proc(q.parent):
+            hint = "; for standard output use --csv -" if option == "--csv" else ""
             raise OutputError(f"{where}{shown} is a symbolic link to an open file or "
                               f"stream ({short_repr(str(q))}), not to a regular file; "
-                              "give a file path")
+                              f"give a file path{hint}")
         try:
             q = Path(os.path.join(q.parent, os.readlink(q)))
         except OSError as e:

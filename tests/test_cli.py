@@ -150,6 +150,10 @@ def test_list(tmp_path):
     assert "helix_6dof" in r.stdout
     assert "open_frame_uuv.xml" in r.stdout and "open_frame_uuv_6dof.xml" in r.stdout
     assert "open_frame_uuv_hull.xml" not in r.stdout  # an include fragment, not a model
+    # the bundled studies too (`sweep kd_grid` runs one by name), in their own section
+    studies = r.stdout[r.stdout.index("studies ("):r.stdout.index("models (")]
+    assert "kd_grid " in studies and "model_error_monte_carlo" in studies
+    assert "kd_grid" not in r.stdout[:r.stdout.index("studies (")]
 
 
 def test_help_mentions_every_option(tmp_path):

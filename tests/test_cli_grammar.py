@@ -233,14 +233,8 @@ def test_run_csv_dash_when_stdout_fails(tmp_path):
 
 
 def test_validate_takes_a_bundled_study_name(tmp_path):
-    """Where ``load_study`` resolves bundled study names, ``validate kd_grid`` works too."""
-    from marine_pbc.errors import StudyError
-    from marine_pbc.study import load_study
-
-    try:
-        load_study("kd_grid")
-    except StudyError:
-        pytest.skip("load_study does not resolve bundled study names here")
+    """``validate kd_grid`` validates the bundled study of that name, as ``sweep kd_grid``
+    runs it."""
     r = run_cli("validate", "kd_grid", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("ok kd_grid (study kd_grid: 20 runs")

@@ -179,7 +179,8 @@ def _fifo(path: Path) -> Path:
 @pytest.mark.parametrize("make,fragment", [
     (lambda w: w / "missing.csv", "which does not exist"),
     (lambda w: Path("/dev/null"), "which is not a regular file"),
-    (lambda w: Path("/dev/stdout"), "open file or stream"),
+    (lambda w: Path("/dev/stdout"), "open file or stream ('/proc/self/fd/1'), not to a regular "
+                                    "file; give a file path; for standard output use --csv -"),
     (lambda w: _fifo(w / "fifo"), "which is not a regular file"),
     (lambda w: w / "models", "which is a directory"),
     (lambda w: w / "loop.csv", "loop of symbolic links"),
