@@ -219,14 +219,23 @@ def test_t200_six_dof_helper_runs_fast():
 
 
 def test_cache_key_covers_every_c_source(monkeypatch, tmp_path):
-    """The library is compiled from _fastpath.c, which #includes the others: every one of them
-    is in the cache key, so editing any C file rebuilds."""
+    """Every ``*.c`` and ``*.h`` file of the C sources' directory is in SOURCES (so in the
+    cache key: editing any of them rebuilds), every ``.c`` file is compiled, and the files
+    are separate translation units (no ``.c`` file #includes another)."""
     import re
 
     from marine_pbc.adapter import _build  # where the key is computed
 
-    included = re.findall(r'#include "([^"]+)"', _native.SOURCE.read_text())
-    assert sorted(included) == sorted(p.name for p in _native.SOURCES[1:])
+    directory = _native.SOURCE.parent
+    on_disk = {p.name for p in (*directory.glob("*.c"), *directory.glob("*.h"))}
+    assert {p.name for p in _native.SOURCES} == on_disk
+    assert {p.name for p in _build.C_SOURCES} == {n for n in on_disk if n.endswith(".c")}
+    for src in _build.C_SOURCES:
+        assert not [i for i in re.findall(r'#include "([^"]+)"', src.read_text())
+                    if i.endswith(".c")], src.name
+    cmd = _build.compile_command(["cc"], _build.C_SOURCES, tmp_path / "x.so",
+                                 tmp_path, tmp_path / "libmujoco.so")
+    assert [a for a in cmd if a.endswith(".c")] == [str(p) for p in _build.C_SOURCES]
     key = _native.library_key()
     for src in _native.SOURCES:
         changed = tmp_path / src.name

@@ -89,9 +89,9 @@ def test_same_size_fields_swapped_in_the_c_header_are_caught(tmp_path):
     (src / "_mpbc.h").write_text(header.replace(s22, "@@").replace(s33, s22).replace("@@", s33))
     include, lib = _build.mujoco_library()
     out = tmp_path / "mutant.so"
-    subprocess.run([*_build.compiler(), *_build.CFLAGS, f"-I{include}", str(src / "_fastpath.c"),
-                    "-o", str(out), f"-L{lib.parent}", f"-l:{lib.name}",
-                    f"-Wl,-rpath,{lib.parent}", "-lm"], check=True, capture_output=True)
+    subprocess.run(_build.compile_command(_build.compiler(),
+                                          [src / p.name for p in _build.C_SOURCES],
+                                          out, include, lib), check=True, capture_output=True)
     mutant = ctypes.CDLL(str(out))
     mutant.mpbc_layout.restype = ctypes.POINTER(_native.CField)
     mutant.mpbc_layout.argtypes = [ctypes.c_int]

@@ -1,5 +1,5 @@
 /*
- * Thrust allocation of the fast path, #included by _fastpath.c (one translation unit).
+ * Thrust allocation of the fast path (its own translation unit; see _internal.h).
  *
  * A line-by-line port of marine_pbc/allocation.py (the oracle):
  *   pseudo_inverse:  u = B⁺ τ;
@@ -13,10 +13,9 @@
  * bit mask of the free thrusters), so both paths step through the same numbers; B⁺,
  * N (orthonormal basis of null B) and the tolerances also come from the Allocator.
  */
+#include "_internal.h"
 
-#define MPBC_TINY_REL 1e-12 /* Allocator._min_norm: the working-set optimum test
-                               (tiny2 = (1e-12 (1 + ‖y_t‖))²) and the blocking test
-                               (A d > 1e-12 ‖d‖), the same literals as allocation.py */
+/* MPBC_TINY_REL (_mpbc.h): the literal 1e-12 of Allocator._min_norm */
 
 /* u = B⁺ τ (m × n, row-major). */
 static void alloc_pinv(const mpbc_act *a, int n, int m, const double *tau, double *u) {
@@ -261,7 +260,7 @@ static void alloc_min_norm(const mpbc_act *a, int m, const double *u1, double *u
 }
 
 /* Allocator.allocate (the thruster forces only; the feasibility flag is not needed). */
-static void allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {
+void allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {
   alloc_pinv(a, n, m, tau, u);
   if (!a->saturate) return;
   double clipped[MPBC_MAXM], dev = 0.0;
@@ -280,8 +279,8 @@ static void allocate(const mpbc_act *a, int n, int m, const double *tau, double 
 
 /* Allocator.allocate's ``feasible`` for the returned u: within the box (saturate mode:
  * always) and ‖B u − τ‖ ≤ rtol (‖τ‖ + ‖B‖₂ ‖u‖) (Allocator._reaches). */
-static int alloc_feasible(const mpbc_act *a, int n, int m, double rtol, const double *tau,
-                          const double *u) {
+int alloc_feasible(const mpbc_act *a, int n, int m, double rtol, const double *tau,
+                   const double *u) {
   if (!a->saturate) {
     double dev = 0.0;
     for (int j = 0; j < m; j++) {

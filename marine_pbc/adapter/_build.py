@@ -1,4 +1,4 @@
-"""Compile ``_fastpath.c`` and keep the library in a self-healing on-disk cache.
+"""Compile the fast path's C files and keep the library in a self-healing on-disk cache.
 
 A cached library is trusted only if it matches the checksum written beside it
 (``NAME.so.sha256``: SHA-256 and size) after a successful build *and* load
@@ -44,12 +44,21 @@ from marine_pbc import resources
 from marine_pbc.errors import SimulationError
 
 SOURCE = resources.fastpath_source()
-"""The C source of the native callback (the one file compiled; it #includes the others
-and the header ``_mpbc.h``)."""
+"""The C file of the native callback (``_fastpath.c``); the library's other files are beside it."""
 
-SOURCES = (SOURCE, SOURCE.with_name("_mpbc.h"), SOURCE.with_name("_thrusters.c"),
-           SOURCE.with_name("_allocation.c"), SOURCE.with_name("_faults.c"),
-           SOURCE.with_name("_controllers.c"))
+C_FILES = ("_fastpath.c", "_kinematics.c", "_hydrodynamics.c", "_ida_pbc.c", "_controllers.c",
+           "_thrusters.c", "_allocation.c", "_faults.c", "_layout.c")
+"""The library's translation units, all compiled in one compiler invocation into the one
+shared library (one concern each; see ``_internal.h``)."""
+
+H_FILES = ("_mpbc.h", "_internal.h")
+"""Its headers: the public one (structures, enums, constants, exported entry points) and
+the internal one (hidden cross-file functions, inline linear algebra)."""
+
+C_SOURCES = tuple(SOURCE.with_name(name) for name in C_FILES)
+"""The ``.c`` files the compiler gets."""
+
+SOURCES = (*C_SOURCES, *(SOURCE.with_name(name) for name in H_FILES))
 """Every C source of the library (all of them go into the cache key)."""
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c11", "-ffp-contract=off")
@@ -236,13 +245,19 @@ def _locked(directory: Path) -> Iterator[None]:
 
 
 # ----------------------------------------------------------------------------- compiling
+def compile_command(cc: list[str], sources, out: Path, include: Path, lib: Path) -> list[str]:
+    """The one compiler invocation that builds the library ``out`` from the ``.c`` files
+    ``sources`` (against mujoco's headers in ``include`` and its library ``lib``)."""
+    return [*cc, *CFLAGS, f"-I{include}", *(str(src) for src in sources), "-o", str(out),
+            f"-L{lib.parent}", f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}", "-lm"]
+
+
 def _compile(out: Path, notify: Notify) -> None:
     """Compile the source to ``out``; :class:`FastPathUnavailable` with the compiler's error."""
     include, lib = mujoco_library()
     cc = compiler_command()
     notify(COMPILING_NOTE)
-    cmd = [*cc, *CFLAGS, f"-I{include}", str(SOURCE), "-o", str(out), f"-L{lib.parent}",
-           f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}", "-lm"]
+    cmd = compile_command(cc, C_SOURCES, out, include, lib)
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S,
                               stdin=subprocess.DEVNULL)

@@ -1,10 +1,12 @@
-/* The baseline controllers of the fast path: MIMO nonlinear PID and backstepping
- * (marine_pbc/pid.py, marine_pbc/backstepping.py; DESIGN.md §11), and the dispatch between
- * them and IDA-PBC (controller(), energy() of _fastpath.c).
+/* The baseline controllers of the fast path, MIMO nonlinear PID (Fossen 2021, ch. 15) and
+ * backstepping (Fossen 2021, ch. 16) (marine_pbc/pid.py, marine_pbc/backstepping.py), and the
+ * controller TABLE: one row {control law, energy, after-allocation hook} per controller,
+ * indexed by the controller enum (CTRL_* in _mpbc.h).  The callback calls control(),
+ * control_energy() and control_after_allocation(), which go through the table; adding a
+ * controller is its functions and its row (and its CTRL_* member).
  *
- * #included by _fastpath.c after its controller (it uses mpbc_ctx, mv, mtv, kin_J,
- * kin_Jinv_dot, design_restoring, design_cd).  Same equations, term by term, as the
- * numpy classes, which are the oracle (tests/test_controller_fastpath.py):
+ * Same equations, term by term, as the numpy classes, which are the oracle
+ * (tests/test_controller_fastpath.py, tests/test_native_stages.py):
  *
  *   PID:          τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇ + K_i z) [+ M J⁻¹ η̈*],   ż = η̃
  *                 anti-windup: while saturated, ż_i = 0 where sign η̃_i = sign (K_i z)_i
@@ -12,7 +14,7 @@
  *                 τ = M ν̇_r + (C(ν) + D(ν)) ν_r + g(η) − Jᵀ K_d s − Jᵀ K_p e,  ż = η̃
  *                 V = ½ (J⁻¹s)ᵀ M (J⁻¹s) + ½ eᵀ K_p e
  */
-
+#include "_internal.h"
 
 static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
                        const double *ref, double *tau, double *zdot) {
@@ -93,7 +95,8 @@ static int bs_control(const mpbc_ctx *c, const double *eta, const double *nu, co
 }
 
 static double bs_energy(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
-                        const double *ref) {
+                        const double *ref, const double *dbar) {
+  (void)dbar; /* V does not depend on the disturbance */
   const int n = c->n;
   const double *er = ref, *erd = ref + n, *L = c->b_Lambda;
   double J[36], Ji[36], et[6], etd[6], Jnu[6], e[6], ed[6], s[6], sn[6], Ms[6], Kpe[6], y[6];
@@ -118,6 +121,13 @@ static double bs_energy(const mpbc_ctx *c, const double *eta, const double *nu, 
   return 0.5 * A + 0.5 * B;
 }
 
+/* PID has no energy function: NaN where IDA-PBC logs H_d (PidController.energy). */
+static double pid_energy(const mpbc_ctx *c, const double *eta, const double *nu,
+                         const double *z, const double *ref, const double *dbar) {
+  (void)c; (void)eta; (void)nu; (void)z; (void)ref; (void)dbar;
+  return NAN;
+}
+
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
 /* PID conditional integration: ż as PidController.integrator_rate after allocate(). */
@@ -130,16 +140,40 @@ static void anti_windup(const mpbc_ctx *c, const double *tau, const double *u, c
     if (sgn(zdot[i]) == sgn(k[i])) zdot[i] = 0.0;
 }
 
-static int control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
-                   const double *ref, double *tau, double *zdot) {
-  if (c->ctrl_type == CTRL_PID) return pid_control(c, eta, nu, z, ref, tau, zdot);
-  if (c->ctrl_type == CTRL_BACKSTEPPING) return bs_control(c, eta, nu, z, ref, tau, zdot);
-  return controller(c, eta, nu, z, ref, tau, zdot);
+/* The controller table, indexed by CTRL_* (designated initialisers: a row cannot land on
+ * another controller's id). */
+static const mpbc_controller CONTROLLERS[] = {
+    [CTRL_IDA_PBC] = {ida_pbc_control, ida_pbc_energy, 0},
+    [CTRL_PID] = {pid_control, pid_energy, anti_windup},
+    [CTRL_BACKSTEPPING] = {bs_control, bs_energy, 0},
+};
+#define N_CONTROLLERS ((int)(sizeof CONTROLLERS / sizeof CONTROLLERS[0]))
+
+const mpbc_controller *controller_of(const mpbc_ctx *c) {
+  if (c->ctrl_type < 0 || c->ctrl_type >= N_CONTROLLERS || !CONTROLLERS[c->ctrl_type].law)
+    return 0;
+  return &CONTROLLERS[c->ctrl_type];
 }
 
-static double control_energy(const mpbc_ctx *c, const double *eta, const double *nu,
-                             const double *z, const double *ref, const double *dbar) {
-  if (c->ctrl_type == CTRL_PID) return NAN; /* PID has no energy function */
-  if (c->ctrl_type == CTRL_BACKSTEPPING) return bs_energy(c, eta, nu, z, ref);
-  return energy(c, eta, nu, z, ref, dbar);
+/* The control law of c->ctrl_type; ST_CONTROLLER for an unknown type. */
+int control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+            const double *ref, double *tau, double *zdot) {
+  const mpbc_controller *k = controller_of(c);
+  if (!k) return ST_CONTROLLER;
+  return k->law(c, eta, nu, z, ref, tau, zdot);
+}
+
+/* The energy of c->ctrl_type (NaN for an unknown type). */
+double control_energy(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                      const double *ref, const double *dbar) {
+  const mpbc_controller *k = controller_of(c);
+  if (!k) return NAN;
+  return k->energy(c, eta, nu, z, ref, dbar);
+}
+
+/* The after-allocation hook of c->ctrl_type, if it has one. */
+void control_after_allocation(const mpbc_ctx *c, const double *tau, const double *u,
+                              const double *z, double *zdot) {
+  const mpbc_controller *k = controller_of(c);
+  if (k && k->after_allocation) k->after_allocation(c, tau, u, z, zdot);
 }

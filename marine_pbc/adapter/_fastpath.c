@@ -1,23 +1,26 @@
 /*
- * Fast path of the marine_pbc closed loop: a native mjcb_control callback.
+ * Fast path of the marine_pbc closed loop: a native mjcb_control callback (this file: the
+ * state, the callback, the run/finish entry points and the per-stage test entry points;
+ * the other stages are in the files listed in _internal.h).
  *
  * It computes, at every MuJoCo callback call (every RK4 stage), exactly what
  * the clean path computes in Python (marine_pbc/adapter/simulator.py
- * Simulator._callback with marine_pbc/closed_loop.py ClosedLoop and
- * marine_pbc/controller.py IdaPbcController):
+ * Simulator._callback with marine_pbc/closed_loop.py ClosedLoop and the controller):
  *
  *   1. the state: η from qpos (planar: directly; free: quaternion -> ZYX Euler,
  *      φ and ψ unwrapped next to the previous step's pose), ν = E q̇;
- *   2. the controller on the measured state (held measurement-noise offsets):
- *      the IDA-PBC law (39) and the integral action (40); u = B⁺ τc, or the
- *      saturate allocation (_allocation.c);
+ *   2. the controller on the measured state (held measurement-noise offsets), through the
+ *      controller table (_controllers.c): IDA-PBC (39)-(40) (_ida_pbc.c), PID or
+ *      backstepping; u = B⁺ τc, or the saturate allocation (_allocation.c), fault-aware
+ *      (_faults.c); the controller's after-allocation hook (PID anti-windup);
  *   3. ctrl (thrusters: u, or the thruster model's applied force (_thrusters.c); ζ̇ for
  *      the integrator actuators), mj_fwdActuation;
- *   4. the exact added-mass method (DESIGN.md §6):
- *        (M_mj + Eᵀ M_A E) q̈ = f + Eᵀ f_b,  f = qfrc_passive − qfrc_bias + qfrc_actuator,
- *        f_b = −M_A Ė q̇ − C_A(ν)ν − D(ν)ν + buoyancy + τd,
- *      in a current (DESIGN.md §10) with ν_r = ν − [Rᵀ v_c^n; 0] in C_A and D and
- *      −M_A (Ė q̇ − ν̇_c), ν̇_c = [−ω × Rᵀ v_c^n + Rᵀ v̇_c^n; 0], v_c^n and v̇_c^n from a table,
+ *   4. the exact added-mass method (docs/added-mass.md):
+ *        (M_mj + Eᵀ M_A E) q̈ = f + Eᵀ (f_b + τd),  f = qfrc_passive − qfrc_bias + qfrc_actuator,
+ *        f_b = −M_A (Ė q̇ − ν̇_c) − C_A(ν_r)ν_r − D(ν_r)ν_r + buoyancy (water_force,
+ *      _hydrodynamics.c; in a current (Fossen 2021, ch. 10) ν_r = ν − [Rᵀ v_c^n; 0] and
+ *      ν̇_c = [−ω × Rᵀ v_c^n + Rᵀ v̇_c^n; 0], v_c^n and v̇_c^n from a table; in still water
+ *      ν_r = ν, ν̇_c = 0),
  *        qfrc_applied = M_mj q̈ − f;
  *   5. at the first call of a step, the record row (thrust = ctrl, and the commands).
  *
@@ -29,271 +32,18 @@
  * d->time against its table entry.
  *
  * Matrices are row-major; n×n matrices are stored compactly (stride n).
- * Compiled at run time by marine_pbc/adapter/_native.py; the structures are declared in
- * _mpbc.h and their ctypes mirrors in _native.py are checked field by field (mpbc_layout).
+ * Compiled at run time by marine_pbc/adapter/_build.py (every .c of this directory in one
+ * compiler invocation); the structures are declared in _mpbc.h and their ctypes mirrors in
+ * _native.py are checked field by field (mpbc_layout, _layout.c).
  */
-#include <math.h>
-#include <string.h>
-
-#include <mujoco/mujoco.h>
-
-#include "_mpbc.h"     /* limits, enums, the context structures (X-macro lists) */
-
-#define MPBC_PI 3.14159265358979323846 /* rounds to numpy.pi */
-
-#include "_thrusters.c"  /* mpbc_act: thruster model (curves, dead band, rate limit) */
-#include "_allocation.c" /* allocate(): pseudo_inverse and saturate (box least squares) */
-#include "_faults.c"     /* thruster faults, fault-aware allocation */
-
-/* |thruster command| at or above this [N] counts as divergence (thrusters give ~1e2 N);
- * the same value as DIVERGENCE_COMMAND in adapter/simulator.py. */
-#define MPBC_MAX_COMMAND 1e6
+#include "_internal.h"
 
 /* mpbc_ctx: MPBC_CTX_FIELDS in _mpbc.h */
 
 static mpbc_ctx *G = 0;
-static const int RK4_OFS[4] = {0, 1, 1, 2}; /* stage times t, t + h/2, t + h/2, t + h */
-#define RK4_STRIDE 3                          /* table entries per RK4 step */
-
-/* ------------------------------------------------------------------ small linear algebra */
-
-static void mv(int n, const double *A, const double *x, double *y) { /* y = A x */
-  for (int i = 0; i < n; i++) {
-    double s = 0.0;
-    for (int k = 0; k < n; k++) s += A[i * n + k] * x[k];
-    y[i] = s;
-  }
-}
-
-static void mtv(int n, const double *A, const double *x, double *y) { /* y = Aᵀ x */
-  for (int i = 0; i < n; i++) {
-    double s = 0.0;
-    for (int k = 0; k < n; k++) s += A[k * n + i] * x[k];
-    y[i] = s;
-  }
-}
-
-static void mm(int n, const double *A, const double *B, double *C) { /* C = A B */
-  for (int i = 0; i < n; i++)
-    for (int j = 0; j < n; j++) {
-      double s = 0.0;
-      for (int k = 0; k < n; k++) s += A[i * n + k] * B[k * n + j];
-      C[i * n + j] = s;
-    }
-}
-
-static void cross(const double *a, const double *b, double *c) {
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-/* ------------------------------------------------------------------ kinematics */
-
-/* R(Θ) = Rz(ψ) Ry(θ) Rx(φ), body -> NED (Fossen eq. 2.18). */
-static void rotation(double phi, double theta, double psi, double *R) {
-  double cf = cos(phi), sf = sin(phi), ct = cos(theta), st = sin(theta);
-  double cp = cos(psi), sp = sin(psi);
-  R[0] = cp * ct; R[1] = -sp * cf + cp * st * sf; R[2] = sp * sf + cp * cf * st;
-  R[3] = sp * ct; R[4] = cp * cf + sf * st * sp;  R[5] = -cp * sf + st * sp * cf;
-  R[6] = -st;     R[7] = ct * sf;                 R[8] = ct * cf;
-}
-
-/* J(η) and J(η)⁻¹ (eq. 12; Fossen 2.40), n×n compact. */
-static void kin_J(int n, const double *eta, double *J, double *Ji) {
-  memset(J, 0, sizeof(double) * n * n);
-  memset(Ji, 0, sizeof(double) * n * n);
-  if (n == 3) {
-    double c = cos(eta[2]), s = sin(eta[2]);
-    J[0] = c; J[1] = -s; J[3] = s; J[4] = c; J[8] = 1.0;
-    Ji[0] = c; Ji[1] = s; Ji[3] = -s; Ji[4] = c; Ji[8] = 1.0;
-    return;
-  }
-  double R[9], cf = cos(eta[3]), sf = sin(eta[3]), ct = cos(eta[4]), st = sin(eta[4]);
-  double tt = tan(eta[4]);
-  rotation(eta[3], eta[4], eta[5], R);
-  for (int i = 0; i < 3; i++)
-    for (int k = 0; k < 3; k++) {
-      J[i * 6 + k] = R[i * 3 + k];
-      Ji[i * 6 + k] = R[k * 3 + i];
-    }
-  /* T(Θ) (Fossen 2.29) and its closed-form inverse */
-  J[3 * 6 + 3] = 1.0; J[3 * 6 + 4] = sf * tt; J[3 * 6 + 5] = cf * tt;
-  J[4 * 6 + 4] = cf;  J[4 * 6 + 5] = -sf;
-  J[5 * 6 + 4] = sf / ct; J[5 * 6 + 5] = cf / ct;
-  Ji[3 * 6 + 3] = 1.0; Ji[3 * 6 + 5] = -st;
-  Ji[4 * 6 + 4] = cf;  Ji[4 * 6 + 5] = ct * sf;
-  Ji[5 * 6 + 4] = -sf; Ji[5 * 6 + 5] = ct * cf;
-}
-
-/* d/dt J⁻¹ along η̇ (= −J⁻¹ J̇ J⁻¹): planar r dRᵀ/dψ; 6 DOF blockdiag(−S(ω) Rᵀ, d/dt T⁻¹). */
-static void kin_Jinv_dot(int n, const double *eta, const double *eta_dot, double *out) {
-  memset(out, 0, sizeof(double) * n * n);
-  if (n == 3) {
-    double c = cos(eta[2]), s = sin(eta[2]), r = eta_dot[2];
-    out[0] = -s * r; out[1] = c * r; out[3] = -c * r; out[4] = -s * r;
-    return;
-  }
-  double cf = cos(eta[3]), sf = sin(eta[3]), ct = cos(eta[4]), st = sin(eta[4]);
-  double fd = eta_dot[3], td = eta_dot[4], pd = eta_dot[5];
-  /* ω = T⁻¹ Θ̇ */
-  double w[3] = {fd - st * pd, cf * td + ct * sf * pd, -sf * td + ct * cf * pd};
-  double R[9], Sm[9] = {0.0, w[2], -w[1], -w[2], 0.0, w[0], w[1], -w[0], 0.0}; /* S(−ω) */
-  rotation(eta[3], eta[4], eta[5], R);
-  for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++) {
-      double s = 0.0;
-      for (int k = 0; k < 3; k++) s += Sm[i * 3 + k] * R[j * 3 + k]; /* S(−ω) Rᵀ */
-      out[i * 6 + j] = s;
-    }
-  out[3 * 6 + 5] = -ct * td;
-  out[4 * 6 + 4] = -sf * fd;
-  out[4 * 6 + 5] = ct * cf * fd - st * sf * td;
-  out[5 * 6 + 4] = -cf * fd;
-  out[5 * 6 + 5] = -ct * sf * fd - st * cf * td;
-}
-
-/* ------------------------------------------------------------------ hydrodynamics */
-
-/* C(ν) of a symmetric 6×6 inertia M (Fossen Thm 3.2 / eq. 6.43), 6×6. */
-static void coriolis(const double *M, const double *nu, double *C) {
-  double a[3], b[3];
-  for (int i = 0; i < 3; i++) {
-    double sa = 0.0, sb = 0.0;
-    for (int k = 0; k < 6; k++) {
-      sa += M[i * 6 + k] * nu[k];
-      sb += M[(i + 3) * 6 + k] * nu[k];
-    }
-    a[i] = sa;
-    b[i] = sb;
-  }
-  memset(C, 0, sizeof(double) * 36);
-  /* −S(a) in both off-diagonal blocks, −S(b) in the lower-right block */
-  double Sa[9] = {0.0, a[2], -a[1], -a[2], 0.0, a[0], a[1], -a[0], 0.0};
-  double Sb[9] = {0.0, b[2], -b[1], -b[2], 0.0, b[0], b[1], -b[0], 0.0};
-  for (int i = 0; i < 3; i++)
-    for (int k = 0; k < 3; k++) {
-      C[i * 6 + 3 + k] = Sa[i * 3 + k];
-      C[(i + 3) * 6 + k] = Sa[i * 3 + k];
-      C[(i + 3) * 6 + 3 + k] = Sb[i * 3 + k];
-    }
-}
-
-/* D(ν) = D_L + Σ v |ν_k| e_i e_jᵀ, 6×6. */
-static void damping(const double *D_lin, int nq, const int *qi, const int *qj, const int *qk,
-                    const double *qv, const double *nu, double *D) {
-  memcpy(D, D_lin, sizeof(double) * 36);
-  for (int q = 0; q < nq; q++) D[qi[q] * 6 + qj[q]] += qv[q] * fabs(nu[qk[q]]);
-}
-
-/* ------------------------------------------------------------------ controller (39)–(40) */
-
-/* The design model's restoring force G(η) in the n DOFs (Fossen 4.6: −[f_g + f_b;
- * r_g × f_g + r_b × f_b]; zero in the plane). */
-static void design_restoring(const mpbc_ctx *c, const double *eta, double *g) {
-  double Gv[6] = {0.0};
-  if (c->n == 6) {
-    double R[9], fg[3], fb[3], t1[3], t2[3];
-    rotation(eta[3], eta[4], eta[5], R);
-    for (int i = 0; i < 3; i++) { fg[i] = c->c_W * R[6 + i]; fb[i] = -c->c_B * R[6 + i]; }
-    cross(c->c_r_g, fg, t1);
-    cross(c->c_r_b, fb, t2);
-    for (int i = 0; i < 3; i++) { Gv[i] = -(fg[i] + fb[i]); Gv[3 + i] = -(t1[i] + t2[i]); }
-  }
-  for (int i = 0; i < c->n; i++) g[i] = Gv[c->dofs[i]];
-}
-
-/* (C(ν) + D(ν)) x of the design model in the n DOFs (ν, x and the result compact). */
-static void design_cd(const mpbc_ctx *c, const double *nu, const double *x, double *out) {
-  const int n = c->n;
-  double nu6[6] = {0.0}, C6[36], D6[36];
-  for (int i = 0; i < n; i++) nu6[c->dofs[i]] = nu[i];
-  coriolis(c->c_M6, nu6, C6);
-  damping(c->c_D_lin, c->c_n_quad, c->c_quad_i, c->c_quad_j, c->c_quad_k, c->c_quad_v, nu6, D6);
-  for (int i = 0; i < n; i++) {
-    double s = 0.0;
-    for (int k = 0; k < n; k++) {
-      int a = c->dofs[i] * 6 + c->dofs[k];
-      s += (C6[a] + D6[a]) * x[k];
-    }
-    out[i] = s;
-  }
-}
-
-static int controller(const mpbc_ctx *c, const double *eta, const double *nu, const double *zeta,
-                      const double *ref, double *tau, double *zdot) {
-  const int n = c->n;
-  const double *er = ref, *erd = ref + n, *erdd = ref + 2 * n;
-  if (n == 6 && fabs(cos(eta[4])) < c->sin_margin) return ST_SINGULAR;
-
-  double J[36], Ji[36], Jid[36], MJi[36], dMJi[36];
-  double eta_dot[6], et[6], g[6], s11g[6], a1[6], a2[6], JTg[6], x[6], y[6];
-  kin_J(n, eta, J, Ji);
-  mv(n, J, nu, eta_dot);             /* η̇ = J ν */
-  mm(n, c->M, Ji, MJi);              /* M J⁻¹ */
-  kin_Jinv_dot(n, eta, eta_dot, Jid);
-  mm(n, c->M, Jid, dMJi);            /* d/dt(M J⁻¹), M constant */
-  for (int i = 0; i < n; i++) et[i] = eta[i] - er[i]; /* η̃ (continuous heading) */
-  mv(n, c->hess_Vd, et, g);          /* ∇Vd = 2 K_d η̃ */
-  mv(n, c->S11, g, s11g);            /* S11 ∇Vd */
-  mv(n, Ji, s11g, a1);               /* J⁻¹ S11 ∇Vd */
-  mv(n, Ji, erd, a2);                /* J⁻¹ η̇* */
-  mtv(n, J, g, JTg);                 /* Jᵀ ∇Vd */
-
-  /* (40): ζ̇ = −Jᵀ∇Vd + S33 [ν − J⁻¹ S11 ∇Vd − J⁻¹ η̇*] */
-  for (int i = 0; i < n; i++) x[i] = nu[i] - a1[i] - a2[i];
-  mv(n, c->S33, x, y);
-  for (int i = 0; i < n; i++) zdot[i] = -JTg[i] + y[i];
-
-  /* (39), term by term.  Jᵀ∇V = G(η) (A1); J₂ ν = (C(ν) + D(ν)) ν. */
-  double Gv[6], CDnu[6];
-  design_restoring(c, eta, Gv);
-  design_cd(c, nu, nu, CDnu);
-  double t_dS[6], t_MS[6], t_MKz[6], t_dr[6], t_Mr[6], t_S22nu[6], t_S22a1[6], t_S22a2[6], t_z[6];
-  mv(n, dMJi, s11g, t_dS);                                /* d/dt(M J⁻¹) S11 ∇Vd */
-  for (int i = 0; i < n; i++) x[i] = eta_dot[i] - erd[i];
-  mv(n, c->S11_hess, x, y);
-  mv(n, MJi, y, t_MS);                                    /* M J⁻¹ S11 ∇²Vd (Jν − η̇*) */
-  mv(n, c->M_K_I, zdot, t_MKz);                           /* M K_I ζ̇ */
-  mv(n, dMJi, erd, t_dr);                                 /* d/dt(M J⁻¹) η̇* */
-  mv(n, MJi, erdd, t_Mr);                                 /* M J⁻¹ η̈* */
-  mv(n, c->S22, nu, t_S22nu);                             /* S22 ν */
-  mv(n, c->S22, a1, t_S22a1);                             /* S22 J⁻¹ S11 ∇Vd */
-  mv(n, c->S22, a2, t_S22a2);                             /* S22 J⁻¹ η̇* */
-  mv(n, c->S22S33T_K_I, zeta, t_z);                       /* (S22 + S33ᵀ) K_I ζ */
-  for (int i = 0; i < n; i++) {
-    tau[i] = Gv[i] + CDnu[i] + t_dS[i] + t_MS[i] + t_MKz[i] + t_dr[i] + t_Mr[i]
-             - JTg[i] + t_S22nu[i] - t_S22a1[i] - t_S22a2[i] - t_z[i];
-    if (!isfinite(tau[i])) return ST_NONFINITE;
-  }
-  return ST_OK;
-}
-
-/* H_d = ½ p̃ᵀM⁻¹p̃ + Vd(η̃) + ½ (ζ − α)ᵀ K_I (ζ − α) (42), p̃ = Mν − p* (46), true state. */
-static double energy(const mpbc_ctx *c, const double *eta, const double *nu, const double *zeta,
-                     const double *ref, const double *dbar) {
-  const int n = c->n;
-  double J[36], Ji[36], et[6], g[6], x[6], y[6], alpha[6], zt[6], ps[6], pt[6], Mnu[6], t1[6];
-  kin_J(n, eta, J, Ji);
-  mv(n, c->alpha_mat, dbar, alpha);                   /* α (49) */
-  for (int i = 0; i < n; i++) { et[i] = eta[i] - ref[i]; zt[i] = zeta[i] - alpha[i]; }
-  mv(n, c->hess_Vd, et, g);
-  mv(n, c->S11, g, x);
-  for (int i = 0; i < n; i++) x[i] = x[i] + ref[n + i]; /* S11 ∇Vd + η̇* */
-  mv(n, Ji, x, y);
-  mv(n, c->M, y, ps);                                 /* M J⁻¹ (S11 ∇Vd + η̇*) */
-  mv(n, c->M_K_I, zt, t1);
-  mv(n, c->M, nu, Mnu);
-  for (int i = 0; i < n; i++) pt[i] = Mnu[i] - (ps[i] + t1[i]);
-  double H = 0.0, V = 0.0, Z = 0.0;
-  mv(n, c->M_inv, pt, x);
-  mv(n, c->K_d, et, y);
-  mv(n, c->K_I, zt, t1);
-  for (int i = 0; i < n; i++) { H += pt[i] * x[i]; V += et[i] * y[i]; Z += zt[i] * t1[i]; }
-  return 0.5 * H + V + 0.5 * Z;
-}
-
-#include "_controllers.c" /* control(), control_energy(): IDA-PBC, PID, backstepping */
+static const int RK4_OFS[4] = {MPBC_RK4_ENTRY_0, MPBC_RK4_ENTRY_1, MPBC_RK4_ENTRY_2,
+                               MPBC_RK4_ENTRY_3}; /* stage times t, t + h/2, t + h/2, t + h */
+#define RK4_STRIDE MPBC_RK4_STRIDE                /* table entries per RK4 step */
 
 /* ------------------------------------------------------------------ state */
 
@@ -409,7 +159,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     int st = control(c, em, num, zeta, ref, tau, zdot);
     if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
     fault_allocate(c->act, n, c->m, tau, u); /* u = B⁺ τc, or the box least squares */
-    anti_windup(c, tau, u, zeta, zdot);
+    control_after_allocation(c, tau, u, zeta, zdot); /* PID anti-windup */
   } else {
     if (first && c->row % c->every == 0) { /* a sample: measure, compute, hold */
       double em[6] = {0.0}, num[6] = {0.0};
@@ -421,7 +171,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
       int st = control(c, em, num, zeta, ref, tau, zdot);
       if (st) { fail_at(c, st, t, n == 6 ? em[4] : 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
       fault_allocate(c->act, n, c->m, tau, c->u_held);
-      anti_windup(c, tau, c->u_held, zeta, zdot);
+      control_after_allocation(c, tau, c->u_held, zeta, zdot);
       for (int i = 0; i < n; i++) {
         c->tau_held[i] = tau[i];
         c->held_zeta[i] = zeta[i];
@@ -462,38 +212,14 @@ void mpbc_callback(const mjModel *m, mjData *d) {
   mj_fwdActuation(m, d);
 
   /* 4. exact added mass: (M_mj + Eᵀ M_A E) q̈ = f + Eᵀ f_b, qfrc_applied = M_mj q̈ − f */
-  double Mmj[36], A[36], f[6], fb[6], tau_d[6] = {0.0}, CD[36], Dm[36], x[6], ME[36], rhs[6], qacc[6];
+  double Mmj[36], A[36], f[6], fb[6], tau_d[6] = {0.0}, x[6], ME[36], rhs[6], qacc[6];
   mj_fullM(m, d, Mmj);
   for (int i = 0; i < nv; i++) f[i] = d->qfrc_passive[i] - d->qfrc_bias[i] + d->qfrc_actuator[i];
   double vcn[3] = {0.0}; /* v_c^n of this call (recorded) */
-  {
-    double om_x_nu[3], edq[6] = {0.0}, nu_r[6], ncd[3] = {0.0};
-    memcpy(nu_r, nu6, sizeof nu_r);
-    if (c->has_current) { /* ν_r = ν − [Rᵀ v_c^n; 0], ν̇_c = [−ω × v_c + Rᵀ v̇_c^n; 0] */
-      const double *cur = c->tab_cur + j * 6;
-      double vc[3], vcd[3], w_x_vc[3];
-      for (int i = 0; i < 3; i++) {
-        vcn[i] = cur[i];
-        vc[i] = R[i] * cur[0] + R[3 + i] * cur[1] + R[6 + i] * cur[2];
-        vcd[i] = R[i] * cur[3] + R[3 + i] * cur[4] + R[6 + i] * cur[5];
-      }
-      cross(nu6 + 3, vc, w_x_vc);
-      for (int i = 0; i < 3; i++) { nu_r[i] = nu6[i] - vc[i]; ncd[i] = -w_x_vc[i] + vcd[i]; }
-    }
-    cross(nu6 + 3, nu6, om_x_nu);
-    for (int i = 0; i < 3; i++) edq[i] = -om_x_nu[i] - ncd[i]; /* Ė q̇ − ν̇_c, Ė q̇ = [−ω × ν₁; 0] */
-    coriolis(c->M_A, nu_r, CD);
-    damping(c->D_lin, c->n_quad, c->quad_i, c->quad_j, c->quad_k, c->quad_v, nu_r, Dm);
-    for (int i = 0; i < 36; i++) CD[i] += Dm[i];
-    double down[3] = {R[6], R[7], R[8]}, fbu[3], mbu[3]; /* Rᵀ e_z: NED down in the body */
-    for (int i = 0; i < 3; i++) fbu[i] = -c->buoyancy * down[i];
-    cross(c->r_b, fbu, mbu);
-    for (int i = 0; i < 6; i++) {
-      double s1 = 0.0, s2 = 0.0;
-      for (int k = 0; k < 6; k++) { s1 += c->M_A[i * 6 + k] * edq[k]; s2 += CD[i * 6 + k] * nu_r[k]; }
-      fb[i] = -s1 - s2 + (i < 3 ? fbu[i] : mbu[i - 3]);
-    }
-  }
+  const double *cur = c->has_current ? c->tab_cur + j * 6 : 0;
+  if (cur)
+    for (int i = 0; i < 3; i++) vcn[i] = cur[i];
+  water_force(c, R, nu6, cur, fb); /* −M_A (Ė q̇ − ν̇_c) − (C_A + D)(ν_r) ν_r + buoyancy */
   { /* τd = time-only body part + Rᵀ (NED force, moment) */
     const double *body = c->tab_body + j * n, *ned = c->tab_ned + j * 6;
     if (n == 3) {
@@ -561,51 +287,7 @@ void mpbc_callback(const mjModel *m, mjData *d) {
 /* ------------------------------------------------------------------ entry points */
 
 void mpbc_set_ctx(mpbc_ctx *c) { G = c; }
-long mpbc_ctx_size(void) { return (long)sizeof(mpbc_ctx); }
-long mpbc_act_size(void) { return (long)sizeof(mpbc_act); }
-long mpbc_faults_size(void) { return (long)sizeof(mpbc_faults); }
 
-/* Field and enum tables generated from the X-macro lists of _mpbc.h (the ctypes mirrors in
- * _native.py are checked against them when the library is loaded). */
-#define MPBC_FIELD_S(type, name) \
-  {#name, #type, (long)offsetof(MPBC_STRUCT, name), (long)sizeof(((MPBC_STRUCT *)0)->name)},
-#define MPBC_FIELD_A(type, name, count) MPBC_FIELD_S(type, name)
-#define MPBC_STRUCT mpbc_ctx
-static const mpbc_field CTX_FIELDS[] = {MPBC_CTX_FIELDS(MPBC_FIELD_S, MPBC_FIELD_A){0, 0, 0, 0}};
-#undef MPBC_STRUCT
-#define MPBC_STRUCT mpbc_act
-static const mpbc_field ACT_FIELDS[] = {MPBC_ACT_FIELDS(MPBC_FIELD_S, MPBC_FIELD_A){0, 0, 0, 0}};
-#undef MPBC_STRUCT
-#define MPBC_STRUCT mpbc_faults
-static const mpbc_field FAULTS_FIELDS[] = {
-    MPBC_FAULTS_FIELDS(MPBC_FIELD_S, MPBC_FIELD_A){0, 0, 0, 0}};
-#undef MPBC_STRUCT
-
-const mpbc_field *mpbc_layout(int which) {
-  switch (which) {
-    case MPBC_LAYOUT_CTX: return CTX_FIELDS;
-    case MPBC_LAYOUT_ACT: return ACT_FIELDS;
-    case MPBC_LAYOUT_FAULTS: return FAULTS_FIELDS;
-    default: return 0;
-  }
-}
-
-#define MPBC_ENUM_ENTRY(cname, value, pyname) {#pyname, (long)(cname)},
-static const mpbc_enum_member STATUS_MEMBERS[] = {MPBC_STATUS_LIST(MPBC_ENUM_ENTRY){0, 0}};
-static const mpbc_enum_member THRUSTER_MEMBERS[] = {MPBC_THRUSTER_LIST(MPBC_ENUM_ENTRY){0, 0}};
-static const mpbc_enum_member FAULT_MEMBERS[] = {MPBC_FAULT_LIST(MPBC_ENUM_ENTRY){0, 0}};
-static const mpbc_enum_member CONTROLLER_MEMBERS[] = {
-    MPBC_CONTROLLER_LIST(MPBC_ENUM_ENTRY){0, 0}};
-
-const mpbc_enum_member *mpbc_enum(int which) {
-  switch (which) {
-    case MPBC_ENUM_STATUS: return STATUS_MEMBERS;
-    case MPBC_ENUM_THRUSTER: return THRUSTER_MEMBERS;
-    case MPBC_ENUM_FAULT: return FAULT_MEMBERS;
-    case MPBC_ENUM_CONTROLLER: return CONTROLLER_MEMBERS;
-    default: return 0;
-  }
-}
 void *mpbc_installed(void) { return (void *)mjcb_control; }
 void *mpbc_callback_address(void) { return (void *)&mpbc_callback; }
 
@@ -656,6 +338,29 @@ int mpbc_finish(const mjModel *m, mjData *d) {
 }
 
 /* ------------------------------------------------------------------ test entry points */
+
+/* The controller table's law, energy and after-allocation hook (tests compare them with
+ * the numpy controllers). */
+int mpbc_control_law(const mpbc_ctx *c, const double *eta, const double *nu,
+                     const double *zeta, const double *ref, double *tau, double *zdot) {
+  return control(c, eta, nu, zeta, ref, tau, zdot);
+}
+
+double mpbc_control_energy(const mpbc_ctx *c, const double *eta, const double *nu,
+                           const double *zeta, const double *ref, const double *dbar) {
+  return control_energy(c, eta, nu, zeta, ref, dbar);
+}
+
+void mpbc_control_after_allocation(const mpbc_ctx *c, const double *tau, const double *u,
+                                   const double *zeta, double *zdot) {
+  control_after_allocation(c, tau, u, zeta, zdot);
+}
+
+/* The callback's body-frame water force (tests compare it with marine_pbc/hydrodynamics.py). */
+void mpbc_water_force(const mpbc_ctx *c, const double *R, const double *nu6,
+                      const double *cur, double *fb) {
+  water_force(c, R, nu6, cur, fb);
+}
 
 /* The allocator and the thruster model alone (tests compare them with the numpy ones). */
 void mpbc_allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {

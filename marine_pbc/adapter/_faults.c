@@ -1,5 +1,5 @@
 /*
- * Thruster faults of the fast path, #included by _fastpath.c after _allocation.c.
+ * Thruster faults of the fast path (its own translation unit; see _internal.h).
  *
  * A verbatim port of marine_pbc/faults.py: at the first call of a step (time t_k) the
  * active flags start ≤ t_k < end and the stuck forces (value, or the force applied at the
@@ -10,9 +10,10 @@
  * Allocator of B_f (faults.FaultAwareAllocator), so both paths use the same matrices.
  * mpbc_faults is declared in _mpbc.h (MPBC_FAULTS_FIELDS); _native.Faults mirrors it, checked field by field.
  */
+#include "_internal.h"
 
 /* FaultSet.begin_step */
-static void fault_begin(mpbc_act *a, double t) {
+void fault_begin(mpbc_act *a, double t) {
   mpbc_faults *F = a->faults;
   if (!F) return;
   int mask = 0;
@@ -30,7 +31,7 @@ static void fault_begin(mpbc_act *a, double t) {
 }
 
 /* FaultSet.apply, in place */
-static void fault_apply(mpbc_act *a, int m, int first, double *force) {
+void fault_apply(mpbc_act *a, int m, int first, double *force) {
   mpbc_faults *F = a->faults;
   if (!F) return;
   for (int i = 0; i < F->n_f; i++) {
@@ -54,7 +55,7 @@ static void fault_tau(const mpbc_act *a, int n, int m, const double *tau, double
 }
 
 /* FaultAwareAllocator.allocate (or the plain allocator) */
-static void fault_allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {
+void fault_allocate(const mpbc_act *a, int n, int m, const double *tau, double *u) {
   const mpbc_faults *F = a->faults;
   if (!F || !F->aware) { allocate(a, n, m, tau, u); return; }
   double t2[6];
@@ -63,8 +64,8 @@ static void fault_allocate(const mpbc_act *a, int n, int m, const double *tau, d
 }
 
 /* The ``feasible`` flag of FaultAwareAllocator.allocate (or of the plain allocator) */
-static int fault_feasible(const mpbc_act *a, int n, int m, double rtol, const double *tau,
-                          const double *u) {
+int fault_feasible(const mpbc_act *a, int n, int m, double rtol, const double *tau,
+                   const double *u) {
   const mpbc_faults *F = a->faults;
   if (!F || !F->aware) return alloc_feasible(a, n, m, rtol, tau, u);
   double t2[6];

@@ -1,16 +1,18 @@
 /*
- * The native fast path's shared declarations: limits, enums and the three context
- * structures, each written ONCE as an X-macro list (the pattern of MuJoCo's own
- * mjxmacro.h). The same lists generate
+ * The native fast path's public header: limits and shared constants, enums, the three
+ * context structures and the exported entry points.  Structures, enums and constants are
+ * each written ONCE as an X-macro list (the pattern of MuJoCo's own mjxmacro.h).  The
+ * same lists generate
  *   - the C structures (mpbc_act, mpbc_faults, mpbc_ctx) used by the callback, and
- *   - tables the library exports (mpbc_layout, mpbc_enum) so that Python checks its
- *     ctypes mirrors (marine_pbc/adapter/_native.py) field by field (name, C type,
- *     offset, size) and its IntEnums value by value when the library is loaded.
+ *   - tables the library exports (mpbc_layout, mpbc_enum, mpbc_constants; _layout.c) so
+ *     that Python checks its ctypes mirrors (marine_pbc/adapter/_native.py) field by field
+ *     (name, C type, offset, size), its IntEnums value by value and its constants when the
+ *     library is loaded.
  * A field added, removed, reordered or retyped on one side only is a load error, not a
  * silent misread.
  *
  * Field list entries: S(type, name) a scalar, A(type, name, count) an array.
- * Enum list entries: E(C name, value, Python name).
+ * Enum list entries: E(C name, value, Python name).  Constant entries: K(Python name, value).
  */
 #ifndef MPBC_H
 #define MPBC_H
@@ -22,6 +24,38 @@
 #define MPBC_MAXPTS 64 /* points of a user thrust table (thrusters.T200_TABLE_POINTS_MAX) */
 #define MPBC_MAXF 16   /* faults of one run (faults.MAX_FAULTS) */
 #define MPBC_MAXFS (2 * MPBC_MAXF + 1) /* fault states: none + one per window boundary */
+
+/* |thruster command| at or above this [N] counts as divergence (thrusters give ~1e2 N);
+ * the same value as DIVERGENCE_COMMAND in adapter/simulator.py. */
+#define MPBC_MAX_COMMAND 1e6
+#define MPBC_INV_ITER 200   /* thrusters.INVERSE_MAX_ITER (T200 inverse, _thrusters.c) */
+#define MPBC_TINY_REL 1e-12 /* Allocator._min_norm: the working-set optimum test
+                               (tiny2 = (1e-12 (1 + ‖y_t‖))²) and the blocking test
+                               (A d > 1e-12 ‖d‖), the same literals as allocation.py */
+/* Time tables (mpbc_ctx.tab_*): RK4 has MPBC_RK4_STRIDE entries per step (t, t + h/2,
+ * t + h); its four stages read entries MPBC_RK4_ENTRY_0..3 of them. */
+#define MPBC_RK4_STRIDE 3
+#define MPBC_RK4_ENTRY_0 0 /* t */
+#define MPBC_RK4_ENTRY_1 1 /* t + h/2 */
+#define MPBC_RK4_ENTRY_2 1 /* t + h/2 */
+#define MPBC_RK4_ENTRY_3 2 /* t + h */
+
+/* The constants above that Python must agree with (mpbc_constants; _native.CONSTANTS
+ * mirrors them, checked at load).  Entries: K(Python name, value). */
+#define MPBC_CONSTANT_LIST(K) \
+  K(MAXM, MPBC_MAXM) \
+  K(MAXQ, MPBC_MAXQ) \
+  K(MAXPTS, MPBC_MAXPTS) \
+  K(MAXF, MPBC_MAXF) \
+  K(MAXFS, MPBC_MAXFS) \
+  K(MAX_COMMAND, MPBC_MAX_COMMAND) \
+  K(INVERSE_MAX_ITER, MPBC_INV_ITER) \
+  K(TINY_REL, MPBC_TINY_REL) \
+  K(RK4_STRIDE, MPBC_RK4_STRIDE) \
+  K(RK4_ENTRY_0, MPBC_RK4_ENTRY_0) \
+  K(RK4_ENTRY_1, MPBC_RK4_ENTRY_1) \
+  K(RK4_ENTRY_2, MPBC_RK4_ENTRY_2) \
+  K(RK4_ENTRY_3, MPBC_RK4_ENTRY_3)
 
 /* ------------------------------------------------------------------ enums */
 
@@ -38,7 +72,8 @@
   E(ST_ROWS, 8, ROWS)             /* record full */ \
   E(ST_NOSAMPLE, 9, NOSAMPLE)     /* sampled mode called before its first sample */ \
   E(ST_MJRESET, 10, MJRESET)      /* MuJoCo found a bad qpos/qvel/qacc/ctrl and reset */ \
-  E(ST_COMMAND, 11, COMMAND)      /* thruster command non-finite or beyond MPBC_MAX_COMMAND */
+  E(ST_COMMAND, 11, COMMAND)      /* thruster command non-finite or beyond MPBC_MAX_COMMAND */ \
+  E(ST_CONTROLLER, 12, CONTROLLER) /* ctrl_type is no row of the controller table */
 
 /* Thruster model (mpbc_act.model); _native.ThrusterModelId mirrors it. */
 #define MPBC_THRUSTER_LIST(E) \
@@ -177,8 +212,8 @@ typedef struct mpbc_act_s mpbc_act;
   S(double, sin_margin)      /* |cos θ| below this is singular (6 DOF) */ \
   S(double, period)          /* sampled: control period T [s] */ \
   A(double, B_pinv, MPBC_MAXM * 6) /* m×n allocation pseudo-inverse */ \
-  /* ---- time tables (Python-owned); entry j: RK4 j = 3 (row − tab_row0) + \
-   *      {0, 1, 1, 2}[stage]; Euler j = row − tab_row0 ---- */ \
+  /* ---- time tables (Python-owned); entry j: RK4 j = MPBC_RK4_STRIDE (row − tab_row0) \
+   *      + MPBC_RK4_ENTRY_<stage>; Euler j = row − tab_row0 ---- */ \
   S(double *, tab_t)    /* (tab_len,) stage times */ \
   S(double *, tab_ref)  /* (tab_len, 3, n): η*, η̇*, η̈* */ \
   S(double *, tab_body) /* (tab_len, n): time-only body-frame disturbance */ \
@@ -266,15 +301,64 @@ typedef struct {
   long value;
 } mpbc_enum_member;
 
+/* One shared constant. */
+typedef struct {
+  const char *name; /* the Python name (_native.CONSTANTS) */
+  double value;
+} mpbc_constant;
+
 /* Structure ids of mpbc_layout and enum ids of mpbc_enum. */
 enum { MPBC_LAYOUT_CTX = 0, MPBC_LAYOUT_ACT = 1, MPBC_LAYOUT_FAULTS = 2 };
 enum { MPBC_ENUM_STATUS = 0, MPBC_ENUM_THRUSTER = 1, MPBC_ENUM_FAULT = 2,
        MPBC_ENUM_CONTROLLER = 3 };
 
-/* The field table of structure `which` (MPBC_LAYOUT_*), terminated by a NULL name;
- * NULL for an unknown id. */
+/* ------------------------------------------------------------------ exported entry points */
+/* Everything the library exports (the mpbc_* names; the functions one file calls in
+ * another are hidden, _internal.h).  Arrays are row-major doubles. */
+
+struct mjModel_;
+struct mjData_;
+
+/* _layout.c: the field table of structure `which` (MPBC_LAYOUT_*), terminated by a NULL
+ * name; NULL for an unknown id. */
 const mpbc_field *mpbc_layout(int which);
 /* The member table of enum `which` (MPBC_ENUM_*), terminated by a NULL name. */
 const mpbc_enum_member *mpbc_enum(int which);
+/* The shared constants (MPBC_CONSTANT_LIST), terminated by a NULL name. */
+const mpbc_constant *mpbc_constants(void);
+long mpbc_ctx_size(void);
+long mpbc_act_size(void);
+long mpbc_faults_size(void);
+
+/* _fastpath.c: the callback and the run. */
+void mpbc_set_ctx(mpbc_ctx *c);
+void mpbc_callback(const struct mjModel_ *m, struct mjData_ *d);
+void *mpbc_installed(void);
+void *mpbc_callback_address(void);
+/* Step n times (no Python in between); returns the steps done (stops on any status). */
+long mpbc_run_steps(const struct mjModel_ *m, struct mjData_ *d, long n);
+/* The final record row (one more callback call through mj_forward); returns the status. */
+int mpbc_finish(const struct mjModel_ *m, struct mjData_ *d);
+
+/* _fastpath.c: the callback's stages alone (tests compare them with numpy). */
+/* The controller's law through the controller table: τ (n), ζ̇ (n) at (η, ν, ζ) and
+ * ref = [η*, η̇*, η̈*] (3n); returns the status (ST_OK, ST_SINGULAR, ST_NONFINITE, ...). */
+int mpbc_control_law(const mpbc_ctx *c, const double *eta, const double *nu,
+                     const double *zeta, const double *ref, double *tau, double *zdot);
+/* The controller's energy (H_d (42) for IDA-PBC, V for backstepping, NaN for PID);
+ * ref = [η*, η̇*] (at least 2n), dbar = d̄ (n) for α (49). */
+double mpbc_control_energy(const mpbc_ctx *c, const double *eta, const double *nu,
+                           const double *zeta, const double *ref, const double *dbar);
+/* The controller's after-allocation hook (PID anti-windup) on ζ̇ (n), in place. */
+void mpbc_control_after_allocation(const mpbc_ctx *c, const double *tau, const double *u,
+                                   const double *zeta, double *zdot);
+/* The body-frame water force f_b (6) of the simulated vehicle without τd, at attitude R
+ * (3×3, body -> NED) and body velocity ν₆ (6); cur = v_c^n [3], v̇_c^n [3] (NED) or NULL. */
+void mpbc_water_force(const mpbc_ctx *c, const double *R, const double *nu6,
+                      const double *cur, double *fb);
+/* The allocator and the thruster model alone. */
+void mpbc_allocate(const mpbc_act *a, int n, int m, const double *tau, double *u);
+void mpbc_thrusters_apply(mpbc_act *a, int m, const double *u, int first, double elapsed,
+                          double h, double *cmd, double *force);
 
 #endif /* MPBC_H */

@@ -1,4 +1,5 @@
-"""Load the native fast-path callback (``_fastpath.c``) and mirror its context.
+"""Load the native fast-path library (``_fastpath.c`` and the files beside it) and mirror
+its context.
 
 The C source is compiled at run time with the machine's C compiler against the
 headers and the library shipped in the ``mujoco`` wheel, linked with an rpath
@@ -6,8 +7,8 @@ to that library so the loaded code shares MuJoCo's globals (``mjcb_control``)
 with the Python bindings.  Building and the self-healing on-disk cache (checksum
 beside each library, rebuilt when it does not match, fallback directory,
 concurrent first runs) are in :mod:`._build`; this module checks that a library
-is the fast path (its entry points and the context size) and loads it once per
-process.
+is the fast path (its entry points, its structures field by field, its enums and its
+shared constants) and loads it once per process.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 
 from marine_pbc.adapter._build import (  # noqa: F401  (re-exported)
     BUILD_INFO,
+    C_SOURCES,
     CFLAGS,
     COMPILING_NOTE,
     SOURCE,
@@ -33,12 +35,40 @@ from marine_pbc.adapter._build import (  # noqa: F401  (re-exported)
 )
 
 MAXM = 16
+"""Most thrusters (``MPBC_MAXM`` in ``_mpbc.h``)."""
+
 MAXQ = 36
+"""Most quadratic damping terms (``MPBC_MAXQ``)."""
+
 MAXPTS = 64
 """Points of a user thrust table (``MPBC_MAXPTS``, ``thrusters.T200_TABLE_POINTS_MAX``)."""
 
 MAXF = 16
 """Most faults of one run on the fast path (``MPBC_MAXF`` in ``_mpbc.h``)."""
+
+MAX_COMMAND = 1e6
+"""|thruster command| at or above this counts as divergence in C (``MPBC_MAX_COMMAND``,
+``adapter.simulator.DIVERGENCE_COMMAND``)."""
+
+INVERSE_MAX_ITER = 200
+"""Iterations of the T200 inverse in C (``MPBC_INV_ITER``, ``thrusters.INVERSE_MAX_ITER``)."""
+
+RK4_STRIDE = 3
+"""Time-table entries per RK4 step: t, t + h/2, t + h (``MPBC_RK4_STRIDE``;
+``_tables.stage_times``)."""
+
+RK4_ENTRIES = (0, 1, 1, 2)
+"""The entry (of the :data:`RK4_STRIDE`) each of RK4's four stages reads
+(``MPBC_RK4_ENTRY_0..3``)."""
+
+CONSTANTS = {
+    "MAXM": MAXM, "MAXQ": MAXQ, "MAXPTS": MAXPTS, "MAXF": MAXF, "MAXFS": 2 * MAXF + 1,
+    "MAX_COMMAND": MAX_COMMAND, "INVERSE_MAX_ITER": INVERSE_MAX_ITER, "TINY_REL": 1e-12,
+    "RK4_STRIDE": RK4_STRIDE, **{f"RK4_ENTRY_{k}": e for k, e in enumerate(RK4_ENTRIES)},
+}
+"""The constants C and Python share (``MPBC_CONSTANT_LIST`` in ``_mpbc.h``; checked at
+load).  ``TINY_REL`` is the literal 1e-12 of ``Allocator._min_norm``."""
+
 
 class Status(IntEnum):
     """Status of a run (``MPBC_STATUS_LIST`` in ``_mpbc.h``; checked at load)."""
@@ -55,6 +85,7 @@ class Status(IntEnum):
     NOSAMPLE = 9
     MJRESET = 10
     COMMAND = 11
+    CONTROLLER = 12
 
 
 class ThrusterModelId(IntEnum):
@@ -92,6 +123,7 @@ STATUS = {
     Status.NOSAMPLE: "sampled controller called before its first sample",
     Status.MJRESET: "MuJoCo reset the state",
     Status.COMMAND: "thruster command beyond bounds",
+    Status.CONTROLLER: "unknown controller type",
 }
 """What each :class:`Status` means, as the error messages say it."""
 
@@ -99,7 +131,10 @@ ENUMS = ((0, Status), (1, ThrusterModelId), (2, FaultKind), (3, ControllerType))
 """``mpbc_enum`` ids (``MPBC_ENUM_*`` in ``_mpbc.h``) and the IntEnum that mirrors each."""
 
 ENTRY_POINTS = ("mpbc_ctx_size", "mpbc_set_ctx", "mpbc_installed", "mpbc_callback_address",
-                "mpbc_run_steps", "mpbc_finish", "mpbc_callback", "mpbc_layout", "mpbc_enum")
+                "mpbc_run_steps", "mpbc_finish", "mpbc_callback", "mpbc_layout", "mpbc_enum",
+                "mpbc_constants", "mpbc_control_law", "mpbc_control_energy",
+                "mpbc_control_after_allocation", "mpbc_water_force", "mpbc_allocate",
+                "mpbc_thrusters_apply")
 """Symbols a library must export to be the fast path (checked right after loading)."""
 
 
@@ -193,6 +228,12 @@ class CEnumMember(ctypes.Structure):
     _fields_ = [("name", c_char_p), ("value", c_long)]
 
 
+class CConstant(ctypes.Structure):
+    """``mpbc_constant``: one constant C and Python share (its Python name and value)."""
+
+    _fields_ = [("name", c_char_p), ("value", c_double)]
+
+
 LAYOUTS = ((0, "mpbc_ctx", Ctx), (1, "mpbc_act", Act), (2, "mpbc_faults", Faults))
 """``mpbc_layout`` ids (``MPBC_LAYOUT_*`` in ``_mpbc.h``), C names and ctypes mirrors
 (``<C name>_size()`` gives each structure's ``sizeof``)."""
@@ -207,8 +248,8 @@ def _element(ctype: type) -> type:
     return ctype
 
 
-def _table(lib: ctypes.CDLL, which: int, function: str, limit: int = 1000) -> list:
-    entries = getattr(lib, function)(which)
+def _table(lib: ctypes.CDLL, which: int | None, function: str, limit: int = 1000) -> list:
+    entries = getattr(lib, function)(*(() if which is None else (which,)))
     rows = []
     while entries and entries[len(rows)].name is not None and len(rows) < limit:
         rows.append(entries[len(rows)])
@@ -271,6 +312,16 @@ def enum_mismatch(lib: ctypes.CDLL) -> str | None:
     return None
 
 
+def constant_mismatch(lib: ctypes.CDLL) -> str | None:
+    """The first difference between the library's shared constants and :data:`CONSTANTS`."""
+    c_values = {k.name.decode(): k.value for k in _table(lib, None, "mpbc_constants")}
+    if c_values != CONSTANTS:
+        diff = sorted(k for k in {*c_values, *CONSTANTS} if c_values.get(k) != CONSTANTS.get(k))
+        return ("constants differ: " + ", ".join(
+            f"{k} is {CONSTANTS.get(k)!r} in Python, {c_values.get(k)!r} in C" for k in diff))
+    return None
+
+
 def build(force: bool = False, notify: Notify | None = None) -> Path:
     """The path of the verified cached library, compiling it if needed (see :mod:`._build`).
 
@@ -296,7 +347,9 @@ class Native:
         lib.mpbc_layout.argtypes = [c_int]
         lib.mpbc_enum.restype = POINTER(CEnumMember)
         lib.mpbc_enum.argtypes = [c_int]
-        problem = layout_mismatch(lib) or enum_mismatch(lib)
+        lib.mpbc_constants.restype = POINTER(CConstant)
+        lib.mpbc_constants.argtypes = []
+        problem = layout_mismatch(lib) or enum_mismatch(lib) or constant_mismatch(lib)
         if problem:
             raise FastPathUnavailable(
                 f"fast-path library {path} does not match its Python mirror: {problem}; "
@@ -313,6 +366,14 @@ class Native:
         lib.mpbc_allocate.restype = None
         lib.mpbc_thrusters_apply.argtypes = [c_void_p, c_int, _D, c_int, c_double, c_double, _D, _D]
         lib.mpbc_thrusters_apply.restype = None
+        lib.mpbc_control_law.argtypes = [c_void_p, _D, _D, _D, _D, _D, _D]
+        lib.mpbc_control_law.restype = c_int
+        lib.mpbc_control_energy.argtypes = [c_void_p, _D, _D, _D, _D, _D]
+        lib.mpbc_control_energy.restype = c_double
+        lib.mpbc_control_after_allocation.argtypes = [c_void_p, _D, _D, _D, _D]
+        lib.mpbc_control_after_allocation.restype = None
+        lib.mpbc_water_force.argtypes = [c_void_p, _D, _D, _D, _D]
+        lib.mpbc_water_force.restype = None
         self.lib = lib
         self.path = path
         self.callback = CALLBACK_TYPE(lib.mpbc_callback_address())

@@ -1,5 +1,5 @@
 /*
- * Thrusters and allocation state of the fast path, #included by _fastpath.c.
+ * The thruster model of the fast path (its own translation unit; see _internal.h).
  *
  * mpbc_act holds the allocation constants (see _allocation.c) and the thruster model,
  * a verbatim port of marine_pbc/thrusters.py (same formulas, same operation order, so
@@ -9,8 +9,8 @@
  * is the final row; at later stages f = clip(f⁰, s ± R (t − t_k))) → ctrl.
  * mpbc_act is declared in _mpbc.h (MPBC_ACT_FIELDS); _native.Act mirrors it, checked field by field.
  */
+#include "_internal.h"
 
-#define MPBC_INV_ITER 200  /* thrusters.INVERSE_MAX_ITER */
 
 static double t200_force(double V) {
   double V2 = V * V;
@@ -89,8 +89,8 @@ static double thr_command(const mpbc_act *a, double u, int k) {
 }
 
 /* ThrusterModel.apply: commands and forces of m thrusters at one callback call. */
-static void thr_apply(mpbc_act *a, int m, const double *u, int first, double elapsed, double h,
-                      double *cmd, double *force) {
+void thr_apply(mpbc_act *a, int m, const double *u, int first, double elapsed, double h,
+               double *cmd, double *force) {
   for (int k = 0; k < m; k++) {
     double c = thr_command(a, u[k], k);
     double f = fabs(c) < a->dead_band ? 0.0 : thr_curve(a, c);
