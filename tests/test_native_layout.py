@@ -101,3 +101,41 @@ def test_same_size_fields_swapped_in_the_c_header_are_caught(tmp_path):
     assert problem is not None and "S22" in problem
     with pytest.raises(_native.FastPathUnavailable, match="does not match its Python mirror"):
         _native.Native(out)
+
+
+def test_shared_constants_match_at_load():
+    """The limits, the divergence bound and the RK4 table layout the C code uses are the
+    ones Python has (``mpbc_constants`` against ``_native.CONSTANTS``)."""
+    assert _native.constant_mismatch(NATIVE.lib) is None
+    rows = {k.name.decode(): k.value for k in _native._table(NATIVE.lib, None, "mpbc_constants")}
+    assert rows == _native.CONSTANTS
+    assert rows["MAXM"] == len(_native.Ctx().thr_id)  # the mirror is sized by it
+
+
+@pytest.mark.parametrize("name, value", [("MAXM", 12), ("MAX_COMMAND", 1e5),
+                                         ("RK4_ENTRY_2", 2)])
+def test_constant_changed_in_python_is_caught(monkeypatch, name, value):
+    monkeypatch.setitem(_native.CONSTANTS, name, value)
+    problem = _native.constant_mismatch(NATIVE.lib)
+    assert problem is not None and name in problem
+
+
+def test_python_owners_of_the_shared_constants_agree():
+    """Each constant C shares with Python is the value of the Python module that owns it:
+    the divergence bound of the clean simulator, the thruster model's table size and
+    inverse iterations, and the RK4 layout of the time tables (entry RK4_STRIDE k +
+    RK4_ENTRIES[s] of ``stage_times`` is stage s of step k, at t_k + c_s h)."""
+    from marine_pbc import thrusters
+    from marine_pbc.adapter import _tables
+    from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND
+
+    assert _native.MAX_COMMAND == DIVERGENCE_COMMAND
+    assert _native.MAXPTS == thrusters.T200_TABLE_POINTS_MAX
+    assert _native.INVERSE_MAX_ITER == thrusters.INVERSE_MAX_ITER
+    t0, h, k0, steps = 0.25, 0.01, 7, 3
+    times = _tables.stage_times(t0, h, k0, steps, True)
+    assert len(times) == _native.RK4_STRIDE * steps
+    for k in range(steps):
+        t_k = t0 + (k0 + k) * h
+        for s, c_s in enumerate((0.0, 0.5, 0.5, 1.0)):  # RK4's stage times
+            assert times[_native.RK4_STRIDE * k + _native.RK4_ENTRIES[s]] == t_k + c_s * h
