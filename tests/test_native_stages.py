@@ -178,6 +178,11 @@ def test_unknown_controller_type_is_a_status_not_another_law():
     sim = _fast(_data("paper_circle.yaml"), "paper_circle.yaml")
     n = sim.n
     ctx = _native.Ctx.from_buffer_copy(sim._ctx)
+    for known in _native.ControllerType:  # every member has a row
+        ctx.ctrl_type = int(known)
+        status, _, _ = c_law(sim, np.zeros(n), np.zeros(n), np.zeros(n), np.ones(n),
+                             np.zeros(n), np.zeros(n), ctx=ctx)
+        assert status == _native.Status.OK, known
     ctx.ctrl_type = max(int(t) for t in _native.ControllerType) + 1
     status, _, _ = c_law(sim, np.zeros(n), np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n),
                          np.zeros(n), ctx=ctx)

@@ -148,6 +148,9 @@ static const mpbc_controller CONTROLLERS[] = {
     [CTRL_BACKSTEPPING] = {bs_control, bs_energy, 0},
 };
 #define N_CONTROLLERS ((int)(sizeof CONTROLLERS / sizeof CONTROLLERS[0]))
+#define MPBC_ONE(cname, value, pyname) +1
+_Static_assert(N_CONTROLLERS == 0 MPBC_CONTROLLER_LIST(MPBC_ONE),
+               "one row of CONTROLLERS per member of MPBC_CONTROLLER_LIST");
 
 const mpbc_controller *controller_of(const mpbc_ctx *c) {
   if (c->ctrl_type < 0 || c->ctrl_type >= N_CONTROLLERS || !CONTROLLERS[c->ctrl_type].law)
