@@ -109,7 +109,7 @@ def c_energy(sim: FastSimulator, eta, nu, z, eta_ref, eta_ref_dot, d_bar, ctx=No
 
 def assert_close(c: np.ndarray, py: np.ndarray, scale: float, what: str) -> None:
     err = np.abs(c - py).max(initial=0.0)
-    assert err <= STAGE_RTOL * max(scale, 1.0), f"{what}: |C − numpy| = {err:.3g}, scale {scale:.3g}"
+    assert err <= STAGE_RTOL * max(scale, 1.0), f"{what}: |C − numpy| = {err:.3g}, {scale=:.3g}"
 
 
 CONTROLLER_CASES = [
