@@ -6,6 +6,8 @@ All statistics are taken over the recorded samples (one per step):
   ``record.error`` (x, y planar; x, y, z free), in m;
 - heading error: ``|e_psi|`` with the heading continuous (unwrapped), so a
   full extra turn counts as 2π of error, as in the quadratic Vd of the paper;
+- 6-DOF runs also: depth error ``|z̃|`` [m], roll error ``|φ̃|`` and pitch error
+  ``|θ̃|`` [rad] (the z, φ and θ components of ``record.error``);
 - RMS = sqrt(mean of squares) over the samples with ``start <= t <= end``
   (both ends included, up to :data:`WINDOW_TIME_RTOL` of rounding in t);
 - time saturated: Σ saturated[k]·(t[k+1] − t[k]) over k < N − 1 (each sample
@@ -65,6 +67,13 @@ class WindowStats:
     """[rad]"""
     max_heading: float
     """[rad]"""
+    attitude: tuple[tuple[float, float], ...] | None = None
+    """6-DOF runs: ``(RMS, max)`` of the depth error |z̃| [m], the roll error |φ̃| [rad]
+    and the pitch error |θ̃| [rad], in that order (:data:`SPATIAL_ERRORS`); None planar."""
+
+
+SPATIAL_ERRORS = (("depth", 2, "m"), ("roll", 3, "deg"), ("pitch", 4, "deg"))
+"""The further errors of a 6-DOF run: (name, column of ``record.error``, display unit)."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +95,8 @@ class Summary:
     """Seconds each thruster spent saturated (m values)."""
     duration: float
     """Recorded time span t[-1] − t[0] [s]."""
+    final_spatial_errors: tuple[float, ...] | None = None
+    """6-DOF runs: |z̃| [m], |φ̃| [rad], |θ̃| [rad] at the last sample; None planar."""
 
     def window(self, label: str) -> WindowStats:
         """The window of that label (KeyError if absent)."""
@@ -116,19 +127,31 @@ def _time_slack(b: float) -> float:
     return WINDOW_TIME_RTOL * max(1.0, abs(b))
 
 
+def spatial_errors_abs(record: RunRecord) -> np.ndarray | None:
+    """(N, 3) |z̃| [m], |φ̃| [rad], |θ̃| [rad] of a 6-DOF run (:data:`SPATIAL_ERRORS`);
+    None for a planar run."""
+    rec = _filled(record)
+    if rec.n != 6:
+        return None
+    return np.abs(np.asarray(rec.error, dtype=float)[:, [c for _, c, _ in SPATIAL_ERRORS]])
+
+
 def _stats(label: str, start: float, end: float, t: np.ndarray, pos: np.ndarray,
-           head: np.ndarray) -> WindowStats:
+           head: np.ndarray, spatial: np.ndarray | None = None) -> WindowStats:
     sel = (t >= start - _time_slack(start)) & (t <= end + _time_slack(end))
     k = int(sel.sum())
     if k == 0:
         nan = math.nan
-        return WindowStats(label, start, end, 0, nan, nan, nan, nan)
+        attitude = None if spatial is None else tuple((nan, nan) for _ in SPATIAL_ERRORS)
+        return WindowStats(label, start, end, 0, nan, nan, nan, nan, attitude)
     p, h = pos[sel], head[sel]
+    attitude = None if spatial is None else tuple(
+        (float(np.sqrt(np.mean(col**2))), float(col.max())) for col in spatial[sel].T)
     return WindowStats(label, float(start), float(end), k,
                        rms_position=float(np.sqrt(np.mean(p**2))),
                        max_position=float(p.max()),
                        rms_heading=float(np.sqrt(np.mean(h**2))),
-                       max_heading=float(h.max()))
+                       max_heading=float(h.max()), attitude=attitude)
 
 
 def summarize(record: RunRecord, windows: list[tuple[str, float, float]]) -> Summary:
@@ -139,8 +162,9 @@ def summarize(record: RunRecord, windows: list[tuple[str, float, float]]) -> Sum
         raise ValueError("cannot summarize an empty record")
     pos = position_error_norm(rec)
     head = heading_error_abs(rec)
-    overall = _stats("all", float(t[0]), float(t[-1]), t, pos, head)
-    wins = tuple(_stats(label, a, b, t, pos, head) for label, a, b in windows)
+    spatial = spatial_errors_abs(rec)
+    overall = _stats("all", float(t[0]), float(t[-1]), t, pos, head, spatial)
+    wins = tuple(_stats(label, a, b, t, pos, head, spatial) for label, a, b in windows)
     tau = np.abs(np.asarray(rec.tau_c, dtype=float))
     max_tau = tuple(float(x) for x in tau.max(axis=0))
     sat = np.asarray(rec.saturated, dtype=bool)
@@ -152,7 +176,9 @@ def summarize(record: RunRecord, windows: list[tuple[str, float, float]]) -> Sum
     return Summary(n=rec.n, m=rec.m, overall=overall, windows=wins,
                    final_position_error=float(pos[-1]), final_heading_error=float(head[-1]),
                    max_abs_tau_c=max_tau, saturated_time=sat_time,
-                   duration=float(t[-1] - t[0]))
+                   duration=float(t[-1] - t[0]),
+                   final_spatial_errors=None if spatial is None else tuple(
+                       float(x) for x in spatial[-1]))
 
 
 def _fmt_time(x: float) -> str:
@@ -211,8 +237,24 @@ def format_summary(summary: Summary, wall_time_s: float, sim_duration: float) ->
     for w in rows:
         lines.append(f"{w.label:<{label_w}}  {w.rms_position:>9.4f}  {w.max_position:>9.4f}  "
                      f"{deg(w.rms_heading):>9.3f}  {deg(w.max_heading):>9.3f}")
-    lines.append(f"final error: position {summary.final_position_error:.4f} m, "
-                 f"heading {deg(summary.final_heading_error):.3f} deg")
+    if all(w.attitude is not None for w in rows):  # 6 DOF: depth, roll and pitch too
+        lines.append(f"{'window':<{label_w}}  " + "  ".join(
+            f"{f'RMS {name}':>9}  {f'max {name}':>9}" for name, _, _ in SPATIAL_ERRORS))
+        lines.append(f"{'':<{label_w}}  " + "  ".join(
+            f"{f'[{unit}]':>9}  {f'[{unit}]':>9}" for _, _, unit in SPATIAL_ERRORS))
+        for w in rows:
+            cells = [(f"{v:>9.4f}" if unit == "m" else f"{deg(v):>9.3f}")
+                     for (_, _, unit), pair in zip(SPATIAL_ERRORS, w.attitude, strict=True)
+                     for v in pair]
+            lines.append(f"{w.label:<{label_w}}  " + "  ".join(cells))
+    final = (f"final error: position {summary.final_position_error:.4f} m, "
+             f"heading {deg(summary.final_heading_error):.3f} deg")
+    if summary.final_spatial_errors is not None:
+        final += "".join(
+            f", {name} {v:.4f} m" if unit == "m" else f", {name} {deg(v):.3f} deg"
+            for (name, _, unit), v in zip(SPATIAL_ERRORS, summary.final_spatial_errors,
+                                          strict=True))
+    lines.append(final)
     names, units = FORCE_NAMES[summary.n], FORCE_UNITS[summary.n]
     lines.append("max |tau_c|: " + ", ".join(
         f"{a} {v:.1f} {u}" for a, v, u in zip(names, summary.max_abs_tau_c, units,

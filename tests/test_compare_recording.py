@@ -112,13 +112,16 @@ def test_blueprint_overlays_paths_errors_and_effort(rows, tmp_path):
         return v
 
     assert view("3D", "vehicles and paths")["contents"] == [f"/{p}/world/**" for p in PREFIXES]
-    assert view("2D", "x–y paths")["contents"] == [f"/{p}/plots/xy/**" for p in PREFIXES]
-    overlays = {"position error": "compare/position_error", "heading error": "error/psi",
-                "effort": "compare/effort", "tau_c u": "tau_c/u"}
+    assert view("2D", "Top view")["contents"] == [f"/{p}/plots/xy/**" for p in PREFIXES] + [
+        "/plots/xy/frame/**"]  # every run's path, and the grid, compass and legend
+    overlays = {"position error": "compare/position_error",
+                "heading error": "plots/deg/error/psi",
+                "effort": "compare/effort", "τc u": "tau_c/u"}
     back = read_compare_recording(out)
     for title, entity in overlays.items():
         assert view("TimeSeries", title)["contents"] == [f"/{p}/{entity}" for p in PREFIXES]
-        assert all(entity in back[n].series for n in NAMES)  # the views show logged data
+        if not entity.startswith("plots/"):  # plot-only series are not read back
+            assert all(entity in back[n].series for n in NAMES)  # the views show logged data
     # every run's entities exist under its prefix: the paths and the vehicle pose
     static = {n: set(back[n].static_entities) for n in NAMES}
     for n in NAMES:
@@ -129,17 +132,21 @@ def test_blueprint_overlays_paths_errors_and_effort(rows, tmp_path):
         for entity, kind in (("compare/position_error", "SeriesLines"),
                              ("error/psi", "SeriesLines")):
             assert _static_cells(out, f"{prefix}/{entity}", f"{kind}:names") == [name]
-        assert _static_cells(out, f"{prefix}/plots/xy/path", "LineStrips2D:labels") == [name]
         color = _static_cells(out, f"{prefix}/compare/position_error", "SeriesLines:colors")
         assert _static_cells(out, f"{prefix}/plots/xy/path", "LineStrips2D:colors") == color
         colors.append(tuple(color))
     assert len(set(colors)) == len(NAMES)
+    # the top view's legend names each run in its colour
+    assert _static_cells(out, "plots/xy/frame/legend", "Points2D:labels") == [*NAMES,
+                                                                            "reference"]
+    legend = _static_cells(out, "plots/xy/frame/legend", "Points2D:colors")
+    assert [(c,) for c in legend[: len(NAMES)]] == colors  # packed RGBA
 
 
 def test_same_bytes_force_and_csv(rows, short_circle, tmp_path, capsys):
     (tmp_path / "1").mkdir()
     (tmp_path / "2").mkdir()
-    # the same name (the recording is named after the file's stem), other directories
+    # the same name, other directories (and other names: test_recording_views.py)
     a, b = tmp_path / "1" / "compare.rrd", tmp_path / "2" / "compare.rrd"
     write_outputs(rows, None, rrd=a, force=False)
     write_outputs(rows, None, rrd=b, force=False)

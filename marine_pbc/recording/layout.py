@@ -178,57 +178,291 @@ def series_layout(n: int, m: int, current: bool = False) -> list[tuple[str, str,
     return layout
 
 
-def default_blueprint(n: int, m: int, current: bool = False) -> rrb.Blueprint:
-    """Viewer layout after the paper's Figures 1–6 (one tab per group of figures).
+# ---------------------------------------------------------------------------
+# how the series are drawn
 
-    Tabs: the x–y path against the reference (Fig. 1/4, 2D top view and 3D
-    scene); per-DOF position with reference, error and velocity (Fig. 2/5 and
-    the left column of Fig. 3/6); forces and torque τc (right column of
-    Fig. 3/6), thrusters, saturation and disturbance; H_d and ζ; scenario text.
-    """
+SERIES_PALETTE: tuple[tuple[int, int, int], ...] = (
+    (31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+    (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (255, 127, 14))
+"""Colours of the series that share a plot (thruster k, disturbance axis k, ζ_k, ...):
+matplotlib's tab10, cycled."""
+
+_GREEK = {"phi": "φ", "theta": "θ", "psi": "ψ"}
+ANGLES = ("phi", "theta", "psi")
+RATES = ("p", "q", "r")
+
+DEGREES_ROOT = "plots/deg"
+"""Angles and angular rates in degrees for the plots: ``plots/deg/<pose|reference|error>/
+<angle>`` [deg] and ``plots/deg/velocity/<p|q|r>`` [deg/s], the same samples as the SI
+series (which stay the data of the file) times 180/π."""
+
+
+def degree_series(n: int) -> list[tuple[str, str, int]]:
+    """``(entity, RunRecord attribute, column)`` of the degree-valued plot series."""
+    out = []
+    for attr, group in (("eta", "pose"), ("eta_ref", "reference"), ("error", "error")):
+        for i, name in enumerate(POSE_NAMES[n]):
+            if name in ANGLES:
+                out.append((f"{DEGREES_ROOT}/{group}/{name}", attr, i))
+    for i, name in enumerate(VELOCITY_NAMES[n]):
+        if name in RATES:
+            out.append((f"{DEGREES_ROOT}/velocity/{name}", "nu", i))
+    return out
+
+
+def symbol(name: str) -> str:
+    """``psi`` → ``ψ``; other axis names as they are."""
+    return _GREEK.get(name, name)
+
+
+def series_style(entity: str) -> tuple[str, tuple[int, int, int]]:
+    """The legend name and colour of a single run's series ``entity`` (without prefix):
+    the pose blue and its reference orange, errors red, and the members of a group that
+    share a plot (``thrust/1..m``, ``command/1..m``, ``saturated/1..m``, ``disturbance/*``,
+    ``zeta/*``, ``current/*``) one colour of :data:`SERIES_PALETTE` each."""
+    parts = entity.split("/")
+    if parts[0] == "plots" and len(parts) >= 4 and parts[1] == "deg":
+        parts = parts[2:]
+    group, leaf = parts[0], parts[-1]
+    if len(parts) == 1:
+        return entity, _ACTUAL
+    if group == "pose":
+        return symbol(leaf), _ACTUAL
+    if group == "reference":
+        return symbol(leaf) + "*", _REFERENCE
+    if group == "error":
+        return f"error {symbol(leaf)}", _ERROR
+    if group == "velocity":
+        return symbol(leaf), _ACTUAL
+    names = {"thrust": "T{}", "command": "command {}", "saturated": "saturated {}",
+             "disturbance": "τd {}", "zeta": "ζ{}", "current": "{}"}
+    if group in names:
+        if leaf.isdigit():
+            k = int(leaf) - 1
+        elif leaf in "NED":
+            k = "NED".index(leaf)
+        else:  # u, v, w, p, q, r (and their _r relative velocities after N, E, D)
+            axis = leaf.removesuffix("_r")
+            k = (VELOCITY_NAMES[6].index(axis) if axis in VELOCITY_NAMES[6] else 0) + (
+                3 if group == "current" else 0)
+        return names[group].format(leaf), SERIES_PALETTE[k % len(SERIES_PALETTE)]
+    if group == "tau_c":
+        return f"τc {leaf}", _ACTUAL
+    return entity, _ACTUAL
+
+
+# ---------------------------------------------------------------------------
+# the top view
+
+
+@dataclass(frozen=True)
+class TopView:
+    """Frame of the 2-D top view: north up, east right, as the paper's Figures 1 and 4.
+
+    rerun's 2-D space is x right, y down, so a point (north N, east E) is drawn at
+    ``(E, −N)`` (:meth:`to_view`). ``east``/``north`` are the drawn ranges [m] (the
+    paths with a margin), ``step`` the grid spacing [m]; the legend sits right of the
+    paths (``legend_east``), so it never covers them."""
+
+    east: tuple[float, float]
+    north: tuple[float, float]
+    step: float
+    legend_east: float
+    down: tuple[float, float] = (0.0, 0.0)
+    """Depth range of the paths [m] (0 for planar runs): where the 3-D view looks."""
+
+    @staticmethod
+    def to_view(north_east: np.ndarray) -> np.ndarray:
+        """(N, 2) (north, east) [m] → rerun 2-D view coordinates ``(east, −north)``."""
+        ne = np.asarray(north_east)
+        return np.ascontiguousarray(np.stack([ne[:, 1], -ne[:, 0]], axis=1))
+
+    @property
+    def bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Visible x (east, legend included) and y (−north) ranges of the view."""
+        span = self.east[1] - self.east[0]
+        # room left of the grid for the north tick labels, right of it for the legend
+        x = (self.east[0] - 0.14 * span, self.legend_east + 0.45 * span)
+        return x, (-self.north[1], -self.north[0] + 0.04 * span)
+
+    def eye(self) -> rrb.EyeControls3D:
+        """A 3-D camera (NED) looking at the paths' centre from the south-west, above."""
+        span = self.north[1] - self.north[0]
+        c = np.array([sum(self.north) / 2, sum(self.east) / 2, sum(self.down) / 2])
+        return rrb.EyeControls3D(position=c + np.array([-0.9, -0.6, -0.9]) * span,
+                                 look_target=c, eye_up=[0.0, 0.0, -1.0])
+
+
+_TOP_VIEW_MARGIN = 0.08
+"""Margin around the paths in the top view, as a fraction of their larger extent."""
+
+
+def _nice_step(span: float) -> float:
+    """A grid spacing 1, 2 or 5 × 10^k giving about 4–8 lines over ``span``."""
+    raw = max(span, 1e-9) / 5.0
+    k = np.floor(np.log10(raw))
+    for f in (1.0, 2.0, 5.0, 10.0):
+        if f * 10.0**k >= raw:
+            return float(f * 10.0**k)
+    return float(10.0 ** (k + 1))
+
+
+def top_view(paths: list[np.ndarray]) -> TopView:
+    """The :class:`TopView` showing every (N, 2) (north, east) or (N, 3) (north, east,
+    down) path (finite rows only)."""
+    pts = [p[np.all(np.isfinite(p), axis=1)] for p in paths]
+    pts = [p for p in pts if p.size]
+    if not pts:
+        return TopView((-1.0, 1.0), (-1.0, 1.0), 0.5, 1.0)
+    depth = [p[:, 2] for p in pts if p.shape[1] > 2]
+    down = ((float(min(d.min() for d in depth)), float(max(d.max() for d in depth)))
+            if depth else (0.0, 0.0))
+    allp = np.concatenate([p[:, :2] for p in pts])
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    span = float(max(hi[0] - lo[0], hi[1] - lo[1], 1e-3))
+    margin = _TOP_VIEW_MARGIN * span
+    # square data area (equal scale): centre each axis in the larger span
+    half = span / 2 + margin
+    c = (lo + hi) / 2
+    north = (float(c[0] - half), float(c[0] + half))
+    east = (float(c[1] - half), float(c[1] + half))
+    return TopView(east, north, _nice_step(span), east[1], down)
+
+
+# ---------------------------------------------------------------------------
+# blueprint
+
+def full_run_axis(t_range: tuple[float, float] | None) -> dict[str, Any]:
+    """Keyword arguments of a :class:`rrb.TimeSeriesView` that show the whole run: every
+    sample visible (infinite time range, not rerun's window around the cursor) and the
+    time axis spanning ``t_range`` [s] when known."""
+    everything = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                      end=rrb.TimeRangeBoundary.infinite())
+    out: dict[str, Any] = {"time_ranges": [everything]}
+    if t_range is not None:
+        out["axis_x"] = rrb.TimeAxis(view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[0])),
+            end=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[1]))))
+    return out
+
+
+def plot(name: str, entities: list[str], t_range: tuple[float, float] | None,
+         legend: bool = True) -> rrb.TimeSeriesView:
+    """A time-series view of ``entities`` (full paths) over the whole run; the legend
+    (when several series share the plot) in the top-right corner, otherwise hidden."""
+    show = legend and (len(entities) > 1 or any(e.endswith("**") for e in entities))
+    return rrb.TimeSeriesView(
+        name=name, contents=entities, **full_run_axis(t_range),
+        plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=show))
+
+
+def top_view_2d(name: str, frame: TopView | None, origin: str,
+                contents: list[str] | None = None) -> rrb.Spatial2DView:
+    kwargs: dict[str, Any] = {"name": name, "origin": origin}
+    if contents is not None:
+        kwargs["contents"] = contents
+    if frame is not None:
+        x, y = frame.bounds
+        kwargs["visual_bounds"] = rrb.VisualBounds2D(x_range=x, y_range=y)
+    return rrb.Spatial2DView(**kwargs)
+
+
+TOP_VIEW_NAME = "Top view x–y [m] (north up, east right; Fig. 1, 4)"
+
+def _unit(kind: str, name: str) -> str:
+    if kind == "pose":
+        return "deg" if name in ANGLES else "m"
+    return "deg/s" if name in RATES else "m/s"
+
+
+def _entity(group: str, name: str) -> str:
+    """The entity plotted for ``group/name``: the degree series of an angle or rate."""
+    if name in ANGLES or (group == "velocity" and name in RATES):
+        return f"/{DEGREES_ROOT}/{group}/{name}"
+    return f"/{group}/{name}"
+
+
+def blueprint_tabs(n: int, m: int, current: bool = False,
+                   t_range: tuple[float, float] | None = None,
+                   frame: TopView | None = None) -> list[rrb.Container]:
+    """The tabs of :func:`default_blueprint`, in order."""
     pose, vel = POSE_NAMES[n], VELOCITY_NAMES[n]
 
-    def ts(name: str, *entities: str) -> rrb.TimeSeriesView:
-        return rrb.TimeSeriesView(name=name, contents=[f"/{e}" for e in entities])
+    def pose_column(p: str) -> rrb.Vertical:
+        u, s = _unit("pose", p), symbol(p)
+        return rrb.Vertical(
+            plot(f"{s} and {s}* [{u}]", [_entity("pose", p), _entity("reference", p)], t_range),
+            plot(f"error {s}̃ [{u}]", [_entity("error", p)], t_range))
+
+    def velocity_plot(v: str) -> rrb.TimeSeriesView:
+        return plot(f"velocity {symbol(v)} [{_unit('velocity', v)}]",
+                    [_entity("velocity", v)], t_range)
 
     path_tab = rrb.Horizontal(
-        rrb.Spatial2DView(name="x–y path vs reference (Fig. 1, 4; top view)",
-                          origin="/plots/xy"),
-        rrb.Spatial3DView(name="vehicle (NED)", origin="/world"),
-        name="Path",
-    )
-    motion_tab = rrb.Horizontal(
-        *[
-            rrb.Vertical(
-                ts(f"{p} and {p}*", f"pose/{p}", f"reference/{p}"),
-                ts(f"error {p}", f"error/{p}"),
-                ts(f"velocity {v}", f"velocity/{v}"),
-            )
-            for p, v in zip(pose, vel, strict=True)
-        ],
-        name="Motion (Fig. 2, 5; 3, 6 left)",
-    )
+        top_view_2d(TOP_VIEW_NAME, frame, "/plots/xy"),
+        rrb.Spatial3DView(name="vehicle (NED: x north, y east, z down)", origin="/world",
+                          eye_controls=None if frame is None else frame.eye()),
+        column_shares=[3, 2], name="Path (Fig. 1, 4)")
+    if n == 3:
+        motion = [rrb.Horizontal(
+            *[rrb.Vertical(*pose_column(p).contents, velocity_plot(v))
+              for p, v in zip(pose, vel, strict=True)],
+            name="Motion (Fig. 2, 5; 3, 6 left)")]
+    else:
+        motion = [
+            rrb.Horizontal(*[pose_column(p) for p in pose[:3]],
+                           name="Position x, y, z [m] (Fig. 2, 5)"),
+            rrb.Horizontal(*[pose_column(p) for p in pose[3:]],
+                           name="Attitude φ, θ, ψ [deg] (Fig. 2, 5)"),
+            rrb.Vertical(rrb.Horizontal(*[velocity_plot(v) for v in vel[:3]]),
+                         rrb.Horizontal(*[velocity_plot(v) for v in vel[3:]]),
+                         name="Velocities [m/s, deg/s] (Fig. 3, 6 left)"),
+        ]
+    force_units = {v: ("N m" if v in RATES else "N") for v in vel}
     forces_tab = rrb.Vertical(
-        rrb.Horizontal(*[ts(f"tau_c {v}", f"tau_c/{v}") for v in vel]),
+        rrb.Horizontal(*[plot(f"τc {v} [{force_units[v]}]", [f"/tau_c/{v}"], t_range)
+                         for v in vel]),
         rrb.Horizontal(
-            ts("thrust", "thrust/**"),
-            ts("command", "command/**"),
-            ts("saturated", "saturated/**"),
-            ts("disturbance tau_d", "disturbance/**"),
-            *([ts("current (NED) and relative velocity", f"{CURRENT_ENTITY}/**")]
-              if current else []),
+            plot(f"thrust T1…T{m} [N]" if m else "thrust [N]", ["/thrust/**"], t_range),
+            plot("thruster commands [V (T200 curve) or N]", ["/command/**"], t_range),
+            plot("saturated [1 = at limit, 0 = not]", ["/saturated/**"], t_range),
+            plot("disturbance τd [N, N m]", ["/disturbance/**"], t_range),
+            *([plot("current (NED) and relative velocity [m/s]", [f"/{CURRENT_ENTITY}/**"],
+                    t_range)] if current else []),
         ),
         name="Forces (Fig. 3, 6 right)",
     )
-    energy_tab = rrb.Horizontal(ts("H_d", "Hd"), ts("zeta", "zeta/**"), name="H_d, zeta")
+    energy_tab = rrb.Horizontal(plot("closed-loop energy H_d (42) [J]", ["/Hd"], t_range),
+                                plot("integrator state ζ", ["/zeta/**"], t_range),
+                                name="H_d, ζ")
     info_tab = rrb.Horizontal(
         rrb.TextDocumentView(name="scenario", origin=f"/{SCENARIO_ENTITY}"),
         rrb.TextDocumentView(name="meta", origin=f"/{META_ENTITY}"),
         name="Scenario",
     )
-    return rrb.Blueprint(
-        rrb.Tabs(path_tab, motion_tab, forces_tab, energy_tab, info_tab),
-        collapse_panels=False,
-    )
+    return [path_tab, *motion, forces_tab, energy_tab, info_tab]
 
 
+def default_blueprint(n: int, m: int, current: bool = False, *,
+                      t_range: tuple[float, float] | None = None,
+                      frame: TopView | None = None,
+                      active_tab: int | None = None) -> rrb.Blueprint:
+    """Viewer layout after the paper's Figures 1–6 (one tab per group of figures).
+
+    Tabs: the x–y path against the reference (Fig. 1/4: 2-D top view north up, east
+    right, with a grid, a compass and a legend, and the 3-D scene); per-DOF position
+    with reference, error and velocity (Fig. 2/5 and the left column of Fig. 3/6; for
+    6 DOF three tabs: positions, attitudes, velocities; angles in degrees); forces and
+    torques τc (right column of Fig. 3/6), thrusters, saturation and disturbance; H_d
+    and ζ; scenario text. Every time series shows the whole run (``t_range`` [s]).
+    ``active_tab``: the tab shown when the file is opened (default the first).
+    """
+    tabs = blueprint_tabs(n, m, current, t_range, frame)
+    return rrb.Blueprint(rrb.Tabs(*tabs, active_tab=active_tab), *side_panels())
+
+
+def side_panels() -> tuple[rrb.BlueprintPanel, rrb.SelectionPanel, rrb.TimePanel]:
+    """The blueprint, selection and time panels folded away (one click opens each), so
+    that the views get the window."""
+    return (rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+            rrb.TimePanel(state="collapsed"))

@@ -45,6 +45,8 @@ import rerun.blueprint as rrb
 from marine_pbc.errors import RecordingError
 from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
 from marine_pbc.recording.layout import (
+    _REFERENCE,
+    DEGREES_ROOT,
     META_ENTITY,
     RECORDING_NAMESPACE,
     RUN_COLORS,
@@ -52,12 +54,21 @@ from marine_pbc.recording.layout import (
     RUNS_ROOT,
     SCENARIO_ENTITY,
     RunStyle,
+    TopView,
     VehicleGeometry,
+    plot,
+    side_panels,
+    symbol,
+    top_view_2d,
 )
 from marine_pbc.recording.rrdfile import ChunkIds, captured_chunks
+from marine_pbc.recording.scene import TOP_VIEW_FRAME, log_top_view_frame
 from marine_pbc.recording.writer import (
     PreparedRun,
     prepare_run,
+    recording_name,
+    run_time_range,
+    run_top_view,
     send_end,
     send_run,
     write_stream,
@@ -107,14 +118,19 @@ def _extra_series(run: PreparedRun) -> list[tuple[str, np.ndarray]]:
 
 
 def compare_blueprint(names: Sequence[str], prefixes: Sequence[str],
-                      dofs: Sequence[int]) -> rrb.Blueprint:
-    """The overlay layout: tabs *Paths* (2-D top view and 3-D scene of every run's path,
-    vehicle and reference), *Errors* (‖η̃_p‖ and ψ̃ of every run, then each position
-    error), *Effort* (running ∫‖τc‖² dt, then τc per axis) and *Scenarios* (the text of
-    each run's scenario and metadata, a tab per run). ``dofs``: each run's n."""
+                      dofs: Sequence[int], *, t_range: tuple[float, float] | None = None,
+                      frame: TopView | None = None,
+                      active_tab: int | None = None) -> rrb.Blueprint:
+    """The overlay layout: tabs *Paths* (2-D top view, north up and east right, with a
+    legend naming each run's colour, and the 3-D scene of every run's path, vehicle and
+    reference), *Errors* (‖η̃_p‖ and ψ̃ [deg] of every run, then each position error, and
+    φ̃, θ̃ of the 6-DOF runs), *Effort* (running ∫‖τc‖² dt, then τc per axis) and
+    *Scenarios* (the text of each run's scenario and metadata, a tab per run). ``dofs``:
+    each run's n; ``t_range`` [s]: the time axis of every plot (the whole runs);
+    ``active_tab``: the tab shown when the file is opened."""
 
     def ts(name: str, entity: str, of: Sequence[str] = prefixes) -> rrb.TimeSeriesView:
-        return rrb.TimeSeriesView(name=name, contents=[f"/{p}/{entity}" for p in of])
+        return plot(name, [f"/{p}/{entity}" for p in of], t_range)
 
     def having(names_of: dict[int, tuple[str, ...]], axis: str) -> list[str]:
         return [p for p, n in zip(prefixes, dofs, strict=True) if axis in names_of[n]]
@@ -122,23 +138,29 @@ def compare_blueprint(names: Sequence[str], prefixes: Sequence[str],
     pose_axes = [a for a in POSE_NAMES[6] if any(a in POSE_NAMES[n] for n in dofs)]
     vel_axes = [a for a in VELOCITY_NAMES[6] if any(a in VELOCITY_NAMES[n] for n in dofs)]
     position_axes = [a for a in pose_axes if a in ("x", "y", "z")]
+    attitude_axes = [a for a in pose_axes if a in ("phi", "theta")]
     paths = rrb.Horizontal(
-        rrb.Spatial2DView(name="x–y paths of every run (top view)", origin=f"/{RUNS_ROOT}",
-                          contents=[f"/{p}/plots/xy/**" for p in prefixes]),
-        rrb.Spatial3DView(name="vehicles and paths (NED)", origin=f"/{RUNS_ROOT}",
-                          contents=[f"/{p}/world/**" for p in prefixes]),
-        name="Paths",
+        top_view_2d("Top view x–y of every run [m] (north up, east right)", frame, "/",
+                    [f"/{p}/plots/xy/**" for p in prefixes] + [f"/{TOP_VIEW_FRAME}/**"]),
+        rrb.Spatial3DView(name="vehicles and paths (NED: x north, y east, z down)",
+                          origin=f"/{RUNS_ROOT}",
+                          contents=[f"/{p}/world/**" for p in prefixes],
+                          eye_controls=None if frame is None else frame.eye()),
+        column_shares=[3, 2], name="Paths",
     )
     errors = rrb.Vertical(
         rrb.Horizontal(ts("position error ‖η̃_p‖ [m]", POSITION_ERROR_ENTITY),
-                       ts("heading error ψ̃ [rad]", "error/psi")),
+                       ts("heading error ψ̃ [deg]", f"{DEGREES_ROOT}/error/psi"),
+                       *[ts(f"error {symbol(a)}̃ [deg]", f"{DEGREES_ROOT}/error/{a}",
+                            having(POSE_NAMES, a)) for a in attitude_axes]),
         rrb.Horizontal(*[ts(f"error {a} [m]", f"error/{a}", having(POSE_NAMES, a))
                          for a in position_axes]),
         name="Errors",
     )
+    units = {a: ("N m" if a in ("p", "q", "r") else "N") for a in vel_axes}
     effort = rrb.Vertical(
         ts("effort ∫‖τc‖² dt [N² s]", EFFORT_ENTITY),
-        rrb.Horizontal(*[ts(f"tau_c {a}", f"tau_c/{a}", having(VELOCITY_NAMES, a))
+        rrb.Horizontal(*[ts(f"τc {a} [{units[a]}]", f"tau_c/{a}", having(VELOCITY_NAMES, a))
                          for a in vel_axes]),
         name="Effort",
     )
@@ -149,7 +171,19 @@ def compare_blueprint(names: Sequence[str], prefixes: Sequence[str],
           for name, p in zip(names, prefixes, strict=True)],
         name="Scenarios",
     )
-    return rrb.Blueprint(rrb.Tabs(paths, errors, effort, texts), collapse_panels=False)
+    return rrb.Blueprint(rrb.Tabs(paths, errors, effort, texts, active_tab=active_tab),
+                         *side_panels())
+
+
+def compare_name(runs: Sequence[CompareRun]) -> str:
+    """The recording's name: ``compare <scenario>[, <scenario>...]`` (each run's scenario,
+    from its metadata or the part of its name before ``/``), in order, without repeats."""
+    scenarios: list[str] = []
+    for r in runs:
+        s = recording_name(r.record.meta, r.name.split("/", 1)[0])
+        if s not in scenarios:
+            scenarios.append(s)
+    return "compare " + ", ".join(scenarios)
 
 
 def _recording_id(application_id: str, runs: Sequence[CompareRun],
@@ -190,8 +224,14 @@ def write_compare_recording(
                        indent=2, ensure_ascii=False)
     rec_id = recording_id or _recording_id(application_id, runs, prepared)
 
+    frame = run_top_view(prepared)
+    colors = [RUN_COLORS[k % len(RUN_COLORS)] for k in range(len(runs))]
+    title = compare_name(runs)
+
     def root(capture: rr.RecordingStream) -> None:
-        capture.send_recording_name(path.stem)
+        capture.send_recording_name(title)
+        legend = [*zip(names, colors, strict=True), ("reference", _REFERENCE)]
+        log_top_view_frame(capture, frame, legend)
         # NED: x north, y east, z down (as ``world`` in a single run).
         capture.log(RUNS_ROOT, rr.ViewCoordinates.FRD, static=True, strict=True)
         capture.log(RUNS_ENTITY, rr.TextDocument(index, media_type=rr.MediaType.TEXT),
@@ -200,11 +240,12 @@ def write_compare_recording(
     def send(stream: rr.RecordingStream, ids: ChunkIds) -> None:
         stream.send_chunks(captured_chunks(root, ids))
         for k, (r, p, prefix) in enumerate(zip(runs, prepared, prefixes, strict=True)):
-            style = RunStyle(r.name, RUN_COLORS[k % len(RUN_COLORS)])
+            style = RunStyle(r.name, colors[k])
             send_run(stream, ids, p, scenario_text=r.scenario_text, prefix=prefix,
                      style=style, extra_series=_extra_series(p))
         send_end(stream, ids, f"runs: {len(runs)}")
 
-    blueprint = compare_blueprint(names, prefixes, [p.n for p in prepared])
+    blueprint = compare_blueprint(names, prefixes, [p.n for p in prepared],
+                                  t_range=run_time_range(prepared), frame=frame)
     return write_stream(path, send, application_id=application_id, recording_id=rec_id,
                         blueprint=blueprint, footer=footer)

@@ -7,13 +7,14 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 from rerun.error_utils import RerunWarning
 
 from marine_pbc.errors import RecordingError
@@ -31,6 +32,8 @@ from marine_pbc.recording.layout import (
     TIMELINE,
     VERSION_ENTITY,
     Recording,
+    blueprint_tabs,
+    default_blueprint,
     series_layout,
 )
 
@@ -79,6 +82,12 @@ class _Loaded:
     static: dict[str, list[Any]]
 
 
+def _is_scene(entity: str) -> bool:
+    """``world/...`` or ``plots/...``, at the root or below a compare run's prefix."""
+    return entity.startswith(_SCENE_PREFIXES) or any(
+        f"/{p}" in entity for p in _SCENE_PREFIXES)
+
+
 def _open(path: Path) -> Any:
     if not path.is_file():
         raise RecordingError(f"recording {path} does not exist")
@@ -103,8 +112,8 @@ def _load(path: Path) -> _Loaded:
         has_blueprint = bool(reader.blueprints())
         for chunk in reader.stream(store=store):
             entity = chunk.entity_path.lstrip("/")
-            if not chunk.is_static and entity.startswith(_SCENE_PREFIXES):
-                continue  # visual-only data, not needed to rebuild the record
+            if not chunk.is_static and _is_scene(entity):
+                continue  # visual-only data (also a run's under its compare prefix)
             rb = chunk.to_record_batch()
             if chunk.is_static:
                 static.setdefault(entity, []).append(rb)
@@ -278,7 +287,10 @@ def record_from_recording(path: str | os.PathLike[str]) -> RunRecord:
 def blueprint_views(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """The views of the blueprint stored in ``path``, in file order: dicts with ``kind``
     (rerun's class, ``"2D"``, ``"3D"``, ``"TimeSeries"``, ``"TextDocument"``), ``name``,
-    ``origin`` and ``contents`` (the query expressions)."""
+    ``origin``, ``contents`` (the query expressions) and ``properties``: the view's
+    blueprint properties as ``{"<Archetype>:<field>": value}`` (e.g.
+    ``"TimeAxis:view_range"``, ``"VisibleTimeRanges:ranges"``, ``"PlotLegend:visible"``,
+    ``"VisualBounds2D:range"``), each the last value stored, as rerun's arrow data."""
     path = Path(path)
     views: dict[str, dict[str, Any]] = {}
     try:
@@ -289,7 +301,7 @@ def blueprint_views(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
                 if parts[0] != "view" or len(parts) < 2:
                     continue
                 view = views.setdefault(parts[1], {"kind": None, "name": None, "origin": None,
-                                                   "contents": []})
+                                                   "contents": [], "properties": {}})
                 rb = chunk.to_record_batch()
                 for column, key in (("ViewBlueprint:class_identifier", "kind"),
                                     ("ViewBlueprint:display_name", "name"),
@@ -299,6 +311,50 @@ def blueprint_views(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
                         cell = rb.column(column)[rb.num_rows - 1].as_py()
                         if cell:
                             view[key] = list(cell) if key == "contents" else cell[0]
+                if len(parts) == 3 and parts[2] != "ViewContents" and rb.num_rows:
+                    for column in rb.schema.names:
+                        if column.startswith(parts[2] + ":"):
+                            cell = rb.column(column)[rb.num_rows - 1].as_py()
+                            if cell is not None:
+                                view["properties"][column] = cell[0]
     except (RuntimeError, ValueError, OSError) as exc:
         raise RecordingError(f"cannot read the blueprint of {path}: {exc}") from exc
     return list(views.values())
+
+
+def recording_blueprint(path: str | os.PathLike[str]) -> tuple[
+        str, list[str], Callable[[int], rrb.Blueprint]]:
+    """The default blueprint ``path`` was written with, rebuilt from its data:
+    ``(application id, tab names, blueprint_for)`` where ``blueprint_for(k)`` is that
+    blueprint with tab ``k`` active (e.g. to open a recording at a given tab; used by
+    ``scripts/screenshot_recording.py``). Works for single-run and compare recordings."""
+    from marine_pbc.recording.multi import compare_blueprint
+    from marine_pbc.recording.writer import prepare_run, run_time_range, run_top_view
+
+    path = Path(path)
+    data = _load(path)
+    runs = _runs_index(path, data)
+    if runs is None:
+        rec = _assemble(path, data, "", str(path))
+        record = as_run_record(rec, f"recording {path}")
+        prepared = [prepare_run(record)]
+        t_range, frame = run_time_range(prepared), run_top_view(prepared)
+        tabs = blueprint_tabs(record.n, record.m, record.current is not None, t_range, frame)
+
+        def single(k: int) -> rrb.Blueprint:
+            return default_blueprint(record.n, record.m, record.current is not None,
+                                     t_range=t_range, frame=frame, active_tab=k)
+
+        return rec.application_id, [str(t.name) for t in tabs], single
+    recs = [_assemble(path, data, r["prefix"], f"{path} ({r['name']})") for r in runs]
+    prepared = [prepare_run(as_run_record(r)) for r in recs]
+    t_range, frame = run_time_range(prepared), run_top_view(prepared)
+    names, prefixes = [r["name"] for r in runs], [r["prefix"] for r in runs]
+    dofs = [p.n for p in prepared]
+
+    def compare(k: int) -> rrb.Blueprint:
+        return compare_blueprint(names, prefixes, dofs, t_range=t_range, frame=frame,
+                                 active_tab=k)
+
+    tabs = compare(0).root_container.contents
+    return recs[0].application_id, [str(t.name) for t in tabs], compare

@@ -33,8 +33,10 @@ from marine_pbc.recording.layout import (
     SCENARIO_ENTITY,
     VERSION_ENTITY,
     RunStyle,
+    TopView,
     VehicleGeometry,
     default_blueprint,
+    top_view,
 )
 from marine_pbc.recording.rrdfile import (
     ChunkIds,
@@ -184,8 +186,13 @@ def write_recording(
     application_id: str = "marine_pbc",
     recording_id: str | None = None,
     footer: bool = False,
+    name: str | None = None,
 ) -> Path:
     """Write ``record`` as a rerun recording at ``path`` (atomically) and return the path.
+
+    The recording's name (rerun's recording properties, shown by the viewer) is ``name``,
+    by default the scenario's name (``record.meta["scenario"]``, else the application
+    id): never the file's name, so the same run saved under two names gives the same bytes.
 
     Rows written: ``record.length`` rows when it is set (> 0), otherwise all
     rows. ``recording_id`` defaults to a uuid5 of the application id, the
@@ -204,14 +211,37 @@ def write_recording(
     run = prepare_run(record, vehicle)
     rec_id = recording_id or _recording_id(application_id, scenario_text, run.meta_text)
 
+    title = name if name is not None else recording_name(record.meta, application_id)
+    frame = run_top_view([run])
+
     def send(stream: rr.RecordingStream, ids: ChunkIds) -> None:
-        send_run(stream, ids, run, scenario_text=scenario_text,
-                 head=lambda capture: capture.send_recording_name(path.stem))
+        send_run(stream, ids, run, scenario_text=scenario_text, frame=frame,
+                 head=lambda capture: capture.send_recording_name(title))
         send_end(stream, ids, f"rows: {run.ns.shape[0]}")
 
+    blueprint = default_blueprint(run.n, run.m, "current" in run.arrays,
+                                  t_range=run_time_range([run]), frame=frame)
     return write_stream(path, send, application_id=application_id, recording_id=rec_id,
-                        blueprint=default_blueprint(run.n, run.m, "current" in run.arrays),
-                        footer=footer)
+                        blueprint=blueprint, footer=footer)
+
+
+def recording_name(meta: dict[str, Any], default: str) -> str:
+    """The scenario's name in ``meta`` (``meta["scenario"]``), else ``default``."""
+    scenario = meta.get("scenario") if isinstance(meta, dict) else None
+    return scenario if isinstance(scenario, str) and scenario else default
+
+
+def run_time_range(runs: Sequence[PreparedRun]) -> tuple[float, float]:
+    """First and last sample time over ``runs`` [s] (the time axis of every plot)."""
+    t0 = min(float(r.arrays["t"][0]) for r in runs)
+    t1 = max(float(r.arrays["t"][-1]) for r in runs)
+    return t0, (t1 if t1 > t0 else t0 + 1.0)
+
+
+def run_top_view(runs: Sequence[PreparedRun]) -> TopView:
+    """The top view's frame showing every run's path and reference."""
+    return top_view([np.asarray(r.arrays[a], dtype=np.float64)[:, :3 if r.n == 6 else 2]
+                     for r in runs for a in ("eta", "eta_ref")])
 
 
 def write_stream(path: Path, send: Callable[[rr.RecordingStream, ChunkIds], None], *,
@@ -281,11 +311,13 @@ def _write(stream: rr.RecordingStream, tmp: str,
 def send_run(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, *,
              scenario_text: str | None, prefix: str = "", style: RunStyle | None = None,
              head: Callable[[rr.RecordingStream], None] | None = None,
-             extra_series: Sequence[tuple[str, np.ndarray]] = ()) -> None:
+             extra_series: Sequence[tuple[str, np.ndarray]] = (),
+             frame: TopView | None = None) -> None:
     """Send one run under the entity ``prefix`` (``""``: at the root): what ``head``
     logs first, the scenario text, metadata, version and scene (static), the path strips,
     then every series in slices of :data:`CHUNK_ROWS` rows (with ``extra_series``,
-    ``(entity, (N,) array)`` pairs). ``style``: see :mod:`marine_pbc.recording.scene`."""
+    ``(entity, (N,) array)`` pairs). ``style``, ``frame``: see
+    :mod:`marine_pbc.recording.scene`."""
 
     def statics(capture: rr.RecordingStream) -> None:
         if head is not None:
@@ -301,7 +333,7 @@ def send_run(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, *,
                     rr.TextDocument(__version__, media_type=rr.MediaType.TEXT),
                     static=True, strict=True)
         _log_scene(capture, run.arrays, run.n, run.m, run.vehicle, prefix, style,
-                   [e for e, _ in extra_series])
+                   [e for e, _ in extra_series], frame)
 
     stream.send_chunks(captured_chunks(statics, ids))
     for chunk in _path_chunks(run.arrays, run.n, prefix, style):
