@@ -96,6 +96,40 @@ def test_6dof_uses_xyz_and_psi():
     assert len(s.max_abs_tau_c) == 6 and len(s.saturated_time) == 8
 
 
+def test_6dof_summary_has_depth_roll_and_pitch_errors():
+    """The run summary of a 6-DOF run reports |z̃|, |φ̃|, |θ̃| (RMS, max, final); before,
+    only position and heading were shown and a rolling, pitching run looked perfect."""
+    t = np.arange(5.0)
+    err = np.zeros((5, 6))
+    err[:, 2] = [0.0, -0.3, 0.4, 0.0, 0.1]  # depth error z [m]
+    err[:, 3] = np.radians([0.0, 2.0, -4.0, 0.0, 1.0])  # roll error
+    err[:, 4] = np.radians([3.0, 0.0, 0.0, 0.0, -6.0])  # pitch error
+    s = summarize(make_record(t, err, m=8), [("w", 1, 2)])
+    (depth, roll, pitch) = s.overall.attitude
+    assert depth == pytest.approx((math.sqrt(np.mean(err[:, 2] ** 2)), 0.4), abs=TOL)
+    assert roll == pytest.approx((math.sqrt(np.mean(err[:, 3] ** 2)), math.radians(4.0)),
+                                 abs=TOL)
+    assert pitch[1] == pytest.approx(math.radians(6.0), abs=TOL)
+    assert s.window("w").attitude[0] == pytest.approx((math.sqrt((0.09 + 0.16) / 2), 0.4),
+                                                      abs=TOL)
+    assert s.final_spatial_errors == pytest.approx((0.1, math.radians(1.0), math.radians(6.0)),
+                                                   abs=TOL)
+    text = format_summary(s, 1.0, 4.0)
+    assert "RMS depth" in text and "max roll" in text and "max pitch" in text
+    (row,) = [line for line in text.splitlines()[4:] if line.startswith("w ")]
+    cells = [float(c) for c in row.split()[1:]]
+    assert cells == pytest.approx([0.3536, 0.4, math.sqrt(10), 4.0, 0.0, 0.0], abs=1e-3)
+    assert "depth 0.1000 m, roll 1.000 deg, pitch 6.000 deg" in text.splitlines()[-4]
+
+
+def test_planar_summary_has_no_spatial_errors():
+    t, err = planar_constant_error()
+    s = summarize(make_record(t, err), [])
+    assert s.overall.attitude is None and s.final_spatial_errors is None
+    text = format_summary(s, 1.0, 10.0)
+    assert "roll" not in text and "depth" not in text and "pitch" not in text
+
+
 def test_max_tau_and_saturated_time():
     t = np.arange(0.0, 1.0 + 1e-12, 0.1)  # 11 samples, dt = 0.1
     N = len(t)
