@@ -2,15 +2,18 @@
 
     python scripts/screenshot_recording.py RUN.rrd OUTDIR [--wait 25] [--chromium chromium]
 
-The recording is opened the way a person without a display would open it: ``rerun
---web-viewer`` bound to 127.0.0.1 on free ports, loaded in headless Chromium (software
+The recording is opened the way a person without a display would open it: rerun's web
+viewer (``rerun --serve-web``, i.e. ``--web-viewer`` without launching the system's
+browser) bound to 127.0.0.1 on free ports, loaded in headless Chromium (software
 WebGL: ``--use-angle=swiftshader``, ``&renderer=webgl``). For each tab of the blueprint
 the recording was written with, the same blueprint with that tab active is served next to
 the recording (``rerun RUN.rrd TAB.rbl`` makes it the active blueprint), the page is
 loaded, given ``--wait`` seconds to stream and draw, and captured through the Chrome
 DevTools protocol as ``OUTDIR/<stem>-<k>-<tab>.png``. Every process the script started
-(the ``rerun`` wrapper, the viewer it spawns, which outlives the wrapper, and Chromium) is
-ended by its process group before the script returns, also on errors and Ctrl-C.
+(the ``rerun`` wrapper, the viewer it spawns, which outlives the wrapper, and Chromium with
+its crash handler, which leaves the group) is ended before the script returns, also on
+errors and Ctrl-C: each by its process group, and any stray by its command line naming
+the script's private temporary directory.
 
 Needs Chromium (Debian: ``apt-get install chromium``); not part of the test suite.
 """
@@ -43,7 +46,7 @@ WINDOW = (1600, 1000)
 CHROMIUM_FLAGS = (
     "--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--no-first-run", "--hide-scrollbars", "--mute-audio",
+    "--no-first-run", "--hide-scrollbars", "--mute-audio", "--disable-crash-reporter",
 )
 
 
@@ -53,12 +56,27 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start(argv: list[str], log: Path) -> subprocess.Popen:
+def start(argv: list[str], log: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
     """``argv`` in a new session (its own process group, so that every child it spawns can
     be ended with it), output to ``log``."""
     with open(log, "ab") as out:
         return subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+                                stdin=subprocess.DEVNULL, start_new_session=True, env=env)
+
+
+def stop_strays(marker: str) -> None:
+    """End the processes whose command line names ``marker`` (this run's private temporary
+    directory, so they are ours): Chromium's crash handler leaves the process group."""
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            cmdline = (proc / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if marker.encode() in cmdline:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.kill(int(proc.name), signal.SIGKILL)
 
 
 def stop(proc: subprocess.Popen | None) -> None:
@@ -199,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rerun", default=str(Path(sys.executable).with_name("rerun")))
     ap.add_argument("--tabs", default=None, help="comma-separated tab numbers (default: all)")
     args = ap.parse_args(argv)
+    # a background job ignores SIGINT: let SIGTERM, too, run the clean-up below
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     chromium = shutil.which(args.chromium)
     if chromium is None:
         print(f"screenshot_recording: {args.chromium!r} not found (apt-get install chromium)",
@@ -217,11 +237,15 @@ def main(argv: list[str] | None = None) -> int:
     written: list[Path] = []
     try:
         devtools_port = free_port()
+        home = work / "home"  # Chromium's config and crash database: ours, and findable
+        home.mkdir()
         browser = start([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={work / 'profile'}",
                          f"--window-size={WINDOW[0]},{WINDOW[1]}",
                          f"--remote-debugging-port={devtools_port}",
                          "--remote-debugging-address=127.0.0.1", "about:blank"],
-                        work / "chromium.log")
+                        work / "chromium.log",
+                        env={**os.environ, "HOME": str(home),
+                             "XDG_CONFIG_HOME": str(home / ".config")})
         wait_port(devtools_port, 30)
         targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{devtools_port}/json"))
         page = next(t for t in targets if t.get("type") == "page")
@@ -233,7 +257,9 @@ def main(argv: list[str] | None = None) -> int:
             rbl = work / f"tab{k}.rbl"
             blueprint_for(k).save(application_id, str(rbl))
             grpc, web = free_port(), free_port()
-            server = start([args.rerun, "--web-viewer", "--bind", "127.0.0.1",
+            # --serve-web is --web-viewer without opening the system's browser (which
+            # --web-viewer also does: a Chromium of its own, outside this script's control)
+            server = start([args.rerun, "--serve-web", "--bind", "127.0.0.1",
                             "--port", str(grpc), "--web-viewer-port", str(web),
                             str(args.recording), str(rbl)], work / "rerun.log")
             wait_port(web, 60)
@@ -254,9 +280,13 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         stop(server)
         stop(browser)
+        stop_strays(str(work))
         shutil.rmtree(work, ignore_errors=True)
     return 0 if written else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit(130)

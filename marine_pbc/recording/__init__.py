@@ -36,8 +36,14 @@ Entity layout (``n`` = 3 or 6 DOF, ``m`` thrusters, pose names ``x, y, psi`` or
 ``world/path``              travelled path (static line strip)
 ``world/reference_path``    reference path (static line strip)
 ``world/target``            reference position per step (point)
-``plots/xy/...``            the same paths in the x–y plane for a 2D view
-                            (``path``, ``reference``, ``vehicle``, ``target``)
+``plots/xy/...``            the same paths in the x–y plane for the 2D top
+                            view (``path``, ``reference``, ``vehicle``,
+                            ``target``), stored as (east, −north) so that the
+                            view is north up, east right (rerun's 2D y is down)
+``plots/xy/frame/...``      the top view's ``grid``, ``ticks`` (``N 2 m``, ...),
+                            ``compass`` and ``legend`` (static)
+``plots/deg/...``           plot-only copies in degrees: ``pose|reference|error/
+                            <angle>`` [deg], ``velocity/<p|q|r>`` [deg/s]
 ``info/scenario``           scenario text (static text document)
 ``info/meta``               ``record.meta`` as JSON (static text document)
 ``info/version``            ``marine_pbc.__version__`` (static text document)
@@ -56,7 +62,9 @@ streamed in chunks of ``CHUNK_ROWS`` rows (one chunk per entity and slice of
 rows, one slice in flight at a time), so writing needs a bounded amount of
 memory beyond the record; the path strips are static data.
 
-Determinism: the same arguments give a byte-identical file. Wall-clock log time
+The recording's name (rerun's recording properties) is the scenario's name
+(``record.meta["scenario"]``), not the file's. Determinism: the same arguments give a
+byte-identical file, under any file name. Wall-clock log time
 and log ticks are disabled; the recording id is a ``uuid5`` of the application
 id, the scenario text and the metadata; row and chunk ids are a counter, not
 rerun's clock-based ids; the blueprint is canonical; and no footer is written by

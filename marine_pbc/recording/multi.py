@@ -12,6 +12,8 @@ under its own entity prefix, in one stream, with a blueprint that overlays the r
 ``<prefix>/compare/effort``            running effort E(t_k) = Σ_{j<k} ‖τc[j]‖² (t[j+1] − t[j])
                                        [N² s]; its last value is the table's ``effort_N2s``
 ``runs``                               NED view coordinates (``FRD``) of the 3-D view
+``plots/xy/frame/...``                 the top view's grid, compass and legend (each
+                                       run's name in its colour, and the reference)
 ``info/runs``                          JSON index ``[{"name", "prefix"}, ...]`` in order
 ``info/end``                           ``runs: K``, written last (a complete file)
 =====================================  ============================================
@@ -23,8 +25,10 @@ and drawn in its colour (:data:`~marine_pbc.recording.layout.RUN_COLORS`), as ar
 vehicle point and hull. :func:`~marine_pbc.recording.reader.read_compare_recording` reads
 the runs back, bit for bit.
 
-The same runs give the same bytes (recording id: uuid5 of the application id and every
-run's name, scenario text and metadata; see :mod:`marine_pbc.recording.rrdfile`); the file
+The recording is named ``compare <scenario>[, ...]`` (:func:`compare_name`), not after the
+file. The same runs give the same bytes under any file name (recording id: uuid5 of the
+application id and every run's name, scenario text and metadata; see
+:mod:`marine_pbc.recording.rrdfile`); the file
 is written atomically like a single run (:func:`~marine_pbc.recording.writer.write_stream`).
 """
 
