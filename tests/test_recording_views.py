@@ -25,7 +25,12 @@ from marine_pbc.recording import (
     write_compare_recording,
     write_recording,
 )
-from marine_pbc.recording.layout import TOP_VIEW_NAME, blueprint_tabs, degree_series
+from marine_pbc.recording.layout import (
+    TOP_VIEW_NAME,
+    PlotData,
+    blueprint_tabs,
+    degree_series,
+)
 from marine_pbc.recording.reader import recording_blueprint
 
 VIEW_TOL = 1e-6
@@ -224,3 +229,18 @@ def test_blueprint_can_be_rebuilt_with_any_tab_active(single, compared):
     assert blueprint_for(len(tabs) - 1).root_container.active_tab == len(tabs) - 1
     _, cmp_tabs, _ = recording_blueprint(compared[1])
     assert cmp_tabs == ["Paths", "Errors", "Effort", "Scenarios"]
+
+
+def test_legend_goes_to_the_corner_with_the_least_data():
+    """Old: every legend at rerun's default corner, over the data when the curves pass
+    there. A ramp from bottom left to top right leaves the other two corners empty."""
+    t = np.linspace(0.0, 10.0, 500)
+    data = PlotData((0.0, 10.0), {"/a": (t, t), "/b": (t, t + 0.1)})
+    assert data.corner(["/a", "/b"]) == "LeftTop"  # first empty corner in preference order
+    falling = PlotData((0.0, 10.0), {"/a": (t, -t), "/b": (t, -t)})
+    assert falling.corner(["/a", "/b"]) == "RightTop"
+    # both top corners busy, the curves in the middle, one dip at t = 5 s to the bottom
+    high_right, high_left = np.where(t > 6, 10.0, 5.0), np.where(t < 4, 10.0, 5.0)
+    high_right[250] = 0.0
+    tops_busy = PlotData((0.0, 10.0), {"/g/1": (t, high_right), "/g/2": (t, high_left)})
+    assert tops_busy.corner(["/g/**"]) == "RightBottom"

@@ -346,14 +346,77 @@ def full_run_axis(t_range: tuple[float, float] | None) -> dict[str, Any]:
     return out
 
 
-def plot(name: str, entities: list[str], t_range: tuple[float, float] | None,
+LEGEND_CORNERS = ("RightTop", "LeftTop", "RightBottom", "LeftBottom")
+"""Corners a plot legend may take, in order of preference on a tie."""
+
+LEGEND_WIDTH = 0.35
+"""Width of a legend box, as a fraction of the plot (a guess at rerun's layout, generous
+for names like ``paper_circle/backstepping``)."""
+
+LEGEND_ROW_HEIGHT = 0.07
+"""Height of one legend entry as a fraction of the plot (plus a margin of one row)."""
+
+PLOT_SAMPLES = 2000
+"""Samples per series kept to choose the legend's corner (a stride through the run)."""
+
+
+@dataclass(frozen=True)
+class PlotData:
+    """What the plots will show, to keep their legends off the data: ``samples`` maps an
+    entity path (with the leading ``/``) to ``(t, y)``, the series every so many rows
+    (:data:`PLOT_SAMPLES`); ``t_range`` [s] is the whole run."""
+
+    t_range: tuple[float, float]
+    samples: dict[str, tuple[np.ndarray, np.ndarray]]
+
+    def series(self, entities: list[str]) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        for e in entities:
+            if e.endswith("/**"):
+                out += [v for k, v in self.samples.items() if k.startswith(e[:-2])]
+            elif e in self.samples:
+                out.append(self.samples[e])
+        return out
+
+    def corner(self, entities: list[str]) -> str:
+        """The corner (rerun ``Corner2D`` name) whose legend-sized box covers the fewest
+        samples of ``entities`` (the first of :data:`LEGEND_CORNERS` on a tie)."""
+        series = self.series(entities)
+        ys = [y[np.isfinite(y)] for _, y in series]
+        ys = [y for y in ys if y.size]
+        if not ys:
+            return LEGEND_CORNERS[0]
+        lo, hi = min(float(y.min()) for y in ys), max(float(y.max()) for y in ys)
+        span_y = hi - lo if hi > lo else 1.0
+        t0, t1 = self.t_range
+        h = min(0.9, LEGEND_ROW_HEIGHT * (len(series) + 1))
+        w = LEGEND_WIDTH
+        boxes = {"RightTop": (1 - w, 1.0, 1 - h, 1.0), "LeftTop": (0.0, w, 1 - h, 1.0),
+                 "RightBottom": (1 - w, 1.0, 0.0, h), "LeftBottom": (0.0, w, 0.0, h)}
+        counts = dict.fromkeys(LEGEND_CORNERS, 0)
+        for t, y in series:
+            tn = (t - t0) / (t1 - t0)
+            with np.errstate(invalid="ignore"):
+                yn = (y - lo) / span_y
+            for name, (x0, x1, y0, y1) in boxes.items():
+                counts[name] += int(np.count_nonzero(
+                    (tn >= x0) & (tn <= x1) & (yn >= y0) & (yn <= y1)))
+        return min(LEGEND_CORNERS, key=lambda c: (counts[c], LEGEND_CORNERS.index(c)))
+
+
+def plot(name: str, entities: list[str], view: tuple[float, float] | PlotData | None,
          legend: bool = True) -> rrb.TimeSeriesView:
-    """A time-series view of ``entities`` (full paths) over the whole run; the legend
-    (when several series share the plot) in the top-right corner, otherwise hidden."""
+    """A time-series view of ``entities`` (full paths) over the whole run (``view``: the
+    run's time range, or its :class:`PlotData`); the legend (when several series share the
+    plot) in the corner with the least data (with :class:`PlotData`; else the top right),
+    otherwise hidden."""
     show = legend and (len(entities) > 1 or any(e.endswith("**") for e in entities))
+    data = view if isinstance(view, PlotData) else None
+    t_range = data.t_range if data is not None else view
+    corner = data.corner(entities) if data is not None and show else LEGEND_CORNERS[0]
     return rrb.TimeSeriesView(
         name=name, contents=entities, **full_run_axis(t_range),
-        plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=show))
+        plot_legend=rrb.PlotLegend(corner=getattr(rrb.Corner2D, corner), visible=show))
 
 
 def top_view_2d(name: str, frame: TopView | None, origin: str,
@@ -383,7 +446,7 @@ def _entity(group: str, name: str) -> str:
 
 
 def blueprint_tabs(n: int, m: int, current: bool = False,
-                   t_range: tuple[float, float] | None = None,
+                   t_range: tuple[float, float] | PlotData | None = None,
                    frame: TopView | None = None) -> list[rrb.Container]:
     """The tabs of :func:`default_blueprint`, in order."""
     pose, vel = POSE_NAMES[n], VELOCITY_NAMES[n]
@@ -444,7 +507,7 @@ def blueprint_tabs(n: int, m: int, current: bool = False,
 
 
 def default_blueprint(n: int, m: int, current: bool = False, *,
-                      t_range: tuple[float, float] | None = None,
+                      t_range: tuple[float, float] | PlotData | None = None,
                       frame: TopView | None = None,
                       active_tab: int | None = None) -> rrb.Blueprint:
     """Viewer layout after the paper's Figures 1–6 (one tab per group of figures).
@@ -454,7 +517,8 @@ def default_blueprint(n: int, m: int, current: bool = False, *,
     with reference, error and velocity (Fig. 2/5 and the left column of Fig. 3/6; for
     6 DOF three tabs: positions, attitudes, velocities; angles in degrees); forces and
     torques τc (right column of Fig. 3/6), thrusters, saturation and disturbance; H_d
-    and ζ; scenario text. Every time series shows the whole run (``t_range`` [s]).
+    and ζ; scenario text. Every time series shows the whole run (``t_range`` [s], or
+    the run's :class:`PlotData`, which also puts each legend where it covers least data).
     ``active_tab``: the tab shown when the file is opened (default the first).
     """
     tabs = blueprint_tabs(n, m, current, t_range, frame)

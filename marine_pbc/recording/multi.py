@@ -57,6 +57,7 @@ from marine_pbc.recording.layout import (
     RUNS_ENTITY,
     RUNS_ROOT,
     SCENARIO_ENTITY,
+    PlotData,
     RunStyle,
     TopView,
     VehicleGeometry,
@@ -71,7 +72,7 @@ from marine_pbc.recording.writer import (
     PreparedRun,
     prepare_run,
     recording_name,
-    run_time_range,
+    run_plot_data,
     run_top_view,
     send_end,
     send_run,
@@ -122,7 +123,8 @@ def _extra_series(run: PreparedRun) -> list[tuple[str, np.ndarray]]:
 
 
 def compare_blueprint(names: Sequence[str], prefixes: Sequence[str],
-                      dofs: Sequence[int], *, t_range: tuple[float, float] | None = None,
+                      dofs: Sequence[int], *,
+                      t_range: tuple[float, float] | PlotData | None = None,
                       frame: TopView | None = None,
                       active_tab: int | None = None) -> rrb.Blueprint:
     """The overlay layout: tabs *Paths* (2-D top view, north up and east right, with a
@@ -249,7 +251,9 @@ def write_compare_recording(
                      style=style, extra_series=_extra_series(p))
         send_end(stream, ids, f"runs: {len(runs)}")
 
+    data = run_plot_data([(prefix, p, _extra_series(p))
+                          for prefix, p in zip(prefixes, prepared, strict=True)])
     blueprint = compare_blueprint(names, prefixes, [p.n for p in prepared],
-                                  t_range=run_time_range(prepared), frame=frame)
+                                  t_range=data, frame=frame)
     return write_stream(path, send, application_id=application_id, recording_id=rec_id,
                         blueprint=blueprint, footer=footer)

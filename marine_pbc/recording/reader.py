@@ -328,8 +328,8 @@ def recording_blueprint(path: str | os.PathLike[str]) -> tuple[
     ``(application id, tab names, blueprint_for)`` where ``blueprint_for(k)`` is that
     blueprint with tab ``k`` active (e.g. to open a recording at a given tab; used by
     ``scripts/screenshot_recording.py``). Works for single-run and compare recordings."""
-    from marine_pbc.recording.multi import compare_blueprint
-    from marine_pbc.recording.writer import prepare_run, run_time_range, run_top_view
+    from marine_pbc.recording.multi import _extra_series, compare_blueprint
+    from marine_pbc.recording.writer import prepare_run, run_plot_data, run_top_view
 
     path = Path(path)
     data = _load(path)
@@ -338,7 +338,7 @@ def recording_blueprint(path: str | os.PathLike[str]) -> tuple[
         rec = _assemble(path, data, "", str(path))
         record = as_run_record(rec, f"recording {path}")
         prepared = [prepare_run(record)]
-        t_range, frame = run_time_range(prepared), run_top_view(prepared)
+        t_range, frame = run_plot_data([("", prepared[0], ())]), run_top_view(prepared)
         tabs = blueprint_tabs(record.n, record.m, record.current is not None, t_range, frame)
 
         def single(k: int) -> rrb.Blueprint:
@@ -348,8 +348,10 @@ def recording_blueprint(path: str | os.PathLike[str]) -> tuple[
         return rec.application_id, [str(t.name) for t in tabs], single
     recs = [_assemble(path, data, r["prefix"], f"{path} ({r['name']})") for r in runs]
     prepared = [prepare_run(as_run_record(r)) for r in recs]
-    t_range, frame = run_time_range(prepared), run_top_view(prepared)
     names, prefixes = [r["name"] for r in runs], [r["prefix"] for r in runs]
+    t_range = run_plot_data([(prefix, p, _extra_series(p))
+                             for prefix, p in zip(prefixes, prepared, strict=True)])
+    frame = run_top_view(prepared)
     dofs = [p.n for p in prepared]
 
     def compare(k: int) -> rrb.Blueprint:

@@ -29,13 +29,17 @@ from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord, json_de
 from marine_pbc.recording.layout import (
     END_ENTITY,
     META_ENTITY,
+    PLOT_SAMPLES,
     RECORDING_NAMESPACE,
     SCENARIO_ENTITY,
     VERSION_ENTITY,
+    PlotData,
     RunStyle,
     TopView,
     VehicleGeometry,
     default_blueprint,
+    degree_series,
+    series_layout,
     top_view,
 )
 from marine_pbc.recording.rrdfile import (
@@ -220,7 +224,7 @@ def write_recording(
         send_end(stream, ids, f"rows: {run.ns.shape[0]}")
 
     blueprint = default_blueprint(run.n, run.m, "current" in run.arrays,
-                                  t_range=run_time_range([run]), frame=frame)
+                                  t_range=run_plot_data([("", run, ())]), frame=frame)
     return write_stream(path, send, application_id=application_id, recording_id=rec_id,
                         blueprint=blueprint, footer=footer)
 
@@ -236,6 +240,28 @@ def run_time_range(runs: Sequence[PreparedRun]) -> tuple[float, float]:
     t0 = min(float(r.arrays["t"][0]) for r in runs)
     t1 = max(float(r.arrays["t"][-1]) for r in runs)
     return t0, (t1 if t1 > t0 else t0 + 1.0)
+
+
+def run_plot_data(runs: Sequence[tuple[str, PreparedRun, Sequence[tuple[str, np.ndarray]]]]
+                  ) -> PlotData:
+    """The :class:`PlotData` of ``(prefix, run, extra series)`` triples: every series the
+    plots show, as logged (degree copies included), every so many rows."""
+    samples: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for prefix, run, extra in runs:
+        a = run.arrays
+        stride = max(1, a["t"].shape[0] // PLOT_SAMPLES)
+        t = np.asarray(a["t"][::stride], dtype=np.float64)
+        root = f"/{prefix}/" if prefix else "/"
+        for entity, attr, col in series_layout(run.n, run.m, "current" in a):
+            if attr != "t":
+                v = a[attr] if col is None else a[attr][:, col]
+                samples[root + entity] = (t, np.asarray(v[::stride], dtype=np.float64))
+        for entity, attr, col in degree_series(run.n):
+            samples[root + entity] = (t, np.degrees(np.asarray(a[attr][::stride, col],
+                                                               dtype=np.float64)))
+        for entity, v in extra:
+            samples[root + entity] = (t, np.asarray(v[::stride], dtype=np.float64))
+    return PlotData(run_time_range([r for _, r, _ in runs]), samples)
 
 
 def run_top_view(runs: Sequence[PreparedRun]) -> TopView:
