@@ -3,7 +3,7 @@
 import sys
 
 try:
-    from marine_pbc.cli import main
+    from marine_pbc.cli.main import main
 
     status = main()
 except KeyboardInterrupt:  # Ctrl-C before main() installed its handlers, or after it

@@ -145,7 +145,7 @@ class RunRecord:
             out[:, 0] -= c * v[:, 0] + s * v[:, 1]
             out[:, 1] -= -s * v[:, 0] + c * v[:, 1]
             return out
-        from marine_pbc.hydrodynamics import rotation  # pure numpy
+        from marine_pbc.physics.hydrodynamics import rotation  # pure numpy
 
         R = np.array([rotation(*e[3:6]) for e in self.eta])  # (N, 3, 3)
         out[:, :3] -= np.einsum("kji,kj->ki", R, v)  # Rᵀ v_c^n

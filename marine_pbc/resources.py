@@ -9,7 +9,7 @@ the package (``package-dir``), so an installed wheel or sdist carries them as
 - ``models/*.xml``            → ``marine_pbc.models``    (:func:`models_dir`)
 - ``scenarios/*.yaml``        → ``marine_pbc.scenarios`` (:func:`scenarios_dir`)
 - ``scenarios/studies/*.yaml`` → ``marine_pbc.scenarios/studies`` (:func:`studies_dir`)
-- ``marine_pbc/adapter/_fastpath.c`` → ``marine_pbc.adapter`` (:func:`fastpath_source`)
+- ``marine_pbc/sim/native/_fastpath.c`` → ``marine_pbc.sim.native`` (:func:`fastpath_source`)
 
 In an editable install (``pip install -e .``) setuptools' import hook resolves
 ``marine_pbc.models`` to the checkout's ``models/`` (hence the docstring-only
@@ -28,7 +28,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from .errors import MarinePbcError
+from marine_pbc.errors import MarinePbcError
 
 MODELS_PACKAGE = "marine_pbc.models"
 """Package holding the bundled MJCF models."""
@@ -39,9 +39,9 @@ SCENARIOS_PACKAGE = "marine_pbc.scenarios"
 STUDIES_SUBDIR = "studies"
 """Sub-directory of the scenarios package holding the bundled study files."""
 
-FASTPATH_SOURCE = ("adapter", "_fastpath.c")
+FASTPATH_SOURCE = ("sim", "native", "_fastpath.c")
 """Path of the native fast path's C source inside ``marine_pbc`` (looked up from the
-top-level package, so that finding it does not import the adapter, hence mujoco)."""
+top-level package, so that finding it does not import ``marine_pbc.sim``, hence mujoco)."""
 
 
 class ResourceError(MarinePbcError):
@@ -79,5 +79,5 @@ def studies_dir() -> Path:
 
 
 def fastpath_source() -> Path:
-    """The C source of the native fast path (``marine_pbc/adapter/_fastpath.c``)."""
+    """The C source of the native fast path (``marine_pbc/sim/native/_fastpath.c``)."""
     return _directory("marine_pbc").joinpath(*FASTPATH_SOURCE)

@@ -16,14 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from marine_pbc import __version__
-from marine_pbc.adapter import CompiledVehicle, Simulator, load_vehicle
-from marine_pbc.adapter.callbacks import mujoco_warnings_collected
-from marine_pbc.adapter.fast import make_simulator
-from marine_pbc.allocation import Allocator
-from marine_pbc.backstepping import BacksteppingController, BacksteppingGains
-from marine_pbc.closed_loop import ClosedLoop, Controller
-from marine_pbc.controller import IdaPbcController
-from marine_pbc.disturbances import BodyStep, DisturbanceSum
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
+from marine_pbc.actuation.thrusters import T200, TableCurve, ThrusterModel
+from marine_pbc.control.backstepping import BacksteppingController, BacksteppingGains
+from marine_pbc.control.closed_loop import ClosedLoop, Controller
+from marine_pbc.control.ida_pbc import IdaPbcController
+from marine_pbc.control.pid import PidController, PidGains
 from marine_pbc.errors import (
     DeadBandError,
     GainError,
@@ -32,13 +31,14 @@ from marine_pbc.errors import (
     SingularityError,
     ThrusterError,
 )
-from marine_pbc.faults import FaultAwareAllocator, FaultSet
-from marine_pbc.pid import PidController, PidGains
+from marine_pbc.io.recording import VehicleGeometry
+from marine_pbc.physics.disturbances import BodyStep, DisturbanceSum
+from marine_pbc.physics.vehicle import Plant, scaled
 from marine_pbc.record import RunRecord
-from marine_pbc.recording import VehicleGeometry
 from marine_pbc.scenario import Scenario
-from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
-from marine_pbc.vehicle import Plant, scaled
+from marine_pbc.sim import CompiledVehicle, Simulator, load_vehicle
+from marine_pbc.sim.mujoco.callbacks import mujoco_warnings_collected
+from marine_pbc.sim.native.fast import make_simulator
 
 Notify = Callable[[str], None]
 """Receiver of one-line notes and warnings (the CLI prints them on stderr)."""
@@ -90,9 +90,9 @@ class Setup:
     reason: str | None = None
     thrusters: ThrusterModel | None = None
     current: object = None
-    """The ocean current (:mod:`marine_pbc.currents`), None in still water."""
+    """The ocean current (:mod:`marine_pbc.physics.currents`), None in still water."""
     faults: object = None
-    """The thruster faults (:class:`~marine_pbc.faults.FaultSet`), None if healthy."""
+    """The thruster faults (:class:`~marine_pbc.actuation.faults.FaultSet`), None if healthy."""
 
 
 def thruster_limits(scenario: Scenario) -> tuple[float, float] | None | str:

@@ -3,7 +3,7 @@
 # - Reference: waypoints with tangent heading, two 10 m survey legs along north 3 m apart
 #   and a third back, joined by 3 m cross legs: (0,0) -> (10,0) -> (10,3) -> (0,3) -> (0,6)
 #   -> (10,6) at z = 2 m, at t = 0, 40, 55, 95, 110, 150 s (0.25 m/s on the legs), a C2
-#   quintic path at rest at both ends (marine_pbc.references.Waypoints), then held to 170 s.
+#   quintic path at rest at both ends (marine_pbc.guidance.references.Waypoints), then held to 170 s.
 # - Current: first-order Gauss-Markov speed (mean 0.2 m/s, time constant 60 s, stationary
 #   sigma 0.05 m/s, bounds [0, 0.4] m/s) and direction (mean 45 deg, i.e. towards
 #   north-east; time constant 120 s, sigma 20 deg, bounds [0, 90] deg), drawn from the

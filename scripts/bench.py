@@ -90,9 +90,9 @@ def _stats(samples: list[float]) -> dict:
 def bench_config(name: str, reps: int, fast_steps: int, clean_steps: int) -> dict:
     import mujoco
 
-    from marine_pbc.adapter.fast import FastSimulator
     from marine_pbc.runner import build
     from marine_pbc.scenario import parse_scenario_text
+    from marine_pbc.sim.native.fast import FastSimulator
 
     text = (SCENARIOS / CONFIGS[name]).read_text()
     for old, new in EDITS.get(name, ()):
@@ -184,8 +184,8 @@ def bench_memory(hours: float = 1.0) -> dict:
 MEMORY_DRIVER = r"""
 import json, resource, sys, tempfile
 from pathlib import Path
-from marine_pbc.recording import write_recording
-from marine_pbc.export import write_csv
+from marine_pbc.io.recording import write_recording
+from marine_pbc.io.csvfile import write_csv
 from marine_pbc.runner import run_scenario
 from marine_pbc.scenario import load_scenario, with_overrides
 scenario = with_overrides(load_scenario(sys.argv[1]), duration=float(sys.argv[2]))
@@ -223,11 +223,11 @@ def bench_output_memory(hours: float = 1.0) -> dict:
 DRIVER = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from marine_pbc.cli import main  # noqa: F401  (what the CLI imports at start)
+from marine_pbc.cli.main import main  # noqa: F401  (what the CLI imports at start)
 from marine_pbc.scenario import load_scenario
 from marine_pbc.runner import run_scenario
-from marine_pbc.recording import write_recording
-from marine_pbc.adapter import _native
+from marine_pbc.io.recording import write_recording
+from marine_pbc.sim.native import _native
 t1 = time.perf_counter()
 scenario = load_scenario(sys.argv[1])
 result = run_scenario(scenario)
@@ -293,16 +293,16 @@ STUDY_TARGETS = {"local": 0.8, "dask": 0.7}
 def bench_study(runs: int = 64, workers: int | None = None) -> dict:
     """Study throughput on ``runs`` paper-scenario runs (150 s each, seeds differing) on
     the local pool and a Dask LocalCluster, against the ideal: ``workers`` × the rate of
-    one warm in-process run of the same work (:func:`marine_pbc.study.worker.execute`:
+    one warm in-process run of the same work (:func:`marine_pbc.studies.worker.execute`:
     validation, set-up, stepping, metrics). Rows go to a results file as in ``sweep``.
     Dask's ``efficiency`` counts from the connected client to the last row (the cluster
     start-up, a fixed cost whatever the study size, is ``startup_s`` and is included in
     ``efficiency_with_startup``); the local pool's includes starting its workers."""
     from marine_pbc.runner import run_scenario
-    from marine_pbc.study.engines import dask_client, run_dask, run_local
-    from marine_pbc.study.results import ResultsWriter
-    from marine_pbc.study.spec import load_study
-    from marine_pbc.study.worker import Task, execute, warm
+    from marine_pbc.studies.engines import dask_client, run_dask, run_local
+    from marine_pbc.studies.results import ResultsWriter
+    from marine_pbc.studies.spec import load_study
+    from marine_pbc.studies.worker import Task, execute, warm
 
     workers = workers or os.cpu_count() or 1
     out: dict = {"runs": runs, "workers": workers, "load_average": os.getloadavg()}

@@ -13,8 +13,8 @@ import argparse
 import numpy as np
 
 from marine_pbc import resources
-from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
 from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES
+from marine_pbc.sim import OpenLoop, Simulator, load_vehicle
 
 MODEL = resources.models_dir() / "open_frame_uuv.xml"
 

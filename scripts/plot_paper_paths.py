@@ -14,7 +14,7 @@ The figure is titled with the scenario names of the runs plotted and
 written to ``--out`` (default ``paper_paths.png`` in the working directory); an
 existing file is only replaced with ``--force``.
 
-The drawing is :func:`marine_pbc.plotting.paper_paths_figure` (in the package, so the
+The drawing is :func:`marine_pbc.analysis.figures.paper_paths_figure` (in the package, so the
 wheel has it; ``marine-pbc plot RUN.rrd --out FIG.png`` draws one run's figure). Needs
 matplotlib: ``pip install -e ".[plot]"``.
 """
@@ -27,8 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from marine_pbc import plotting, resources
+from marine_pbc import resources
+from marine_pbc.analysis import figures as plotting
 from marine_pbc.errors import MarinePbcError
+from marine_pbc.io.safety import file_id
 
 SCENARIOS = (resources.scenarios_dir() / "paper_circle.yaml",
              resources.scenarios_dir() / "paper_sinusoid.yaml")
@@ -57,7 +59,7 @@ def main() -> None:
     try:
         inputs = {}
         for p in args.rrd:
-            fid = plotting.file_id(p)
+            fid = file_id(p)
             if fid is not None:
                 inputs[fid] = f"the input {p}"
         out = plotting.figure_path(args.out, inputs=inputs, force=args.force)

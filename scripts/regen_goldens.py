@@ -3,7 +3,7 @@
 
 Runs every scenario in ``scenarios/`` exactly as ``tests/test_regression.py``
 does (``marine-pbc run SCENARIO --out X.rrd --quiet`` in a subprocess, the
-``.rrd`` read back, :func:`marine_pbc.metrics.golden_metrics`), prints a table
+``.rrd`` read back, :func:`marine_pbc.analysis.metrics.golden_metrics`), prints a table
 of old against new values for review and writes the file only with
 ``--write``::
 
@@ -32,11 +32,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from marine_pbc import __version__, resources  # noqa: E402
-from marine_pbc.metrics import (  # noqa: E402
-    GoldenRunError,
-    golden_close,
-    golden_run,
-)
+from marine_pbc.analysis.metrics import GoldenRunError, golden_close, golden_run  # noqa: E402
 
 GOLDENS = REPO / "tests" / "goldens.json"
 SCENARIOS = resources.scenarios_dir()
@@ -44,10 +40,11 @@ SCENARIOS = resources.scenarios_dir()
 ABOUT = (
     "Golden metrics of every scenario in scenarios/, checked by tests/test_regression.py. "
     "Each comes from `python -m marine_pbc run SCENARIO --out X.rrd --quiet` (default seed "
-    "and duration), the .rrd read back with marine_pbc.recording.record_from_recording and "
-    "marine_pbc.metrics.golden_metrics. SI units (m, N, N m, s), angles in radians; "
+    "and duration), the .rrd read back with marine_pbc.io.recording.record_from_recording and "
+    "marine_pbc.analysis.metrics.golden_metrics. SI units (m, N, N m, s), angles in radians; "
     "<a>-<b>s are the windows between disturbance switching times. Tolerances: "
-    "marine_pbc.metrics.golden_tolerance. Regenerate with `python scripts/regen_goldens.py` "
+    "marine_pbc.analysis.metrics.golden_tolerance. Regenerate with "
+    "`python scripts/regen_goldens.py` "
     "(review the diff), then `--write`."
 )
 

@@ -38,7 +38,7 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
-from marine_pbc.recording.reader import recording_blueprint
+from marine_pbc.io.recording.reader import recording_blueprint
 
 WINDOW = (1600, 1000)
 """Browser window [px]: wide enough for the 2-D and 3-D views side by side."""

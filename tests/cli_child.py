@@ -1,6 +1,6 @@
 """A ``marine-pbc`` process that pauses at a chosen moment, for the signal tests.
 
-Usage: ``python cli_child.py MOMENT ARGS...`` runs ``marine_pbc.cli.main(ARGS)`` with a
+Usage: ``python cli_child.py MOMENT ARGS...`` runs ``marine_pbc.cli.main.main(ARGS)`` with a
 stand-in runner (a short fake record, no simulator) and, at MOMENT, prints ``READY`` on
 stdout and sleeps until a signal arrives:
 
@@ -64,12 +64,13 @@ def main() -> int:
     moment, argv = sys.argv[1], sys.argv[2:]
     if moment == "import":
         sys.meta_path.insert(0, _PauseOnImport())
-        from marine_pbc.cli import main as cli_main
+        from marine_pbc.cli.main import main as cli_main
 
         return cli_main(argv)
 
-    from marine_pbc import export, recording
-    from marine_pbc.cli import main as cli_main
+    from marine_pbc.cli.main import main as cli_main
+    from marine_pbc.io import csvfile as export
+    from marine_pbc.io import recording
 
     sys.modules["marine_pbc.runner"] = fake_runner(moment)
     real_rrd, real_csv = recording.write_recording, export.write_csv

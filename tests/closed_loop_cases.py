@@ -23,15 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
-from marine_pbc.adapter import Simulator, load_vehicle
-from marine_pbc.adapter.fast import make_simulator
-from marine_pbc.allocation import Allocator
-from marine_pbc.closed_loop import ClosedLoop
-from marine_pbc.controller import Gains, IdaPbcController
-from marine_pbc.disturbances import BodyStep, NedConstant, paper_eq54
-from marine_pbc.noise import MeasurementNoise
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.ida_pbc import Gains, IdaPbcController
+from marine_pbc.guidance.references import Circle, Helix, Sinusoid
+from marine_pbc.navigation.noise import MeasurementNoise
+from marine_pbc.physics.disturbances import BodyStep, NedConstant, paper_eq54
 from marine_pbc.record import RunRecord
-from marine_pbc.references import Circle, Helix, Sinusoid
+from marine_pbc.sim import Simulator, load_vehicle
+from marine_pbc.sim.native.fast import make_simulator
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_MODEL = ROOT / "models" / "open_frame_uuv.xml"

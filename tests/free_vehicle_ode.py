@@ -14,8 +14,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from marine_pbc import hydrodynamics as hd
-from marine_pbc.vehicle import VehicleParams
+from marine_pbc.physics import hydrodynamics as hd
+from marine_pbc.physics.vehicle import VehicleParams
 
 ODE_RTOL = 1e-11
 ODE_ATOL = 1e-12

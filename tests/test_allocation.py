@@ -1,4 +1,4 @@
-"""Tests of marine_pbc.allocation: round trips, box-constrained optimality, min norm."""
+"""Tests of marine_pbc.actuation.allocation: round trips, box-constrained optimality, min norm."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear, minimize
 
-from marine_pbc.allocation import Allocator
+from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.errors import AllocationError
 
 ROUND_TRIP_RTOL = 1e-12

@@ -21,7 +21,7 @@ from types import ModuleType
 
 import pytest
 
-from marine_pbc import cli
+from marine_pbc.cli import main as cli
 
 HERE = Path(__file__).resolve().parent
 CORPUS = HERE / "bad_inputs"

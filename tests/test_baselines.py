@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from test_controller import PaperPlant3, Reference, TestPlant6, random_state
 
-from marine_pbc import kinematics as kin
-from marine_pbc.backstepping import BacksteppingController, BacksteppingGains
+from marine_pbc.control.backstepping import BacksteppingController, BacksteppingGains
+from marine_pbc.control.pid import PidController, PidGains
 from marine_pbc.errors import GainError
-from marine_pbc.pid import PidController, PidGains
+from marine_pbc.physics import kinematics as kin
 
 FD_STEP = 1e-6
 """Central-difference step in time [s]."""

@@ -20,15 +20,16 @@ from conftest import MODELS, SCENARIOS
 from free_vehicle_ode import attitude_error, position_error, solve_free_vehicle
 from test_fastpath import SAME_RTOL, assert_same
 
-from marine_pbc.adapter import OpenLoop, Simulator, _native, load_vehicle
-from marine_pbc.adapter.fast import FastSimulator, make_simulator
-from marine_pbc.allocation import Allocator
-from marine_pbc.closed_loop import ClosedLoop
-from marine_pbc.controller import Gains, IdaPbcController
-from marine_pbc.disturbances import BodySine, BodyStep, DisturbanceSum, NedConstant
-from marine_pbc.noise import MeasurementNoise
-from marine_pbc.references import Circle, Helix
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.ida_pbc import Gains, IdaPbcController
+from marine_pbc.guidance.references import Circle, Helix
+from marine_pbc.navigation.noise import MeasurementNoise
+from marine_pbc.physics.disturbances import BodySine, BodyStep, DisturbanceSum, NedConstant
 from marine_pbc.scenario import load_scenario
+from marine_pbc.sim import OpenLoop, Simulator, load_vehicle
+from marine_pbc.sim.native import _native
+from marine_pbc.sim.native.fast import FastSimulator, make_simulator
 
 MODEL = MODELS / "bluerov2_heavy.xml"
 SCENARIO = SCENARIOS / "bluerov2_helix.yaml"

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 from test_scenario import BAD_CASES, FILE, expected_key, write_case
 
-from marine_pbc import cli
+from marine_pbc.cli import main as cli
+from marine_pbc.cli import run as cli_run
 from marine_pbc.errors import SimulationDiverged
 from marine_pbc.record import RunRecord
 from marine_pbc.scenario import SCENARIOS_DIR
@@ -109,10 +110,10 @@ def test_bad_output_directory(tmp_path):
 
 def test_bad_input_never_imports_the_simulator(tmp_path):
     path = write_case(tmp_path, lambda d: {**d, "colour": 1})
-    code = ("import sys; from marine_pbc.cli import main; "
+    code = ("import sys; from marine_pbc.cli.main import main; "
             f"rc = main(['run', {str(path)!r}, '--out', 'x.rrd']); "
             "print(rc, sorted(m for m in sys.modules "
-            "if m == 'mujoco' or m.startswith(('marine_pbc.runner', 'marine_pbc.adapter'))))")
+            "if m == 'mujoco' or m.startswith(('marine_pbc.runner', 'marine_pbc.sim'))))")
     env = dict(os.environ, PYTHONPATH=str(REPO))
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
                        capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S)
@@ -248,7 +249,7 @@ def test_run_writes_outputs_and_summary(tmp_path, fake_runner, capsys, monkeypat
     assert "RMS pos" in out and "0–1 s" not in out  # windows beyond 1 s dropped
     assert "wrote paper_circle.rrd" in out and "wrote run.csv" in out
     assert err == ""
-    from marine_pbc.recording import read_recording
+    from marine_pbc.io.recording import read_recording
 
     rec = read_recording(tmp_path / "paper_circle.rrd")
     assert rec.scenario_text == scen.read_text()
@@ -260,7 +261,7 @@ def test_run_writes_outputs_and_summary(tmp_path, fake_runner, capsys, monkeypat
 def test_run_without_overrides_records_empty_overrides(tmp_path, fake_runner, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert cli.main(["run", str(SCENARIOS_DIR / "paper_circle.yaml"), "-q"]) == 0
-    from marine_pbc.recording import read_recording
+    from marine_pbc.io.recording import read_recording
 
     assert read_recording(tmp_path / "paper_circle.rrd").meta["overrides"] == {}
 
@@ -294,7 +295,7 @@ def test_run_interrupted_exit_130(tmp_path, fake_runner, capsys, monkeypatch):
 
 def test_spawn_without_viewer_prints_note(tmp_path, fake_runner, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(cli, "_rerun_executable", lambda: None)
+    monkeypatch.setattr(cli_run, "_rerun_executable", lambda: None)
     rc = cli.main(["run", str(SCENARIOS_DIR / "paper_circle_clean.yaml"), "--spawn"])
     out, _ = capsys.readouterr()
     assert rc == 0 and "rerun paper_circle_clean.rrd" in out
@@ -303,8 +304,8 @@ def test_spawn_without_viewer_prints_note(tmp_path, fake_runner, capsys, monkeyp
 def test_spawn_starts_viewer_detached(tmp_path, fake_runner, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     started = []
-    monkeypatch.setattr(cli, "_rerun_executable", lambda: "/opt/rerun")
-    monkeypatch.setattr(cli.subprocess, "Popen",
+    monkeypatch.setattr(cli_run, "_rerun_executable", lambda: "/opt/rerun")
+    monkeypatch.setattr(cli_run.subprocess, "Popen",
                         lambda argv, **kw: started.append((argv, kw)))
     monkeypatch.setenv("DISPLAY", ":0")
     rc = cli.main(["run", str(SCENARIOS_DIR / "paper_circle_clean.yaml"), "--spawn", "-q"])
@@ -316,11 +317,11 @@ def test_spawn_starts_viewer_detached(tmp_path, fake_runner, capsys, monkeypatch
 
 def test_spawn_without_a_display_prints_a_note(tmp_path, fake_runner, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(cli, "_rerun_executable", lambda: "/opt/rerun")
-    monkeypatch.setattr(cli.subprocess, "Popen", lambda *a, **k: pytest.fail("no display"))
+    monkeypatch.setattr(cli_run, "_rerun_executable", lambda: "/opt/rerun")
+    monkeypatch.setattr(cli_run.subprocess, "Popen", lambda *a, **k: pytest.fail("no display"))
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(cli.sys, "platform", "linux")
+    monkeypatch.setattr(cli_run.sys, "platform", "linux")
     assert cli.main(["run", str(SCENARIOS_DIR / "paper_circle_clean.yaml"), "--spawn"]) == 0
     assert "no display" in capsys.readouterr().out
 
@@ -369,7 +370,7 @@ def test_run_real_paper_circle_short(tmp_path):
     assert out.is_file() and (tmp_path / "circle.csv").is_file()
     assert "RMS pos" in r.stdout and "real time" in r.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["circle.csv", "circle.rrd"]
-    from marine_pbc.recording import read_recording
+    from marine_pbc.io.recording import read_recording
 
     rec = read_recording(out)
     assert rec.t[-1] == pytest.approx(SHORT_RUN_S)
@@ -409,7 +410,7 @@ def test_list_wraps_descriptions_at_word_boundaries(capsys, monkeypatch):
 
 def test_cli_module_imports_only_the_standard_library(tmp_path):
     """Signal handlers are installed in main() before numpy/yaml/MuJoCo are imported."""
-    code = ("import sys, marine_pbc.cli; "
+    code = ("import sys, marine_pbc.cli.main; "
             "print(sorted(m for m in ('numpy', 'yaml', 'mujoco', 'rerun') if m in sys.modules))")
     env = dict(os.environ, PYTHONPATH=str(REPO))
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,

@@ -15,8 +15,9 @@ from pathlib import Path
 import pytest
 from test_cli import REPO, SUBPROCESS_TIMEOUT_S, assert_one_error_line, run_cli
 
-from marine_pbc import cli
-from marine_pbc.export import read_csv_with_meta
+from marine_pbc.cli import main as cli
+from marine_pbc.cli import run as cli_run
+from marine_pbc.io.csvfile import read_csv_with_meta
 from marine_pbc.scenario import SCENARIOS_DIR
 
 CLEAN = SCENARIOS_DIR / "paper_circle_clean.yaml"
@@ -180,12 +181,12 @@ def test_validate_checks_every_run_of_a_study(tmp_path):
 def test_headless_note_binds_the_web_viewer_to_localhost(monkeypatch):
     """``rerun --web-viewer`` listens on 0.0.0.0 unless told ``--bind 127.0.0.1``; the note
     (and the README) gave the unsafe command before."""
-    monkeypatch.setattr(cli, "_rerun_executable", lambda: "/opt/rerun")
+    monkeypatch.setattr(cli_run, "_rerun_executable", lambda: "/opt/rerun")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(cli.sys, "platform", "linux")
+    monkeypatch.setattr(cli_run.sys, "platform", "linux")
     out = io.StringIO()
-    cli._spawn_viewer(Path("x.rrd"), out)
+    cli_run._spawn_viewer(Path("x.rrd"), out)
     assert "rerun --web-viewer --bind 127.0.0.1 x.rrd" in out.getvalue()
     readme = (SCENARIOS_DIR.parent / "README.md").read_text()
     assert "--web-viewer --bind 127.0.0.1" in readme

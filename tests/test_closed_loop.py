@@ -19,11 +19,11 @@ import closed_loop_cases as cases
 import numpy as np
 import pytest
 
-from marine_pbc.adapter import Simulator, load_vehicle
-from marine_pbc.allocation import Allocator
-from marine_pbc.closed_loop import ClosedLoop
-from marine_pbc.controller import Gains, IdaPbcController
-from marine_pbc.references import Circle
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.ida_pbc import Gains, IdaPbcController
+from marine_pbc.guidance.references import Circle
+from marine_pbc.sim import Simulator, load_vehicle
 
 # ----------------------------------------------------------------------------- tolerances
 # Property 2: circle, constant body disturbance D_BAR from t = 0, 150 s.
@@ -275,8 +275,8 @@ def _eq52_terms(run: cases.Run):
 def test_property3_eq52_holds_along_the_run(property3):
     """The logged H_d changes at the rate (52) predicts (trapezoid over each step), that rate
     obeys the gradient bound −(λ/2)|∇H_d|² + |d|²/(2λ), and H_d stays below the comparison
-    bound of Property 3 (marine_pbc.stability) on [0, 20) and from t = 20 s on."""
-    from marine_pbc.stability import dissipation_constants
+    bound of Property 3 (marine_pbc.control.stability) on [0, 20) and from t = 20 s on."""
+    from marine_pbc.control.stability import dissipation_constants
 
     rec = property3.record
     controller, Hd, rate, grad_sq, d_sq = _eq52_terms(property3)
@@ -440,8 +440,8 @@ def test_closed_loop_in_mujoco_is_the_continuous_time_system(fast):
     each piece)."""
     from scipy.integrate import solve_ivp
 
-    from marine_pbc.adapter.fast import make_simulator
-    from marine_pbc.disturbances import paper_eq54
+    from marine_pbc.physics.disturbances import paper_eq54
+    from marine_pbc.sim.native.fast import make_simulator
 
     vehicle = load_vehicle(cases.PAPER_MODEL, "planar", thruster_limits=None, n_integrators=3)
     reference = Circle(radius=3.5, period=75.0)

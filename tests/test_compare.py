@@ -11,10 +11,10 @@ import pytest
 import yaml
 from conftest import MODELS, SCENARIOS
 
-from marine_pbc.cli import main
-from marine_pbc.compare import METRIC_KEYS, RUN_KEYS, compare, format_table
-from marine_pbc.metrics import disturbance_windows, summarize
-from marine_pbc.recording import read_compare_recording
+from marine_pbc.analysis.compare import METRIC_KEYS, RUN_KEYS, compare, format_table
+from marine_pbc.analysis.metrics import disturbance_windows, summarize
+from marine_pbc.cli.main import main
+from marine_pbc.io.recording import read_compare_recording
 from marine_pbc.runner import run_scenario
 from marine_pbc.scenario import load_scenario
 
@@ -109,7 +109,7 @@ def test_several_scenarios(short_circle, tmp_path, capsys):
 
 
 def test_settling_time_on_a_synthetic_error():
-    from marine_pbc.compare import SETTLE_BAND_M, settling_time
+    from marine_pbc.analysis.compare import SETTLE_BAND_M, settling_time
 
     t = np.arange(0.0, 10.0 + 1e-9, 0.5)
     pos = np.full(t.size, 0.01)
@@ -233,8 +233,8 @@ def test_empty_or_repeated_controllers_refused(short_circle, value, capsys):
 
 
 def test_settled_tells_no_switch_from_not_settled():
-    from marine_pbc.compare import SETTLE_BAND_M, settling
-    from marine_pbc.metrics import WindowStats
+    from marine_pbc.analysis.compare import SETTLE_BAND_M, settling
+    from marine_pbc.analysis.metrics import WindowStats
 
     t = np.arange(0.0, 10.0 + 1e-9, 0.5)
     pos = np.full(t.size, 0.01)

@@ -17,11 +17,11 @@ import yaml
 from conftest import MODELS, SCENARIOS
 from test_recording import assert_records_equal, geometry, synthetic_record
 
-from marine_pbc.cli import main
-from marine_pbc.compare import compare, write_outputs
+from marine_pbc.analysis.compare import compare, write_outputs
+from marine_pbc.analysis.metrics import position_error_norm
+from marine_pbc.cli.main import main
 from marine_pbc.errors import OutputError, RecordingError
-from marine_pbc.metrics import position_error_norm
-from marine_pbc.recording import (
+from marine_pbc.io.recording import (
     CompareRun,
     as_run_record,
     blueprint_views,
@@ -31,8 +31,8 @@ from marine_pbc.recording import (
     write_compare_recording,
     write_recording,
 )
-from marine_pbc.recording import multi as multi_module
-from marine_pbc.recording import writer as writer_module
+from marine_pbc.io.recording import multi as multi_module
+from marine_pbc.io.recording import writer as writer_module
 
 SHORT_S = 5.0
 """Compared runs [s]: long enough for paths and errors to differ between controllers."""

@@ -15,9 +15,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from marine_pbc import kinematics as kin
-from marine_pbc.controller import Gains, IdaPbcController
+from marine_pbc.control.ida_pbc import Gains, IdaPbcController
 from marine_pbc.errors import GainError, SingularityError
+from marine_pbc.physics import kinematics as kin
 
 # ----------------------------------------------------------------------------- tolerances
 
@@ -584,8 +584,8 @@ def test_Hd_is_non_increasing_along_the_closed_loop(case):
 @pytest.mark.parametrize("case", list(CASES))
 def test_eq52_Hd_rate_with_a_time_varying_disturbance(case):
     """(52) with d(t) ≠ 0: Ḣ_d = ∇H_dᵀ sym(F) ∇H_d + ∇_p̃H_dᵀ d at random states, and the
-    bound Ḣ_d ≤ −(λ/2)|∇H_d|² + |d|²/(2λ) ≤ −βH_d + |d|²/(2λ) of marine_pbc.stability."""
-    from marine_pbc.stability import dissipation_constants
+    bound Ḣ_d ≤ −(λ/2)|∇H_d|² + |d|²/(2λ) ≤ −βH_d + |d|²/(2λ) of marine_pbc.control.stability."""
+    from marine_pbc.control.stability import dissipation_constants
 
     rng = np.random.default_rng(152)
     plant, gains = CASES[case](rng)
@@ -617,9 +617,9 @@ def test_eq52_Hd_rate_with_a_time_varying_disturbance(case):
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_eq52_constants_are_the_largest_valid_ones(case):
-    """λ and c of marine_pbc.stability are attained: each inequality is an equality for
+    """λ and c of marine_pbc.control.stability are attained: each inequality is an equality for
     some gradient / state, so neither constant could be larger."""
-    from marine_pbc.stability import dissipation_constants
+    from marine_pbc.control.stability import dissipation_constants
 
     rng = np.random.default_rng(153)
     plant, gains = CASES[case](rng)

@@ -1,7 +1,8 @@
 """The baseline controllers on the native fast path (``_controllers.c``) against numpy.
 
 Pattern of ``tests/test_fastpath.py``: the same scenario run on the clean numpy path (the
-oracle: :mod:`marine_pbc.pid`, :mod:`marine_pbc.backstepping` through ClosedLoop) and on
+oracle: :mod:`marine_pbc.control.pid`, :mod:`marine_pbc.control.backstepping` through ClosedLoop)
+and on
 the fast path, every logged series compared.  60 s closed loops with the paper's
 disturbance and noise (planar) and the 6-DOF helix with a body step; shorter variants
 for sampled control, feed-forward and anti-windup under saturating thrusters.
@@ -21,10 +22,10 @@ from conftest import SCENARIOS
 # (C loops vs numpy): rounding only (measured ≤ 1e-14 over 60 s).
 from test_fastpath import assert_same
 
-from marine_pbc.adapter import _native
-from marine_pbc.adapter.fast import FastSimulator
 from marine_pbc.runner import build
 from marine_pbc.scenario import scenario_from_data
+from marine_pbc.sim.native import _native
+from marine_pbc.sim.native.fast import FastSimulator
 
 pytestmark = pytest.mark.skipif(
     _native.compiler() is None,

@@ -15,10 +15,10 @@ import pytest
 import yaml
 from conftest import SCENARIOS
 
-from marine_pbc.closed_loop import ClosedLoop
+from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.pid import PidController, PidGains
 from marine_pbc.errors import ScenarioError
-from marine_pbc.pid import PidController, PidGains
-from marine_pbc.references import ConstantPose
+from marine_pbc.guidance.references import ConstantPose
 from marine_pbc.runner import build, run_scenario
 from marine_pbc.scenario import scenario_from_data
 
@@ -184,7 +184,7 @@ def test_anti_windup_hook_freezes_growing_integral():
 def test_the_gains_a_baseline_ran_with_are_in_the_meta(tmp_path):
     """Tuned defaults are not in the scenario text: the record's meta has them, also
     through a CSV round trip."""
-    from marine_pbc.export import read_csv_with_meta, write_csv
+    from marine_pbc.io.csvfile import read_csv_with_meta, write_csv
 
     data = station("pid", K_p=[7, 8, 9])
     data["simulation"]["duration"] = 0.5

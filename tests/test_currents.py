@@ -23,16 +23,17 @@ from scipy.integrate import solve_ivp
 from test_fastpath import assert_same, planar_case, six_dof_case
 from test_open_loop import full_added_mass, planar_thrust, sixdof_thrust
 
-from marine_pbc import hydrodynamics as hd
-from marine_pbc.adapter import OpenLoop, Simulator, _native, load_vehicle
-from marine_pbc.adapter.fast import FastSimulator, make_simulator
-from marine_pbc.currents import ConstantCurrent, GaussMarkovCurrent, current_rng
 from marine_pbc.errors import ScenarioError, SimulationError
-from marine_pbc.export import csv_columns, read_csv, write_csv
-from marine_pbc.recording import record_from_recording, write_recording
+from marine_pbc.io.csvfile import csv_columns, read_csv, write_csv
+from marine_pbc.io.recording import record_from_recording, write_recording
+from marine_pbc.physics import hydrodynamics as hd
+from marine_pbc.physics.currents import ConstantCurrent, GaussMarkovCurrent, current_rng
+from marine_pbc.physics.vehicle import Plant
 from marine_pbc.runner import build, run_scenario
 from marine_pbc.scenario import load_scenario, parse_scenario_text
-from marine_pbc.vehicle import Plant
+from marine_pbc.sim import OpenLoop, Simulator, load_vehicle
+from marine_pbc.sim.native import _native
+from marine_pbc.sim.native.fast import FastSimulator, make_simulator
 
 ODE_RTOL = 1e-11
 ODE_ATOL = 1e-12

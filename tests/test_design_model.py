@@ -16,11 +16,11 @@ import pytest
 import yaml
 from conftest import MODEL_6DOF, MODELS, SCENARIOS
 
-from marine_pbc.adapter import load_vehicle
 from marine_pbc.errors import ScenarioError
+from marine_pbc.physics.vehicle import SCALE_FACTORS, scaled
 from marine_pbc.runner import run_scenario
 from marine_pbc.scenario import parse_scenario
-from marine_pbc.vehicle import SCALE_FACTORS, scaled
+from marine_pbc.sim import load_vehicle
 
 MISMATCH_FINAL_TOL = 1e-5
 """‖(x̃, ỹ)‖ at t = 150 s with ±20 % added mass and damping in the design model [m]: the

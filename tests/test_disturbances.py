@@ -1,4 +1,4 @@
-"""Tests of marine_pbc.disturbances: eq. (54), windows, NED rotation, sums."""
+"""Tests of marine_pbc.physics.disturbances: eq. (54), windows, NED rotation, sums."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from marine_pbc.disturbances import (
+from marine_pbc.physics.disturbances import (
     BodySine,
     BodyStep,
     DisturbanceSum,
     NedConstant,
     paper_eq54,
 )
-from marine_pbc.kinematics import rotation
+from marine_pbc.physics.kinematics import rotation
 
 EXACT_TOL = 1e-12
 """Values of order 100 N computed by a few flops agree to rounding (≈ 1e-13)."""

@@ -7,9 +7,9 @@ import os
 import numpy as np
 import pytest
 
-from marine_pbc import export
 from marine_pbc.errors import RecordingError
-from marine_pbc.export import csv_columns, read_csv, write_csv
+from marine_pbc.io import csvfile as export
+from marine_pbc.io.csvfile import csv_columns, read_csv, write_csv
 from marine_pbc.record import RunRecord
 
 

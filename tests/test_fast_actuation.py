@@ -1,8 +1,9 @@
 """Saturate allocation and thruster models on the native fast path against numpy (issue 9 §3).
 
-- the C allocator (``_allocation.c``) against :class:`marine_pbc.allocation.Allocator` at
+- the C allocator (``_allocation.c``) against :class:`marine_pbc.actuation.allocation.Allocator` at
   random inputs, 3×4 and 6×8 layouts, asymmetric and fixed limits;
-- the C thruster model (``_thrusters.c``) against :class:`marine_pbc.thrusters.ThrusterModel`;
+- the C thruster model (``_thrusters.c``) against
+  :class:`marine_pbc.actuation.thrusters.ThrusterModel`;
 - closed loop, fast vs clean over 60 s: the ``station_keeping_saturation`` scenario and a
   T200 curve + saturate + rate limit + dead band configuration.
 """
@@ -21,14 +22,15 @@ from conftest import PAPER_MODEL, SCENARIOS
 from test_fastpath import SAME_RTOL, assert_same
 from test_thrusters import CYCLING_FORCES
 
-from marine_pbc.adapter import Simulator, _native, load_vehicle
-from marine_pbc.adapter.fast import FastSimulator, make_act, make_simulator
-from marine_pbc.allocation import Allocator
-from marine_pbc.closed_loop import ClosedLoop
-from marine_pbc.controller import Gains, IdaPbcController
-from marine_pbc.disturbances import BodyStep, DisturbanceSum
-from marine_pbc.references import Circle
-from marine_pbc.thrusters import T200, TableCurve, ThrusterModel
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.actuation.thrusters import T200, TableCurve, ThrusterModel
+from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.ida_pbc import Gains, IdaPbcController
+from marine_pbc.guidance.references import Circle
+from marine_pbc.physics.disturbances import BodyStep, DisturbanceSum
+from marine_pbc.sim import Simulator, load_vehicle
+from marine_pbc.sim.native import _native
+from marine_pbc.sim.native.fast import FastSimulator, make_act, make_simulator
 
 pytestmark = pytest.mark.skipif(
     _native.compiler() is None,
@@ -224,7 +226,7 @@ def test_cache_key_covers_every_c_source(monkeypatch, tmp_path):
     are separate translation units (no ``.c`` file #includes another)."""
     import re
 
-    from marine_pbc.adapter import _build  # where the key is computed
+    from marine_pbc.sim.native import _build  # where the key is computed
 
     directory = _native.SOURCE.parent
     on_disk = {p.name for p in (*directory.glob("*.c"), *directory.glob("*.h"))}
@@ -256,7 +258,7 @@ def variant_case(cls, *, joints, mode="continuous", integrator=None):
     6-DOF (8 thrusters: two null-space directions in phase 2), continuous or sampled."""
     from conftest import MODEL_6DOF
 
-    from marine_pbc.references import Helix
+    from marine_pbc.guidance.references import Helix
 
     six = joints == "free"
     n = 6 if six else 3

@@ -20,17 +20,29 @@ import numpy as np
 import pytest
 from conftest import MODEL_6DOF, PAPER_MODEL, SCENARIOS
 
-from marine_pbc.adapter import Simulator, _native, _tables, load_vehicle
-from marine_pbc.adapter.fast import TABLE_STEPS, FastPathUnavailable, FastSimulator, make_simulator
-from marine_pbc.adapter.simulator import OpenLoop
-from marine_pbc.allocation import Allocator
-from marine_pbc.closed_loop import ClosedLoop
-from marine_pbc.controller import Gains, IdaPbcController
-from marine_pbc.disturbances import BodySine, BodyStep, DisturbanceSum, NedConstant, paper_eq54
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.ida_pbc import Gains, IdaPbcController
 from marine_pbc.errors import SimulationDiverged, SimulationError
-from marine_pbc.noise import MeasurementNoise
-from marine_pbc.references import Circle, ConstantPose, Helix, Sinusoid, Waypoints
-from marine_pbc.vehicle import Plant, VehicleParams
+from marine_pbc.guidance.references import Circle, ConstantPose, Helix, Sinusoid, Waypoints
+from marine_pbc.navigation.noise import MeasurementNoise
+from marine_pbc.physics.disturbances import (
+    BodySine,
+    BodyStep,
+    DisturbanceSum,
+    NedConstant,
+    paper_eq54,
+)
+from marine_pbc.physics.vehicle import Plant, VehicleParams
+from marine_pbc.sim import Simulator, load_vehicle
+from marine_pbc.sim.mujoco.simulator import OpenLoop
+from marine_pbc.sim.native import _native, _tables
+from marine_pbc.sim.native.fast import (
+    TABLE_STEPS,
+    FastPathUnavailable,
+    FastSimulator,
+    make_simulator,
+)
 
 pytestmark = pytest.mark.skipif(
     _native.compiler() is None,

@@ -20,10 +20,10 @@ import pytest
 # on the thrusts of the 120 s bluerov2_helix_lost_thruster run, 3.5e-16 on the pose).
 from test_fastpath import assert_same
 
-from marine_pbc.allocation import Allocator
+from marine_pbc.actuation.allocation import Allocator
+from marine_pbc.actuation.faults import Fault, FaultAwareAllocator, FaultSet
+from marine_pbc.analysis.metrics import disturbance_windows, fault_lines
 from marine_pbc.errors import ScenarioError
-from marine_pbc.faults import Fault, FaultAwareAllocator, FaultSet
-from marine_pbc.metrics import disturbance_windows, fault_lines
 from marine_pbc.runner import build
 from marine_pbc.scenario import parse_scenario_text
 
@@ -132,7 +132,7 @@ def test_fault_set_validates():
 
 # ----------------------------------------------------------------------------- allocation
 def _bluerov_B():
-    from marine_pbc.adapter import load_vehicle
+    from marine_pbc.sim import load_vehicle
     return load_vehicle(ROOT / "models" / "bluerov2_heavy.xml", "free").B
 
 
@@ -346,7 +346,7 @@ def test_bad_fault_thruster_number_and_aware_flag():
 ])
 def test_what_the_thrusters_cannot_do_is_refused_before_the_run(tmp_path, capsys, edit, key):
     """Checks that need the vehicle's thrusters: run exits 2 with one line, writes nothing."""
-    from marine_pbc import cli
+    from marine_pbc.cli import main as cli
 
     text = (SCENARIOS / "bluerov2_station_keeping_current.yaml").read_text()
     text = text.replace("../models/", str(SCENARIOS.parent / "models") + "/")

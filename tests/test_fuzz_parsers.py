@@ -1,6 +1,6 @@
 """Fuzzing the scenario and study parsers (Hypothesis): bad YAML is refused, never a crash.
 
-Two kinds of input, both run in-process through ``marine_pbc.cli.main(["validate",
+Two kinds of input, both run in-process through ``marine_pbc.cli.main.main(["validate",
 PATH])`` (the CLI's error handling included, fast enough for the default test run):
 
 - generated YAML documents: random nested mappings, lists and scalars whose keys come
@@ -39,10 +39,10 @@ import yaml
 from hypothesis import HealthCheck, given, settings  # the `test` extra
 from hypothesis import strategies as st
 
-from marine_pbc import cli
+from marine_pbc.cli import main as cli
 from marine_pbc.errors import MarinePbcError
 from marine_pbc.scenario import TOP_KEYS, read_scenario_data
-from marine_pbc.study.spec import STUDY_KEYS, load_study
+from marine_pbc.studies.spec import STUDY_KEYS, load_study
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -438,7 +438,7 @@ def test_output_paths_are_checked_or_refused(parts, force, absolute, workdir):
     in a directory holding a file, a directory, links to each, a dangling link, a loop and
     a link to /dev/null; nothing is created or changed."""
     from marine_pbc.errors import OutputError
-    from marine_pbc.output_safety import check_output_path, file_id
+    from marine_pbc.io.safety import check_output_path, file_id
 
     base = workdir / "out"
     if not base.exists():

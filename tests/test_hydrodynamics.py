@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from marine_pbc import hydrodynamics as hd
-from marine_pbc.vehicle import Plant, VehicleParams
+from marine_pbc.physics import hydrodynamics as hd
+from marine_pbc.physics.vehicle import Plant, VehicleParams
 
 N_SAMPLES = 200
 SKEW_TOL = 1e-12

@@ -15,10 +15,10 @@ import pytest
 from conftest import MODEL_6DOF, PAPER_MODEL
 from scipy.integrate import solve_ivp
 
-from marine_pbc import inertial
-from marine_pbc import kinematics as kin
-from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
-from marine_pbc.vehicle import Plant
+from marine_pbc.physics import inertial
+from marine_pbc.physics import kinematics as kin
+from marine_pbc.physics.vehicle import Plant
+from marine_pbc.sim import OpenLoop, Simulator, load_vehicle
 
 MAP_RTOL = 1e-11
 """(23) against the mapped body-fixed model at random states: the same algebra in two
@@ -123,7 +123,7 @@ def test_grad_eta_and_identity_29_match_finite_differences(joints):
     rng = np.random.default_rng(3)
     if n == 6:  # the potential whose gradient grad_V is (A1: Jᵀ∇V = G), by its definition (16)
         p = plant.params
-        from marine_pbc.hydrodynamics import restoring_potential
+        from marine_pbc.physics.hydrodynamics import restoring_potential
 
         def V(eta):
             return restoring_potential(eta, p.W, p.B, p.r_g, p.r_b)

@@ -1,11 +1,12 @@
-"""Tests of marine_pbc.kinematics against independent constructions and finite differences."""
+"""Tests of marine_pbc.physics.kinematics against independent constructions and finite
+differences."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from marine_pbc import kinematics as kin
+from marine_pbc.physics import kinematics as kin
 
 N_SAMPLES = 50
 """Random (η, η̇) pairs per test; the functions are smooth, 50 covers the angle ranges."""

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from marine_pbc.metrics import disturbance_windows, format_summary, summarize
+from marine_pbc.analysis.metrics import disturbance_windows, format_summary, summarize
 from marine_pbc.record import RunRecord
 
 TOL = 1e-12
@@ -220,7 +220,7 @@ def test_windows_tolerate_accumulated_clock():
 
 
 def test_golden_metrics_names_and_values():
-    from marine_pbc.metrics import golden_metrics
+    from marine_pbc.analysis.metrics import golden_metrics
 
     t, err = planar_constant_error()
     sat = np.zeros((11, 4), dtype=bool)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from conftest import MODEL_6DOF, PAPER_MODEL
 
-from marine_pbc.adapter import load_vehicle
 from marine_pbc.errors import ModelError
+from marine_pbc.sim import load_vehicle
 
 MATRIX_TOL = 1e-12
 """Matrices read from the model are the typed numbers up to rounding."""

@@ -23,10 +23,10 @@ from pathlib import Path
 import pytest
 from conftest import PAPER_MODEL, SCENARIOS
 
-from marine_pbc import cli
-from marine_pbc.adapter import _build, _native
+from marine_pbc.cli import main as cli
 from marine_pbc.errors import SimulationDiverged
 from marine_pbc.scenario import Scenario, load_scenario, with_overrides
+from marine_pbc.sim.native import _build, _native
 
 pytestmark = pytest.mark.skipif(
     _native.compiler() is None,
@@ -343,7 +343,7 @@ def test_failing_compiler_gives_its_error(cache, monkeypatch, tmp_path, cc, word
 
 
 def test_concurrent_first_runs_build_once(cache, tmp_path):
-    code = ("from marine_pbc.adapter import _native; _native.load(); "
+    code = ("from marine_pbc.sim.native import _native; _native.load(); "
             "print(_native.BUILD_INFO['compiled'])")
     env = {**os.environ, "MARINE_PBC_CACHE": str(cache)}
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
@@ -374,7 +374,7 @@ def test_clean_path_warns_once_and_records_why(cache, monkeypatch, tmp_path, cap
     assert "simulator: clean (fast path disabled (MARINE_PBC_FAST=0))" in out
     assert cli.main(["run", "paper_circle", "--duration", str(RUN_S), "--no-rrd", "-q"]) == 0
     assert capsys.readouterr() == ("", "")
-    from marine_pbc.recording import read_recording
+    from marine_pbc.io.recording import read_recording
 
     assert cli.main(["run", "paper_circle", "--duration", str(RUN_S), "-q", "--out",
                      "r.rrd"]) == 0

@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from marine_pbc.adapter import _build, _native
+from marine_pbc.sim.native import _build, _native
 
 NATIVE = _native.load()
 
@@ -125,9 +125,9 @@ def test_python_owners_of_the_shared_constants_agree():
     the divergence bound of the clean simulator, the thruster model's table size and
     inverse iterations, and the RK4 layout of the time tables (entry RK4_STRIDE k +
     RK4_ENTRIES[s] of ``stage_times`` is stage s of step k, at t_k + c_s h)."""
-    from marine_pbc import thrusters
-    from marine_pbc.adapter import _tables
-    from marine_pbc.adapter.simulator import DIVERGENCE_COMMAND
+    from marine_pbc.actuation import thrusters
+    from marine_pbc.sim.mujoco.simulator import DIVERGENCE_COMMAND
+    from marine_pbc.sim.native import _tables
 
     assert _native.MAX_COMMAND == DIVERGENCE_COMMAND
     assert _native.MAXPTS == thrusters.T200_TABLE_POINTS_MAX

@@ -2,12 +2,12 @@
 
 The C library exports its callback's stages (``_mpbc.h``): the control law, the energy and
 the after-allocation hook of the controller table, and the body-frame water force. Each is
-compared here with its numpy oracle (:class:`~marine_pbc.controller.IdaPbcController`,
-:class:`~marine_pbc.pid.PidController`,
-:class:`~marine_pbc.backstepping.BacksteppingController`,
-:mod:`marine_pbc.hydrodynamics`) at seeded random states, planar and 6 DOF, so that a wrong
+compared here with its numpy oracle (:class:`~marine_pbc.control.ida_pbc.IdaPbcController`,
+:class:`~marine_pbc.control.pid.PidController`,
+:class:`~marine_pbc.control.backstepping.BacksteppingController`,
+:mod:`marine_pbc.physics.hydrodynamics`) at seeded random states, planar and 6 DOF, so that a wrong
 term shows up at its stage instead of only as a drift of a 60 s trajectory.  The C context
-is configured by the fast path itself (a :class:`~marine_pbc.adapter.fast.FastSimulator`
+is configured by the fast path itself (a :class:`~marine_pbc.sim.native.fast.FastSimulator`
 built from a bundled scenario), not by hand.
 """
 
@@ -21,12 +21,12 @@ import pytest
 import yaml
 from conftest import SCENARIOS
 
-from marine_pbc import hydrodynamics as hd
-from marine_pbc.adapter import _native
-from marine_pbc.adapter.fast import FastSimulator
-from marine_pbc.joints import E_dot_qdot
+from marine_pbc.physics import hydrodynamics as hd
+from marine_pbc.physics.joints import E_dot_qdot
 from marine_pbc.runner import build
 from marine_pbc.scenario import scenario_from_data
+from marine_pbc.sim.native import _native
+from marine_pbc.sim.native.fast import FastSimulator
 
 pytestmark = pytest.mark.skipif(
     _native.compiler() is None,

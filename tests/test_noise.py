@@ -1,11 +1,11 @@
-"""Tests of marine_pbc.noise: determinism, statistics, passthrough, no mutation."""
+"""Tests of marine_pbc.navigation.noise: determinism, statistics, passthrough, no mutation."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from marine_pbc.noise import MeasurementNoise
+from marine_pbc.navigation.noise import MeasurementNoise
 
 N_DRAWS = 20000
 """Samples for the statistical tests."""

@@ -16,10 +16,10 @@ from conftest import MODEL_6DOF, PAPER_MODEL
 from free_vehicle_ode import attitude_error, position_error, solve_free_vehicle
 from scipy.integrate import solve_ivp
 
-from marine_pbc.adapter import OpenLoop, Simulator, load_vehicle
 from marine_pbc.errors import SimulationError
-from marine_pbc.joints import quat_to_euler
-from marine_pbc.vehicle import Plant, VehicleParams
+from marine_pbc.physics.joints import quat_to_euler
+from marine_pbc.physics.vehicle import Plant, VehicleParams
+from marine_pbc.sim import OpenLoop, Simulator, load_vehicle
 
 ODE_RTOL = 1e-11
 ODE_ATOL = 1e-12

@@ -20,9 +20,12 @@ from types import ModuleType, SimpleNamespace
 import numpy as np
 import pytest
 
-from marine_pbc import cli, export, output_safety, recording
+from marine_pbc.cli import main as cli
 from marine_pbc.errors import OutputError, RecordingError
-from marine_pbc.output_safety import PendingOutputs, model_files, run_inputs
+from marine_pbc.io import csvfile as export
+from marine_pbc.io import recording
+from marine_pbc.io import safety as output_safety
+from marine_pbc.io.safety import PendingOutputs, model_files, run_inputs
 from marine_pbc.record import RunRecord
 
 HERE = Path(__file__).resolve().parent
@@ -482,7 +485,7 @@ def test_signal_at_any_moment_keeps_old_files(work, moment, sig, code, word):
 
 
 def test_recording_temp_name_is_short_and_valid_utf8():
-    from marine_pbc.run_outputs import WRITER_TEMP_OVERHEAD, recording_temp_name
+    from marine_pbc.io.outputs import WRITER_TEMP_OVERHEAD, recording_temp_name
 
     assert recording_temp_name(Path("paper_circle.rrd")) == "paper_circle.rrd"
     short = recording_temp_name(Path("é" * 120 + ".rrd"))  # 244 bytes

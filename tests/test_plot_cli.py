@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from test_cli import assert_one_error_line
 
-from marine_pbc.cli import main
-from marine_pbc.study import load_study
-from marine_pbc.study.results import study_description, to_table, write_table
+from marine_pbc.cli.main import main
+from marine_pbc.studies import load_study
+from marine_pbc.studies.results import study_description, to_table, write_table
 
 pytest.importorskip("matplotlib")
 

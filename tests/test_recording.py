@@ -1,4 +1,4 @@
-"""Round trips and failure modes of marine_pbc.recording (rerun .rrd files)."""
+"""Round trips and failure modes of marine_pbc.io.recording (rerun .rrd files)."""
 
 from __future__ import annotations
 
@@ -10,16 +10,16 @@ import pytest
 import rerun as rr
 
 import marine_pbc
-from marine_pbc import recording
 from marine_pbc.errors import RecordingError
-from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
-from marine_pbc.recording import (
+from marine_pbc.io import recording
+from marine_pbc.io.recording import (
     VehicleGeometry,
     read_recording,
     record_from_recording,
     series_layout,
     write_recording,
 )
+from marine_pbc.record import POSE_NAMES, VELOCITY_NAMES, RunRecord
 
 QUATERNION_TOL = 1e-6
 """Transforms are stored as float32 by rerun; 1e-6 is a few float32 ulps of a unit
@@ -328,7 +328,7 @@ def test_reading_missing_or_corrupt_files(tmp_path):
 def test_recording_without_commands_reads_thrust_as_command(tmp_path, monkeypatch):
     """A recording written before thruster commands were logged (ideal thrusters) reads back
     with command = thrust."""
-    from marine_pbc.recording import layout
+    from marine_pbc.io.recording import layout
 
     monkeypatch.setattr(layout, "_GROUPS", tuple(g for g in layout._GROUPS if g[0] != "command"))
     rec = synthetic_record(n=3, m=4, rows=20)

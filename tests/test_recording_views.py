@@ -17,7 +17,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from test_recording import SCENARIO, geometry, synthetic_record
 
-from marine_pbc.recording import (
+from marine_pbc.io.recording import (
     CompareRun,
     blueprint_views,
     read_recording,
@@ -25,13 +25,8 @@ from marine_pbc.recording import (
     write_compare_recording,
     write_recording,
 )
-from marine_pbc.recording.layout import (
-    TOP_VIEW_NAME,
-    PlotData,
-    blueprint_tabs,
-    degree_series,
-)
-from marine_pbc.recording.reader import recording_blueprint
+from marine_pbc.io.recording.layout import TOP_VIEW_NAME, PlotData, blueprint_tabs, degree_series
+from marine_pbc.io.recording.reader import recording_blueprint
 
 VIEW_TOL = 1e-6
 """rerun stores 2-D points as float32: 1e-6 m is a few float32 ulps at the ≤ 7 m of these

@@ -1,4 +1,4 @@
-"""Tests of marine_pbc.references: analytic derivatives, continuity, tangent headings."""
+"""Tests of marine_pbc.guidance.references: analytic derivatives, continuity, tangent headings."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from marine_pbc.references import Circle, ConstantPose, Helix, Sinusoid, Waypoints
+from marine_pbc.guidance.references import Circle, ConstantPose, Helix, Sinusoid, Waypoints
 
 FD_STEP = 1e-5
 """Central-difference step [s]."""

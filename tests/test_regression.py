@@ -2,14 +2,14 @@
 
 Each scenario in ``scenarios/`` runs headless from the CLI in a subprocess
 (``python -m marine_pbc run SCENARIO --out X.rrd --quiet``), its recording is
-read back (:func:`marine_pbc.recording.record_from_recording`) and the error
-metrics of the logged series (:func:`marine_pbc.metrics.golden_metrics`: RMS
+read back (:func:`marine_pbc.io.recording.record_from_recording`) and the error
+metrics of the logged series (:func:`marine_pbc.analysis.metrics.golden_metrics`: RMS
 and max position and heading error per disturbance window and overall, final
 errors, max |τc| per axis, saturated time per thruster) are compared with
 ``tests/goldens.json``. ``scripts/regen_goldens.py`` runs the same pipeline
-(the same :func:`marine_pbc.metrics.golden_run`) to regenerate that file.
+(the same :func:`marine_pbc.analysis.metrics.golden_run`) to regenerate that file.
 
-Tolerances (:func:`marine_pbc.metrics.golden_tolerance`):
+Tolerances (:func:`marine_pbc.analysis.metrics.golden_tolerance`):
 ``GOLDEN_RTOL`` = 1e-6 relative with an absolute floor ``GOLDEN_ATOL`` =
 1e-9; sample counts exact; saturated times ± ``GOLDEN_SATURATION_STEPS``
 steps. The runs are deterministic, so the only legitimate differences are
@@ -32,8 +32,8 @@ from pathlib import Path
 
 import pytest
 
-from marine_pbc import metrics
-from marine_pbc.metrics import (
+from marine_pbc.analysis import metrics
+from marine_pbc.analysis.metrics import (
     GOLDEN_ATOL,
     GOLDEN_RTOL,
     GOLDEN_SATURATION_STEPS,

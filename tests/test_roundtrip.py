@@ -30,14 +30,14 @@ import numpy as np
 import pytest
 
 from marine_pbc import __version__
-from marine_pbc.export import csv_columns, read_csv
-from marine_pbc.record import RunRecord
-from marine_pbc.recording import (
+from marine_pbc.io.csvfile import csv_columns, read_csv
+from marine_pbc.io.recording import (
     read_recording,
     record_from_recording,
     series_layout,
     write_recording,
 )
+from marine_pbc.record import RunRecord
 from marine_pbc.runner import run_scenario
 from marine_pbc.scenario import SCENARIOS_DIR, load_scenario, with_overrides
 

@@ -8,7 +8,7 @@ import mujoco
 import pytest
 from conftest import MODELS, SCENARIOS
 
-from marine_pbc import cli
+from marine_pbc.cli import main as cli
 
 CLEAN = SCENARIOS / "paper_circle_clean.yaml"
 HELIX = SCENARIOS / "helix_6dof.yaml"

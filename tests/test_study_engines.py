@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from marine_pbc.cli import main
-from marine_pbc.study.results import read_results
-from marine_pbc.study.worker import CRASH_ENV
+from marine_pbc.cli.main import main
+from marine_pbc.studies.results import read_results
+from marine_pbc.studies.worker import CRASH_ENV
 
 # 8 short runs of the paper circle (measurement noise on: the seeds matter), one of
 # which diverges (a 1e12 N step at t = 1 s).
@@ -79,7 +79,7 @@ def test_rows_and_statuses(one_worker):
 def test_local_two_workers_same_rows(one_worker, tmp_path, monkeypatch, method):
     import multiprocessing
 
-    from marine_pbc.study import engines
+    from marine_pbc.studies import engines
 
     if method not in multiprocessing.get_all_start_methods():
         pytest.skip(f"no {method} start method here")
@@ -114,7 +114,7 @@ def test_lost_dask_worker_runs_are_retried(one_worker, tmp_path, monkeypatch):
 
 def test_a_run_that_always_kills_its_worker_becomes_an_error_row(one_worker, tmp_path,
                                                                  monkeypatch):
-    from marine_pbc.study.engines import MAX_ATTEMPTS
+    from marine_pbc.studies.engines import MAX_ATTEMPTS
 
     monkeypatch.setenv(CRASH_ENV, "3:always")
     rows = sweep(tmp_path, "always", "--workers", "2")

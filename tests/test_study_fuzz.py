@@ -15,10 +15,10 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from marine_pbc.catalog import bundled_studies  # noqa: E402
 from marine_pbc.errors import MarinePbcError  # noqa: E402
+from marine_pbc.io.catalog import bundled_studies  # noqa: E402
 from marine_pbc.scenario import SCENARIOS_DIR  # noqa: E402
-from marine_pbc.study import load_study  # noqa: E402
+from marine_pbc.studies import load_study  # noqa: E402
 
 EXAMPLE_TIME_S = 10.0
 """Longest wall time of one example (reading and, for up to MAX_RESOLVED runs,

@@ -13,9 +13,9 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
-from marine_pbc.cli import main
-from marine_pbc.study import load_study
-from marine_pbc.study.results import (
+from marine_pbc.cli.main import main
+from marine_pbc.studies import load_study
+from marine_pbc.studies.results import (
     journal_path,
     read_results,
     study_description,
@@ -139,7 +139,7 @@ def test_force_replaces(full, tmp_path):
     assert all(metrics_equal(a, b) for a, b in zip(got, rows, strict=True))
     files = sorted(p.name for p in (tmp_path / "runs").iterdir())
     assert files == sorted(f"run-{i:06d}.{e}" for i in range(N_RUNS) for e in ("rrd", "csv"))
-    from marine_pbc.recording import record_from_recording
+    from marine_pbc.io.recording import record_from_recording
 
     rec = record_from_recording(tmp_path / "runs" / "run-000004.rrd")
     assert rec.meta["study_run"] == 4 and rec.meta["seed"] == got[4]["seed"]
@@ -226,7 +226,7 @@ class _Tty:
 
 @pytest.mark.parametrize("tty", [True, False])
 def test_progress_bar_on_a_tty_one_line_otherwise(tty):
-    from marine_pbc.study.cli import StudyProgress
+    from marine_pbc.cli.sweep import StudyProgress
 
     stream = _Tty(tty)
     p = StudyProgress(total=4, already=1, stream=stream)

@@ -24,15 +24,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from marine_pbc.cli import main
+from marine_pbc.cli.main import main
 from marine_pbc.errors import StudyError
-from marine_pbc.study import load_study
-from marine_pbc.study.results import (
-    ResultsLock,
-    journal_path,
-    lock_path,
-    read_results,
-)
+from marine_pbc.studies import load_study
+from marine_pbc.studies.results import ResultsLock, journal_path, lock_path, read_results
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -192,7 +187,7 @@ def test_report_plot_into_an_unwritable_directory_is_one_line(results, capsys, t
 HOLD_LOCK = """
 import sys, time
 from pathlib import Path
-from marine_pbc.study.results import ResultsLock
+from marine_pbc.studies.results import ResultsLock
 ResultsLock(Path(sys.argv[1])).acquire()
 print("READY", flush=True)
 time.sleep(60)
@@ -294,7 +289,7 @@ def test_resume_keeps_the_files_of_done_runs_and_refuses_strangers(project, caps
     assert main(["sweep", study, "--out", str(out), "--runs-dir", str(runs),
                  "--workers", "1"]) == 0
     rows = read_results(out)[0]
-    from marine_pbc.study.results import study_description, to_table, write_table
+    from marine_pbc.studies.results import study_description, to_table, write_table
 
     s = load_study(study)
     write_table(to_table(rows[:1], study_description(s), s.hash), out)  # run 1 "not done"
@@ -315,8 +310,8 @@ def test_run_files_that_cannot_be_written_keep_the_metrics(project, monkeypatch)
     were lost; now the row is ok with the reason in files_error and no temporary left."""
     import errno
 
-    from marine_pbc import export
-    from marine_pbc.study.worker import PENDING_KEY, Task, execute
+    from marine_pbc.io import csvfile as export
+    from marine_pbc.studies.worker import PENDING_KEY, Task, execute
 
     study = load_study(project / "study.yaml")
     run = study.runs()[0]
@@ -332,7 +327,7 @@ def test_run_files_that_cannot_be_written_keep_the_metrics(project, monkeypatch)
     assert row["status"] == "ok" and row["all/rms_position"] > 0
     assert "No space left on device" in row["files_error"] and PENDING_KEY not in row
     assert list(runs.iterdir()) == []
-    from marine_pbc.study.summary import summary_text
+    from marine_pbc.studies.summary import summary_text
 
     text = summary_text([row], {"name": "x", "grid_keys": [], "random_keys": []})
     assert "1 runs kept their metrics but not their run files" in text
@@ -375,7 +370,7 @@ def test_resume_after_a_model_edit_is_refused(results, capsys, edited):
 def test_more_than_max_runs_is_refused_before_anything_is_allocated(project, extra):
     """Before: the grid was expanded (itertools.product into a list) before any check:
     10^10 runs grew memory at 50 MB/s until the OOM killer."""
-    from marine_pbc.study.spec import MAX_RUNS
+    from marine_pbc.studies.spec import MAX_RUNS
 
     p = project / "big.yaml"
     p.write_text(study_text(extra=extra))
@@ -419,7 +414,7 @@ def test_journal_lines_that_are_not_rows_are_one_line(project, capsys, bad_line)
     """Before: a line such as ``5`` raised TypeError (a traceback) in ``report``."""
     s = load_study(project / "study.yaml")
     out = project / "r.parquet"
-    from marine_pbc.study.results import study_description
+    from marine_pbc.studies.results import study_description
 
     journal_path(out).write_text(json.dumps({"marine_pbc_journal": 1, "study_hash": s.hash,
                                              "study": study_description(s)}) + "\n"
@@ -433,9 +428,9 @@ def test_journal_lines_that_are_not_rows_are_one_line(project, capsys, bad_line)
 
 @pytest.mark.parametrize("metadata", [
     {b"marine_pbc.study_hash": b"abc"},                                   # no description
-    {b"marine_pbc.study_hash": b"abc", b"marine_pbc.study": b"not json"},
-    {b"marine_pbc.study_hash": b"abc", b"marine_pbc.study": b"[1]"},
-    {b"marine_pbc.study_hash": b"\xff", b"marine_pbc.study": b"{}"}])
+    {b"marine_pbc.study_hash": b"abc", b"marine_pbc.studies": b"not json"},
+    {b"marine_pbc.study_hash": b"abc", b"marine_pbc.studies": b"[1]"},
+    {b"marine_pbc.study_hash": b"\xff", b"marine_pbc.studies": b"{}"}])
 def test_parquet_with_foreign_metadata_is_one_line(project, capsys, metadata):
     """Before: a KeyError / JSONDecodeError / AttributeError traceback."""
     out = project / "r.parquet"
@@ -576,7 +571,7 @@ def test_sigterm_exits_143_keeping_the_rows(project):
 # ---------------------------------------------------------------------------
 
 def test_bundled_studies_by_name_and_suggestion(tmp_path, capsys, monkeypatch):
-    from marine_pbc.catalog import bundled_studies, resolve_study
+    from marine_pbc.io.catalog import bundled_studies, resolve_study
 
     monkeypatch.chdir(tmp_path)
     names = [p.stem for p in bundled_studies()]
@@ -591,8 +586,8 @@ def test_bundled_studies_by_name_and_suggestion(tmp_path, capsys, monkeypatch):
 def test_study_data_is_told_from_a_scenario_by_its_base_key():
     import yaml
 
-    from marine_pbc.catalog import bundled_scenarios, bundled_studies
-    from marine_pbc.study.spec import is_study_data
+    from marine_pbc.io.catalog import bundled_scenarios, bundled_studies
+    from marine_pbc.studies.spec import is_study_data
 
     assert all(is_study_data(yaml.safe_load(p.read_text())) for p in bundled_studies())
     assert not any(is_study_data(yaml.safe_load(p.read_text())) for p in bundled_scenarios())
@@ -603,7 +598,7 @@ def test_saturated_time_is_the_time_any_thruster_is_saturated():
     where ``run`` and ``compare`` mean the time at least one thruster is saturated."""
     from types import SimpleNamespace
 
-    from marine_pbc.study.worker import saturated_any_time
+    from marine_pbc.analysis.metrics import saturated_any_time
 
     rec = SimpleNamespace(t=[0.0, 1.0, 2.0, 3.0], m=2,
                           saturated=[[1, 1], [1, 0], [0, 0], [1, 1]])

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from marine_pbc.cli import main
+from marine_pbc.cli.main import main
 from marine_pbc.errors import ScenarioError, StudyError
-from marine_pbc.study import load_study, run_seeds
-from marine_pbc.study.keypath import get_path, parse_path, set_path
+from marine_pbc.studies import load_study, run_seeds
+from marine_pbc.studies.keypath import get_path, parse_path, set_path
 
 
 def write(tmp_path, text, name="study.yaml"):
@@ -176,7 +176,7 @@ def test_bundled_example_studies_resolve():
 
 
 def test_validate_helpers_tell_a_study_from_a_scenario(tmp_path):
-    from marine_pbc.study.spec import describe_study, is_study_file
+    from marine_pbc.studies.spec import describe_study, is_study_file
 
     assert is_study_file("kd_grid") and not is_study_file("paper_circle")
     assert not is_study_file(tmp_path / "missing.yaml")

@@ -10,11 +10,11 @@ import pytest
 import yaml
 from conftest import SCENARIOS
 
-from marine_pbc.adapter import _native
+from marine_pbc.actuation.thrusters import T200, T200_V_PEAK
 from marine_pbc.errors import ScenarioError
 from marine_pbc.runner import build, run_scenario
 from marine_pbc.scenario import load_scenario, parse_scenario, with_overrides
-from marine_pbc.thrusters import T200, T200_V_PEAK
+from marine_pbc.sim.native import _native
 
 SAME_RTOL = 1e-10
 """As tests/test_fastpath.py: fast vs clean, per series, relative to the series' largest value."""

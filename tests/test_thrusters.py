@@ -1,4 +1,5 @@
-"""Thrust curves, their inverses, limits, dead band and rate limit (marine_pbc.thrusters)."""
+"""Thrust curves, their inverses, limits, dead band and rate limit
+(marine_pbc.actuation.thrusters)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from marine_pbc.errors import ThrusterError
-from marine_pbc.thrusters import (
+from marine_pbc.actuation.thrusters import (
     T200,
     T200_V_PEAK,
     TableCurve,
@@ -18,6 +18,7 @@ from marine_pbc.thrusters import (
     t200_inverse,
     t200_slope,
 )
+from marine_pbc.errors import ThrusterError
 
 ROUND_TRIP_TOL = 1e-12
 """Issue requirement: F(F⁻¹(f)) = f to 1e-12 [N] (|F| ≤ 31 N, so this is ~30 ulp of the
@@ -233,9 +234,9 @@ def test_dead_band_edge_numpy_static_force(curve):
 def _c_apply(th: ThrusterModel, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     import ctypes
 
-    from marine_pbc.adapter import _native
-    from marine_pbc.adapter._actuation import make_act
-    from marine_pbc.allocation import Allocator
+    from marine_pbc.actuation.allocation import Allocator
+    from marine_pbc.sim.native import _native
+    from marine_pbc.sim.native._actuation import make_act
 
     m = th.m
     act, keep = make_act(Allocator(np.eye(m)[:3], None), th, 3, m)

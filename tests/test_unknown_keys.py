@@ -31,8 +31,8 @@ from marine_pbc.scenario import checks as checks_mod
 from marine_pbc.scenario.baselines import CONTROLLER_TYPES
 from marine_pbc.scenario.config import DISTURBANCE_TYPES, REFERENCE_TYPES
 from marine_pbc.scenario.water import CURRENT_TYPES
-from marine_pbc.study.keypath import get_path, set_path
-from marine_pbc.study.spec import DISTRIBUTIONS, STUDY_KEYS, load_study
+from marine_pbc.studies.keypath import get_path, set_path
+from marine_pbc.studies.spec import DISTRIBUTIONS, STUDY_KEYS, load_study
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 PLANAR_FILE = SCENARIOS / "paper_circle_clean.yaml"

@@ -208,7 +208,7 @@ def test_wheel_and_sdist_carry_models_scenarios_and_c_source(wheel_env: dict) ->
     expected = _expected_wheel_files(wheel_env["src"])
     assert any(f.startswith("marine_pbc/models/") and f.endswith(".xml") for f in expected)
     assert any(f.startswith("marine_pbc/scenarios/") and f.endswith(".yaml") for f in expected)
-    assert "marine_pbc/adapter/_fastpath.c" in expected
+    assert "marine_pbc/sim/native/_fastpath.c" in expected
     with zipfile.ZipFile(wheel_env["wheel"]) as zf:
         names = {n for n in zf.namelist() if not n.split("/")[0].endswith(".dist-info")}
     assert expected - names == set(), "files of the checkout missing from the wheel"
@@ -224,7 +224,8 @@ def test_wheel_and_sdist_carry_models_scenarios_and_c_source(wheel_env: dict) ->
 
 @pytest.mark.wheel
 def test_package_comes_from_the_wheel_not_the_checkout(wheel_env: dict) -> None:
-    probe = ("import json, sys, marine_pbc, marine_pbc.resources as r, marine_pbc.adapter._native"
+    probe = ("import json, sys, marine_pbc, marine_pbc.resources as r, "
+             "marine_pbc.sim.native._native"
              " as n; print(json.dumps({'file': marine_pbc.__file__, 'path': sys.path,"
              " 'models': str(r.models_dir()), 'scenarios': str(r.scenarios_dir()),"
              " 'source': str(n.SOURCE), 'cache': str(n.cache_dir())}))")
@@ -270,7 +271,7 @@ def test_short_bundled_run_writes_to_the_working_directory(wheel_env: dict) -> N
     assert "wrote x.rrd" in out and (work / "x.rrd").stat().st_size > 0
     assert list(wheel_env["cache"].joinpath("marine_pbc").glob("*.so")), "no native library"
 
-    probe = ("import json, sys; from marine_pbc.recording import record_from_recording as r;"
+    probe = ("import json, sys; from marine_pbc.io.recording import record_from_recording as r;"
              " rec = r(sys.argv[1]); print(json.dumps([len(rec.t), float(rec.t[-1])]))")
     rows, last = json.loads(_run([wheel_env["python"], "-c", probe, "x.rrd"], work, env).stdout)
     assert rows == round(RUN_DURATION_S / DT_S) + 1

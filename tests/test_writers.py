@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 from test_recording import SCENARIO, assert_records_equal, geometry, synthetic_record
 
-from marine_pbc import export, recording
 from marine_pbc.errors import RecordingError
-from marine_pbc.export import read_csv, read_csv_with_meta, write_csv
-from marine_pbc.recording import record_from_recording, write_recording
+from marine_pbc.io import csvfile as export
+from marine_pbc.io import recording
+from marine_pbc.io.csvfile import read_csv, read_csv_with_meta, write_csv
+from marine_pbc.io.recording import record_from_recording, write_recording
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,7 +26,7 @@ WRITE_ONE = textwrap.dedent("""
     import sys, time
     sys.path.insert(0, sys.argv[2])
     from test_recording import SCENARIO, geometry, synthetic_record
-    from marine_pbc.recording import write_recording
+    from marine_pbc.io.recording import write_recording
     sum(i * i for i in range(int(sys.argv[3])))  # some CPU time first: shifts the clocks
     time.sleep(0.25)
     write_recording(synthetic_record(n=int(sys.argv[4]), m=4, rows=2500), sys.argv[1],
@@ -106,8 +107,8 @@ FAIL_MIDWAY = textwrap.dedent("""
     sys.path.insert(0, sys.argv[2])
     from test_recording import synthetic_record
     from marine_pbc.errors import RecordingError
-    from marine_pbc.recording import write_recording
-    from marine_pbc.export import write_csv
+    from marine_pbc.io.recording import write_recording
+    from marine_pbc.io.csvfile import write_csv
     rec = synthetic_record(rows=20000)
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes past the limit fail with EFBIG
     resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, resource.RLIM_INFINITY))

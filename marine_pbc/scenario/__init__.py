@@ -12,8 +12,8 @@ Units: SI and radians everywhere in the dataclasses. Degrees appear only in
 the YAML, under keys ending in ``_deg``; they are converted here.
 
 The reference and disturbance ``params`` mappings hold exactly the keyword
-arguments of the constructors in :mod:`marine_pbc.references` and
-:mod:`marine_pbc.disturbances` (``Circle(**params)`` etc.), already in SI
+arguments of the constructors in :mod:`marine_pbc.guidance.references` and
+:mod:`marine_pbc.physics.disturbances` (``Circle(**params)`` etc.), already in SI
 units and radians.
 
 Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
@@ -64,13 +64,14 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
                  curve (table only) [[command, force], ...] both strictly increasing,
                  dead_band >= 0 (|command| below it: zero force; N ideal, V t200) [0],
                  rate_limit null | > 0 [N/s] on each thruster's force [null]
-                 (see marine_pbc.thrusters: F⁻¹ exact, command clipped to the range the
+                 (see marine_pbc.actuation.thrusters: F⁻¹ exact, command clipped to the range the
                  limits leave, applied force F(command); t200 commands |V| <= 0.97166)
     allocation:  mode pseudo_inverse | saturate (needs a limit or a curve) [pseudo_inverse],
                  fault_aware false | true (re-allocate around the faults) [false]
     faults:      (omit/null: none) list of {thruster K (1-based), type lost | stuck |
                  efficiency, value (stuck: force [N], optional; efficiency: in [0, 1]),
-                 start [0], end [forever]} (see marine_pbc.faults); windows switch on steps
+                 start [0], end [forever]} (see marine_pbc.actuation.faults); windows switch
+                 on steps
     initial:     position (pos), attitude_deg (att), velocity (n), zeta (n) [zeros]
     output:      rrd, csv: default CLI output paths (relative to the cwd, no NUL) [null]
 
@@ -83,7 +84,7 @@ overflow.
 
 from __future__ import annotations
 
-from .config import (
+from marine_pbc.scenario.config import (
     ALLOCATION_MODES,
     CONTROLLER_MODES,
     DISTURBANCE_TYPES,
@@ -112,22 +113,14 @@ from .config import (
     n_attitude,
     n_position,
 )
-from .loader import (
+from marine_pbc.scenario.loader import (
     load_scenario,
     parse_scenario_text,
     read_scenario_data,
     scenario_from_data,
 )
-from .motion import (
-    CIRCLE_KEYS,
-    HELIX_KEYS,
-    SINUSOID_KEYS,
-)
-from .sections import (
-    TOP_KEYS,
-    parse_scenario,
-    with_overrides,
-)
+from marine_pbc.scenario.motion import CIRCLE_KEYS, HELIX_KEYS, SINUSOID_KEYS
+from marine_pbc.scenario.sections import TOP_KEYS, parse_scenario, with_overrides
 
 __all__ = [
     "SCENARIOS_DIR",

@@ -5,7 +5,8 @@
 - ``backstepping``: ``Lambda``, ``K_d``, ``K_p`` (SPD, K_p Λ symmetric), ``integral`` [false].
 
 A gain matrix left out takes the default tuned on the design model
-(:meth:`marine_pbc.pid.PidGains.tuned`, :meth:`marine_pbc.backstepping.BacksteppingGains.tuned`).
+(:meth:`marine_pbc.control.pid.PidGains.tuned`,
+:meth:`marine_pbc.control.backstepping.BacksteppingGains.tuned`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GainError, ScenarioError
+from marine_pbc.errors import GainError, ScenarioError
 
 CONTROLLER_TYPES = ("ida_pbc", "pid", "backstepping")
 """Values of ``controller.type`` (``ida_pbc`` is the default)."""
@@ -37,7 +38,7 @@ def parse_baseline_gains(kind: str, g: dict, n: int,
     Returns ``{name: read-only (n, n) array or bool}``; matrices left out are absent.
     Raises :class:`ScenarioError` naming ``controller.gains.<key>``.
     """
-    from ..pid import _spd
+    from marine_pbc.control.pid import _spd
 
     gpath = "controller.gains"
     allowed = BASELINE_MATRICES[kind] + tuple(BASELINE_FLAGS[kind])

@@ -7,7 +7,7 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-from ..errors import ScenarioError
+from marine_pbc.errors import ScenarioError
 
 # ---------------------------------------------------------------------------
 # Value checkers

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import resources
+from marine_pbc import resources
 
 SCENARIOS_DIR = resources.scenarios_dir()
 """Bundled scenario files (``scenarios/``; see :mod:`marine_pbc.resources`)."""
@@ -127,7 +127,7 @@ class DesignModelConfig:
 
     The design coefficients are those of ``path`` (another MJCF, same joints) or,
     when ``path`` is None, the plant's own, with the factors of ``scale`` applied
-    (:func:`marine_pbc.vehicle.scaled`).
+    (:func:`marine_pbc.physics.vehicle.scaled`).
     """
 
     file: str | None
@@ -169,8 +169,8 @@ class ControllerConfig:
     matrices given (others tuned on the design model at build time) and the flags."""
 
     def gains(self) -> Any:
-        """A :class:`marine_pbc.controller.Gains` built from the matrices."""
-        from ..controller import Gains
+        """A :class:`marine_pbc.control.ida_pbc.Gains` built from the matrices."""
+        from marine_pbc.control.ida_pbc import Gains
 
         return Gains(**{name: np.array(getattr(self, name)) for name in GAIN_NAMES})
 
@@ -198,7 +198,7 @@ class ReferenceConfig:
 
     def build(self) -> Any:
         """The reference object, e.g. ``Circle(**params)``."""
-        from .. import references
+        from marine_pbc.guidance import references
 
         cls = {"circle": references.Circle, "sinusoid": references.Sinusoid,
                "constant": references.ConstantPose, "waypoints": references.Waypoints,
@@ -223,7 +223,7 @@ class DisturbanceConfig:
 
     def build(self) -> Any:
         """The disturbance object, e.g. ``BodyStep(**params)``."""
-        from .. import disturbances
+        from marine_pbc.physics import disturbances
 
         cls = {"body_step": disturbances.BodyStep, "body_sine": disturbances.BodySine,
                "ned_constant": disturbances.NedConstant}[self.kind]
@@ -264,8 +264,8 @@ class NoiseConfig:
         return np.array([self.velocity_linear] * k + [self.velocity_angular] * (n - k))
 
     def build(self, rng: np.random.Generator, n: int) -> Any:
-        """A :class:`marine_pbc.noise.MeasurementNoise` with these sigmas."""
-        from ..noise import MeasurementNoise
+        """A :class:`marine_pbc.navigation.noise.MeasurementNoise` with these sigmas."""
+        from marine_pbc.navigation.noise import MeasurementNoise
 
         return MeasurementNoise(self.position, self.attitude, self.velocity_linear,
                                 self.velocity_angular, rng=rng, n=n)
@@ -316,7 +316,7 @@ class AllocationConfig:
     """``"pseudo_inverse"`` or ``"saturate"`` (needs thruster limits)."""
     fault_aware: bool = False
     """True: the allocator re-allocates around the faulted thrusters from the fault time
-    (:class:`~marine_pbc.faults.FaultAwareAllocator`); False: it does not know."""
+    (:class:`~marine_pbc.actuation.faults.FaultAwareAllocator`); False: it does not know."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,13 +1,22 @@
-"""The ``faults:`` section (thruster faults, :mod:`marine_pbc.faults`) of a scenario."""
+"""The ``faults:`` section (thruster faults, :mod:`marine_pbc.actuation.faults`) of a scenario."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import ScenarioError
-from ..faults import KINDS
-from .checks import _check_keys, _choice, _integer, _key, _mapping, _number, _required, _window
+from marine_pbc.actuation.faults import KINDS
+from marine_pbc.errors import ScenarioError
+from marine_pbc.scenario.checks import (
+    _check_keys,
+    _choice,
+    _integer,
+    _key,
+    _mapping,
+    _number,
+    _required,
+    _window,
+)
 
 __all__ = ["FaultConfig", "parse_faults"]
 
@@ -25,8 +34,8 @@ class FaultConfig:
     """Its key path (``faults[0]``), for the errors found once the vehicle is known."""
 
     def build(self, m: int):
-        """The :class:`~marine_pbc.faults.Fault` for a vehicle of ``m`` thrusters."""
-        from ..faults import Fault
+        """The :class:`~marine_pbc.actuation.faults.Fault` for a vehicle of ``m`` thrusters."""
+        from marine_pbc.actuation.faults import Fault
         if self.thruster > m:
             raise ScenarioError(_key(self.path, "thruster"), self.thruster,
                                 f"a thruster number from 1 to {m} (the vehicle has {m})")

@@ -8,9 +8,9 @@ from typing import Any
 
 import yaml
 
-from ..errors import ScenarioError, short_repr
-from .config import Scenario
-from .sections import parse_scenario
+from marine_pbc.errors import ScenarioError, short_repr
+from marine_pbc.scenario.config import Scenario
+from marine_pbc.scenario.sections import parse_scenario
 
 MAX_SCENARIO_BYTES = 1 << 20
 """Largest scenario file read (1 MiB; the bundled ones are ~2 KB)."""

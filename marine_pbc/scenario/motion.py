@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError
-from .checks import (
+from marine_pbc.errors import ScenarioError
+from marine_pbc.scenario.checks import (
     _check_keys,
     _choice,
     _count,
@@ -20,7 +20,7 @@ from .checks import (
     _vector,
     _window,
 )
-from .config import (
+from marine_pbc.scenario.config import (
     DISTURBANCE_TYPES,
     REFERENCE_TYPES,
     DisturbanceConfig,
@@ -168,7 +168,7 @@ def _parse_waypoints(d: dict, path: str, n: int) -> dict[str, Any]:
     given (write a continuous sequence). ``heading: tangent``: rows are
     positions only ([x, y] or [x, y, z]); the heading follows the direction of
     travel, roll = pitch = 0. The path is C² through the points, at rest at the
-    first and last (see :class:`marine_pbc.references.Waypoints`).
+    first and last (see :class:`marine_pbc.guidance.references.Waypoints`).
     """
     _check_keys(d, path, ("type", "points", "times", "heading"))
     k_pos = n_position(n)

@@ -9,12 +9,21 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GainError, ScenarioError, ThrusterError, short_repr
-from ..thrusters import TableCurve
-from ..vehicle import SCALE_FACTORS
-from .baselines import CONTROLLER_TYPES, parse_baseline_gains
-from .checks import _check_keys, _choice, _integer, _mapping, _number, _required, _string, _vector
-from .config import (
+from marine_pbc.actuation.thrusters import TableCurve
+from marine_pbc.errors import GainError, ScenarioError, ThrusterError, short_repr
+from marine_pbc.physics.vehicle import SCALE_FACTORS
+from marine_pbc.scenario.baselines import CONTROLLER_TYPES, parse_baseline_gains
+from marine_pbc.scenario.checks import (
+    _check_keys,
+    _choice,
+    _integer,
+    _mapping,
+    _number,
+    _required,
+    _string,
+    _vector,
+)
+from marine_pbc.scenario.config import (
     ALLOCATION_MODES,
     CONTROLLER_MODES,
     GAIN_CONDITIONS,
@@ -41,9 +50,9 @@ from .config import (
     ThrusterConfig,
     _frozen_array,
 )
-from .faults import parse_faults
-from .motion import _parse_disturbance, _parse_reference, _pose
-from .water import parse_current
+from marine_pbc.scenario.faults import parse_faults
+from marine_pbc.scenario.motion import _parse_disturbance, _parse_reference, _pose
+from marine_pbc.scenario.water import parse_current
 
 # ---------------------------------------------------------------------------
 # Sections
@@ -209,7 +218,7 @@ def _parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> 
         raw = _required(g, name, gpath, f"a list of {n} numbers or a {n}×{n} nested list")
         mats[name] = _gain_matrix(raw, f"{gpath}.{name}", n)
 
-    from ..controller import Gains  # the design conditions live with the controller
+    from marine_pbc.control.ida_pbc import Gains  # the design conditions live with the controller
 
     try:
         Gains(**{k: m.copy() for k, m in mats.items()})

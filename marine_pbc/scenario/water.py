@@ -1,4 +1,4 @@
-"""Parser of the ``current:`` section (ocean currents, :mod:`marine_pbc.currents`).
+"""Parser of the ``current:`` section (ocean currents, :mod:`marine_pbc.physics.currents`).
 
 ``current:`` (omit or null: still water)::
 
@@ -20,8 +20,17 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
-from ..errors import ScenarioError
-from .checks import _check_keys, _choice, _key, _mapping, _number, _required, _vector, _window
+from marine_pbc.errors import ScenarioError
+from marine_pbc.scenario.checks import (
+    _check_keys,
+    _choice,
+    _key,
+    _mapping,
+    _number,
+    _required,
+    _vector,
+    _window,
+)
 
 CURRENT_TYPES = ("constant", "gauss_markov")
 PROCESS_KEYS = ("mean", "time_constant", "sigma", "min", "max", "initial")
@@ -41,7 +50,7 @@ class CurrentConfig:
 
     def build(self, seed: int, dt: float) -> Any:
         """The current object; a Gauss–Markov one draws from ``current_rng(seed)``, step ``dt``."""
-        from .. import currents
+        from marine_pbc.physics import currents
 
         p = dict(self.params)
         if self.kind == "constant":
@@ -63,7 +72,7 @@ def _process(v: Any, path: str, unit: str, degrees: bool) -> dict:
                     what=f"a non-negative stationary standard deviation [{unit}]")
     if not degrees and mean < 0:
         raise ScenarioError(_key(path, "mean"), d["mean"], "a non-negative mean speed [m/s]")
-    from ..currents import default_bounds
+    from marine_pbc.physics.currents import default_bounds
 
     lo_d, hi_d = default_bounds(mean, sigma, speed=not degrees)  # mean ± 3σ
     lo = _number(d.get("min", lo_d), _key(path, "min"), what=f"the lower bound [{unit}]")

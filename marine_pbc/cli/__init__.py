@@ -1,0 +1,2 @@
+"""The ``marine-pbc`` command line: every command, exit codes, signals, progress.
+"""

@@ -1,0 +1,211 @@
+"""The closed loop as a simulator control hook: reference → measurement → controller → allocation.
+
+Every controller (IDA-PBC, PID, backstepping) is a :class:`Controller`: the loop
+treats them alike.  Its own states z (IDA-PBC's ζ, the PID and backstepping integrals
+∫η̃) are ``controller.n_states`` numbers (0 for backstepping without integral action).
+
+Two modes:
+
+- ``"continuous"``: the controller is evaluated at every integrator stage and z
+  is an integrator state of the simulation (MuJoCo activations), so the closed
+  loop is the paper's continuous-time system (41).  Measurement noise, if any,
+  is drawn once per time step and held over the step's stages.
+- ``"sampled"``: a digital controller at a fixed period T (an integer multiple
+  of dt).  At each sample the state is measured (noise drawn), τc and ζ̇ are
+  computed, the thruster command is held (zero-order hold) until the next
+  sample, and z advances by forward Euler, z ← z + T ż.
+
+The ``Hd`` series of the record holds the controller's energy function
+(:meth:`Controller.energy`): IDA-PBC's H_d (42) with α(d̄) (49), backstepping's Lyapunov
+function V, NaN for PID (none).  The ``zeta`` series holds z, zero-padded to n columns.
+
+Pure numpy: the objects it composes (controller, reference, allocator, noise)
+do not know about MuJoCo either.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from marine_pbc.record import RunRecord
+
+
+class Controller(Protocol):
+    """What the closed loop needs from a controller (IDA-PBC, PID, backstepping)."""
+
+    n: int
+    """Degrees of freedom (size of η, ν, τ)."""
+    n_states: int
+    """Size of the controller's own state z (integrated by the simulator or Euler)."""
+    anti_windup: bool
+    """Whether :meth:`integrator_rate` replaces ż while the thrusters saturate."""
+
+    def evaluate(self, eta: np.ndarray, nu: np.ndarray, z: np.ndarray, eta_ref: np.ndarray,
+                 eta_ref_dot: np.ndarray, eta_ref_ddot: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The control force τ (n,) and ż (n_states,)."""
+        ...
+
+    def energy(self, eta: np.ndarray, nu: np.ndarray, z: np.ndarray, eta_ref: np.ndarray,
+               eta_ref_dot: np.ndarray, d_bar: np.ndarray | None = None) -> float:
+        """The controller's energy function at the true state (NaN if it has none)."""
+        ...
+
+    def integrator_rate(self, z_dot: np.ndarray, z: np.ndarray, saturated: bool,
+                        eta: np.ndarray) -> np.ndarray:
+        """ż given the allocator's saturation flag (used only when ``anti_windup``)."""
+        ...
+
+
+class Reference(Protocol):
+    n: int
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+class Allocator(Protocol):
+    def allocate(self, tau: np.ndarray) -> tuple[np.ndarray, bool]: ...
+
+
+class Noise(Protocol):
+    def measure(self, eta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+MODES = ("continuous", "sampled")
+
+
+class ClosedLoop:
+    """A tracking controller closed around the simulated vehicle.
+
+    Parameters
+    ----------
+    controller : a :class:`Controller` (:class:`marine_pbc.control.ida_pbc.IdaPbcController`,
+        :class:`marine_pbc.control.pid.PidController`,
+        :class:`marine_pbc.control.backstepping.BacksteppingController`).
+    reference : object with ``evaluate(t) -> (η*, η̇*, η̈*)``.
+    allocator : object with ``allocate(τc) -> (u, feasible)``.
+    mode : ``"continuous"`` or ``"sampled"``.
+    steps_per_sample : sampled mode: the control period in time steps (T = k·dt).
+    dt : the simulation time step [s].
+    noise : measurement noise (``measure(η, ν)``), fed to the controller only.
+    d_bar : the constant part d̄(t) of the body-frame disturbance, used only to log
+        IDA-PBC's H_d with α = α(d̄) (eq. 49); ``None`` means d̄ = 0.
+
+    With ``controller.anti_windup`` the allocator's saturation flag (``not feasible``)
+    goes to ``controller.integrator_rate``, which gives the ż used.
+
+    The initial z (its first ``n_states`` entries) is given to :meth:`Simulator.reset`,
+    which passes it to :meth:`reset` (sampled mode) or to MuJoCo's integrator states (continuous).
+    """
+
+    def __init__(
+        self,
+        controller,
+        reference: Reference,
+        allocator: Allocator,
+        *,
+        mode: str = "continuous",
+        dt: float,
+        steps_per_sample: int = 1,
+        noise: Noise | None = None,
+        d_bar: Callable[[float], np.ndarray] | None = None,
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if steps_per_sample < 1:
+            raise ValueError("steps_per_sample must be >= 1")
+        self.controller = controller
+        self.reference = reference
+        self.allocator = allocator
+        self.mode = mode
+        self.n = controller.n
+        self.nz = int(controller.n_states)
+        self.n_states = self.nz if mode == "continuous" else 0
+        self.period = dt * steps_per_sample
+        self._every = steps_per_sample
+        self.noise = noise
+        self.d_bar = d_bar
+        self._zero = np.zeros(self.n)
+        self._last: tuple | None = None
+        self.reset()
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Sampled mode: the control period in time steps (1 in continuous mode)."""
+        return self._every
+
+    # -- hook protocol -------------------------------------------------------------------
+    def reset(self, zeta0: np.ndarray | None = None) -> None:
+        """Start again: ζ (sampled mode) from ``zeta0`` (zeros if None), nothing held.
+
+        In continuous mode ζ lives in the simulator, which sets it on reset.
+        """
+        self._zeta = (np.zeros(self.nz) if zeta0 is None
+                      else np.array(zeta0, dtype=float)[: self.nz])
+        self._held_zeta = self._zeta.copy()
+        self._noise_eta = np.zeros(self.n)
+        self._noise_nu = np.zeros(self.n)
+        self._sample_due = False
+        self._first = False
+        self._u = None
+        self._tau = np.zeros(self.n)
+        self._zeta_dot = np.zeros(self.nz)
+        self._last = None
+
+    def begin_step(self, k: int, t: float) -> None:
+        self._first = True
+        if self.mode == "sampled":
+            self._sample_due = k % self._every == 0
+
+    def __call__(self, t: float, eta: np.ndarray, nu: np.ndarray, z: np.ndarray):
+        first, self._first = self._first, False
+        if self.mode == "continuous":
+            if first and self.noise is not None:
+                eta_m, nu_m = self.noise.measure(eta, nu)
+                self._noise_eta, self._noise_nu = eta_m - eta, nu_m - nu
+            zeta = np.array(z)
+            ref = self.reference.evaluate(t)
+            tau, zeta_dot = self.controller.evaluate(
+                eta + self._noise_eta, nu + self._noise_nu, zeta, *ref
+            )
+            u, feasible = self.allocator.allocate(tau)
+            if self.controller.anti_windup:
+                zeta_dot = self.controller.integrator_rate(zeta_dot, zeta, not feasible, eta)
+            self._tau, self._zeta_dot, self._u = tau, zeta_dot, u
+            if first:
+                self._last = (t, eta.copy(), nu.copy(), zeta, ref)
+            return u, zeta_dot
+
+        # sampled: compute at the sample instants, hold in between
+        if self._sample_due and first:
+            self._sample_due = False
+            eta_m, nu_m = (eta, nu) if self.noise is None else self.noise.measure(eta, nu)
+            ref = self.reference.evaluate(t)
+            zeta = self._zeta.copy()
+            tau, zeta_dot = self.controller.evaluate(eta_m, nu_m, zeta, *ref)
+            self._u, feasible = self.allocator.allocate(tau)
+            if self.controller.anti_windup:
+                zeta_dot = self.controller.integrator_rate(zeta_dot, zeta, not feasible, eta_m)
+            self._tau, self._zeta_dot = tau, zeta_dot
+            self._zeta = zeta + self.period * zeta_dot
+            self._held_zeta = zeta
+        if self._u is None:
+            raise RuntimeError("sampled controller called before its first sample")
+        if first:
+            self._last = (t, eta.copy(), nu.copy(), self._held_zeta, self.reference.evaluate(t))
+        return self._u, self._zero[:0]
+
+    def write_row(self, record: RunRecord, row: int) -> None:
+        """Log the reference, error, τc, z and the controller's energy of the step's first
+        call (true state)."""
+        assert self._last is not None
+        t, eta, nu, zeta, (eta_ref, eta_ref_dot, _) = self._last
+        record.eta_ref[row] = eta_ref
+        record.error[row] = eta - eta_ref
+        record.tau_c[row] = self._tau
+        record.zeta[row, : self.nz] = zeta
+        d_bar = self._zero if self.d_bar is None else self.d_bar(t)
+        record.Hd[row] = self.controller.energy(eta, nu, zeta, eta_ref, eta_ref_dot, d_bar)

@@ -1,0 +1,2 @@
+"""Reference trajectories η*(t) and their derivatives (pure numpy).
+"""

@@ -1,0 +1,2 @@
+"""What the controller knows of the state: measurement models (pure numpy).
+"""

@@ -1,0 +1,3 @@
+"""The vehicle and the water: kinematics, rigid-body and hydrodynamic terms, joints, currents
+and disturbances (pure numpy; no MuJoCo).
+"""

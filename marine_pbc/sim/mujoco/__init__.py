@@ -1,0 +1,2 @@
+"""MuJoCo models, the clean (numpy) simulator and the process-global callbacks.
+"""

@@ -1,0 +1,3 @@
+"""The native fast path: C sources, their build cache, the ctypes mirrors of the C context and
+the simulator that drives it.
+"""
