@@ -28,13 +28,14 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+from helpers.paths import REPO
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 
 from marine_pbc import resources
 from marine_pbc.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = REPO
 
 NOT_SOURCE = shutil.ignore_patterns(".venv", ".git", "build", "dist", "*.egg-info", "__pycache__",
                                     ".pytest_cache", ".ruff_cache", "*.rrd", "*.csv", "out")
