@@ -134,7 +134,8 @@ def test_resources_hold_the_checkouts_models_scenarios_and_c_source() -> None:
             == {p.name for p in (ROOT / "scenarios").glob("*.yaml")})
     assert resources.studies_dir().parent == resources.scenarios_dir()
     source = resources.fastpath_source()
-    assert source.read_bytes() == (ROOT / "marine_pbc" / "adapter" / "_fastpath.c").read_bytes()
+    checkout = ROOT / "marine_pbc" / "sim" / "native" / "_fastpath.c"
+    assert source.read_bytes() == checkout.read_bytes()
 
 
 def test_bundled_scenarios_find_their_models_among_the_bundled_ones() -> None:
