@@ -31,7 +31,21 @@ from pathlib import Path
 
 import numpy as np
 
+from marine_pbc.analysis.series import (  # noqa: F401  (re-exported: documented here)
+    SPATIAL_ERRORS,
+    WINDOW_TIME_RTOL,
+    effort,
+    filled,
+    heading_error_abs,
+    position_error_norm,
+    saturated_any_time,
+    spatial_errors_abs,
+    time_slack,
+)
 from marine_pbc.record import RunRecord
+
+_time_slack = time_slack
+"""Old private name, kept until :mod:`marine_pbc.analysis.compare` uses :func:`time_slack`."""
 
 FORCE_NAMES = {3: ("X", "Y", "N"), 6: ("X", "Y", "Z", "K", "M", "N")}
 """SNAME names of the body-frame generalized force components."""
@@ -41,16 +55,6 @@ FORCE_UNITS = {3: ("N", "N", "N·m"), 6: ("N", "N", "N", "N·m", "N·m", "N·m")
 BOUNDARY_DECIMALS = 9
 """Window boundaries are rounded to this many decimals before removing
 duplicates, so 20 and 20.000000000001 are one boundary."""
-
-WINDOW_TIME_RTOL = 1e-9
-"""A sample belongs to a window when ``start − ε <= t <= end + ε`` with
-ε = this × max(1 s, |boundary|). The recorded times are the simulator's
-accumulated clock (``t += dt``), which drifts from k·dt by ~1e-11 s over
-15 000 steps (150.00000000000855 instead of 150): without the slack the
-last sample would fall outside the window that ends at the duration, and a
-sample meant to sit on a boundary could fall on either side of it. ε stays
-far below any time step (1.5e-7 s at t = 150 s)."""
-
 
 @dataclass(frozen=True)
 class WindowStats:
@@ -70,10 +74,6 @@ class WindowStats:
     attitude: tuple[tuple[float, float], ...] | None = None
     """6-DOF runs: ``(RMS, max)`` of the depth error |z̃| [m], the roll error |φ̃| [rad]
     and the pitch error |θ̃| [rad], in that order (:data:`SPATIAL_ERRORS`); None planar."""
-
-
-SPATIAL_ERRORS = (("depth", 2, "m"), ("roll", 3, "deg"), ("pitch", 4, "deg"))
-"""The further errors of a 6-DOF run: (name, column of ``record.error``, display unit)."""
 
 
 @dataclass(frozen=True)
@@ -106,39 +106,9 @@ class Summary:
         raise KeyError(label)
 
 
-def _filled(record: RunRecord) -> RunRecord:
-    return record.trimmed() if record.length > 0 else record
-
-
-def position_error_norm(record: RunRecord) -> np.ndarray:
-    """(N,) Euclidean norm of the position part of the pose error [m]."""
-    rec = _filled(record)
-    k = 2 if rec.n == 3 else 3
-    return np.linalg.norm(np.asarray(rec.error)[:, :k], axis=1)
-
-
-def heading_error_abs(record: RunRecord) -> np.ndarray:
-    """(N,) |e_psi| [rad], heading continuous."""
-    rec = _filled(record)
-    return np.abs(np.asarray(rec.error)[:, rec.n - 1])
-
-
-def _time_slack(b: float) -> float:
-    return WINDOW_TIME_RTOL * max(1.0, abs(b))
-
-
-def spatial_errors_abs(record: RunRecord) -> np.ndarray | None:
-    """(N, 3) |z̃| [m], |φ̃| [rad], |θ̃| [rad] of a 6-DOF run (:data:`SPATIAL_ERRORS`);
-    None for a planar run."""
-    rec = _filled(record)
-    if rec.n != 6:
-        return None
-    return np.abs(np.asarray(rec.error, dtype=float)[:, [c for _, c, _ in SPATIAL_ERRORS]])
-
-
 def _stats(label: str, start: float, end: float, t: np.ndarray, pos: np.ndarray,
            head: np.ndarray, spatial: np.ndarray | None = None) -> WindowStats:
-    sel = (t >= start - _time_slack(start)) & (t <= end + _time_slack(end))
+    sel = (t >= start - time_slack(start)) & (t <= end + time_slack(end))
     k = int(sel.sum())
     if k == 0:
         nan = math.nan
@@ -156,7 +126,7 @@ def _stats(label: str, start: float, end: float, t: np.ndarray, pos: np.ndarray,
 
 def summarize(record: RunRecord, windows: list[tuple[str, float, float]]) -> Summary:
     """Metrics of ``record`` overall and in each ``(label, start, end)`` window."""
-    rec = _filled(record)
+    rec = filled(record)
     t = np.asarray(rec.t, dtype=float)
     if t.size == 0:
         raise ValueError("cannot summarize an empty record")
@@ -423,23 +393,3 @@ def golden_run(scenario_path, workdir, *, env: dict[str, str] | None = None) -> 
     scenario = load_scenario(scenario_path)
     record = record_from_recording(rrd)
     return GoldenRun(scenario_path, scenario, record, golden_metrics(record, scenario), wall)
-
-
-def effort(record) -> float:
-    """Control effort ∫‖τc‖² dt ≈ Σ_k ‖τc[k]‖² (t[k+1] − t[k]) [N² s] (each sample
-    stands for the step that follows it, as for the saturated time)."""
-    t = np.asarray(record.t, float)
-    if t.size < 2:
-        return 0.0
-    sq = np.sum(np.asarray(record.tau_c, float) ** 2, axis=1)
-    return float(np.sum(sq[:-1] * np.diff(t)))
-
-
-def saturated_any_time(record) -> float:
-    """Σ_k any_j saturated[k, j] · (t[k+1] − t[k]) [s]: the time at least one thruster is
-    saturated (each sample stands for the step that follows it)."""
-    t = np.asarray(record.t, float)
-    if t.size < 2 or not record.m:
-        return 0.0
-    sat = np.asarray(record.saturated, bool).any(axis=1)
-    return float(np.sum(sat[:-1] * np.diff(t)))

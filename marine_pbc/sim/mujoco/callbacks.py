@@ -37,7 +37,7 @@ def owner(data: mujoco.MjData) -> Any:
 def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     sim = _ACTIVE.get(id(d))
     if sim is not None:  # data we do not own (e.g. a model being compiled): leave it alone
-        sim._callback(m, d)
+        sim.callback(m, d)
 
 
 @contextlib.contextmanager

@@ -1,7 +1,7 @@
 """The clean (numpy) simulator of the MuJoCo adapter (callbacks: :mod:`.callbacks`).
 
 MuJoCo integrates the rigid body; at every callback call (every RK4 stage)
-:meth:`Simulator._callback` lets the control hook set ``ctrl`` and then applies
+:meth:`Simulator.callback` lets the control hook set ``ctrl`` and then applies
 the water's generalized force *exactly* (DESIGN.md §6).  With ν₆ = E q̇ the
 body velocity and f = qfrc_passive − qfrc_bias + qfrc_actuator MuJoCo's rigid
 generalized force, it solves
@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator
-from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -36,8 +35,8 @@ from marine_pbc.actuation.faults import FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.physics import hydrodynamics as hd
-from marine_pbc.physics.currents import Current
 from marine_pbc.physics.joints import E_dot_qdot
+from marine_pbc.protocols import ControlHook, CurrentModel, DisturbanceModel
 from marine_pbc.record import RunRecord
 from marine_pbc.sim.mujoco.callbacks import control_callback, owner
 from marine_pbc.sim.mujoco.model import CompiledVehicle
@@ -60,46 +59,6 @@ _BAD_STATE_WARNINGS = (
 _WARNING_WHAT = {mujoco.mjtWarning.mjWARN_BADQPOS: "qpos", mujoco.mjtWarning.mjWARN_BADQVEL: "qvel",
                  mujoco.mjtWarning.mjWARN_BADQACC: "qacc", mujoco.mjtWarning.mjWARN_BADCTRL: "ctrl"}
 """What each of the warnings names in a divergence message (as the fast path says)."""
-
-
-class ControlHook(Protocol):
-    """What the simulator calls at every callback call.
-
-    ``n_states`` integrator states z (the controller's ζ) are integrated by
-    MuJoCo as activations of force-free integrator actuators: the hook returns
-    their derivative.
-    """
-
-    n_states: int
-
-    def reset(self, z0: np.ndarray | None) -> None:
-        """Forget everything held from a previous run; ``z0`` the initial states (or None)."""
-        ...
-
-    def begin_step(self, k: int, t: float) -> None:
-        """Called before step k (and before the final evaluation, k = steps) at time t.
-
-        The next call is the first of that step, at the state of time t exactly;
-        sampled controllers and measurement noise use it to know a sample is due.
-        """
-        ...
-
-    def __call__(
-        self, t: float, eta: np.ndarray, nu: np.ndarray, z: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Return (thruster commands (m,), ż (n_states,)) at time t and state (η, ν, z)."""
-        ...
-
-    def write_row(self, record: RunRecord, row: int) -> None:
-        """Store the controller-side values of the last call in ``record`` row ``row``."""
-        ...
-
-
-class Disturbance(Protocol):
-    def wrench(self, t: float, eta: np.ndarray, t_window: float | None = None) -> np.ndarray:
-        """Body-frame generalized force (n,) at time t and pose η; on/off windows are
-        tested at t_window, the start of the current step."""
-        ...
 
 
 class OpenLoop:
@@ -148,9 +107,9 @@ class Simulator:
         self,
         vehicle: CompiledVehicle,
         hook: ControlHook | None = None,
-        disturbance: Disturbance | None = None,
+        disturbance: DisturbanceModel | None = None,
         thrusters: ThrusterModel | None = None,
-        current: Current | None = None,
+        current: CurrentModel | None = None,
         faults: FaultSet | None = None,
     ) -> None:
         self.vehicle = vehicle
@@ -235,7 +194,10 @@ class Simulator:
         return np.array(self.data.act[self._int_act])
 
     # -- the callback ----------------------------------------------------------------------
-    def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    def callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """MuJoCo's ``mjcb_control`` for this simulator (called through
+        :func:`marine_pbc.sim.mujoco.callbacks.control_callback`): the hook's commands,
+        then the exact water force (module docstring)."""
         qpos, qvel = d.qpos, d.qvel
         eta = self.joints.pose(qpos, self._eta_prev)
         E = self.joints.E(qpos)  # (6, nv)
