@@ -210,7 +210,7 @@ def test_quaternions_match_zyx_rotation():
     rng = np.random.default_rng(1)
     eta = np.zeros((20, 6))
     eta[:, 3:] = rng.uniform(-1.4, 1.4, (20, 3)) * np.array([2.0, 1.0, 4.0])
-    q = recording.writer._quaternions(eta, 6)
+    q = recording.scene.quaternions(eta, 6)
     for (x, y, z, w), (phi, theta, psi) in zip(q, eta[:, 3:], strict=True):
         r_q = np.array([
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -231,7 +231,7 @@ def test_failure_while_logging_leaves_nothing(tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(recording.writer, "_log_scene", boom)
+    monkeypatch.setattr(recording.writer, "log_scene", boom)
     with pytest.raises(RecordingError, match="disk on fire"):
         write_recording(synthetic_record(), tmp_path / "run.rrd", scenario_text=SCENARIO)
     assert _leftovers(tmp_path) == []

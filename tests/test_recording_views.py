@@ -25,7 +25,8 @@ from marine_pbc.io.recording import (
     write_compare_recording,
     write_recording,
 )
-from marine_pbc.io.recording.layout import TOP_VIEW_NAME, PlotData, blueprint_tabs, degree_series
+from marine_pbc.io.recording.blueprint import TOP_VIEW_NAME, PlotData, blueprint_tabs
+from marine_pbc.io.recording.layout import degree_series
 from marine_pbc.io.recording.reader import recording_blueprint
 
 VIEW_TOL = 1e-6

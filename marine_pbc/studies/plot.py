@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from marine_pbc.errors import StudyError
-from marine_pbc.studies.summary import _metric_head, fmt_value, group_by, metric_values
+from marine_pbc.studies.summary import fmt_value, group_by, metric_head, metric_values
 
 
 def _pyplot():
@@ -102,7 +102,7 @@ def _grid_figure(plt, rows, grid_keys, x, metric):
         ax.set_xticks(range(len(xs_all)), [fmt_value(v) for v in xs_all], rotation=20,
                       ha="right")
     ax.set_xlabel(x)
-    ax.set_ylabel(_metric_head(metric))
+    ax.set_ylabel(metric_head(metric))
     ax.grid(True, alpha=0.3)
     if others:
         ax.legend(fontsize="small")
@@ -120,16 +120,16 @@ def _random_figure(plt, rows, x, metric):
         fig, ax = plt.subplots(figsize=(7, 4.5))
         ax.plot(xv, y, "o", ms=3)
         ax.set_xlabel(x)
-        ax.set_ylabel(_metric_head(metric))
+        ax.set_ylabel(metric_head(metric))
         ax.grid(True, alpha=0.3)
         return fig
     y = np.sort(y[np.isfinite(y)])
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
     a1.hist(y, bins=max(5, min(50, int(np.sqrt(y.size)) * 2)))
-    a1.set_xlabel(_metric_head(metric))
+    a1.set_xlabel(metric_head(metric))
     a1.set_ylabel("runs")
     a2.step(y, np.arange(1, y.size + 1) / y.size, where="post")
-    a2.set_xlabel(_metric_head(metric))
+    a2.set_xlabel(metric_head(metric))
     a2.set_ylabel("fraction of runs ≤ x")
     for a in (a1, a2):
         a.grid(True, alpha=0.3)

@@ -52,7 +52,6 @@ import hashlib
 import itertools
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,11 +60,20 @@ import numpy as np
 import yaml
 
 from marine_pbc.errors import MarinePbcError, ScenarioError, StudyError
-from marine_pbc.scenario import SCENARIOS_DIR, Scenario, read_scenario_data, scenario_from_data
-from marine_pbc.studies.keypath import parse_path, set_path
+from marine_pbc.scenario import Scenario, read_scenario_data, scenario_from_data
+from marine_pbc.studies.keypath import set_path
+from marine_pbc.studies.values import (  # noqa: F401  (DISTRIBUTIONS, resolve_base re-exported)
+    DISTRIBUTIONS,
+    distribution,
+    draw_values,
+    is_study_data,
+    key_path,
+    resolve_base,
+    seed_value,
+    study_error,
+)
 
 STUDY_KEYS = ("name", "description", "base", "seed", "grid", "random")
-DISTRIBUTIONS = ("uniform", "normal", "choice")
 
 MAX_RUNS = 10**6
 """Most runs one study may have (grid points x random draws): a larger study is refused
@@ -200,7 +208,7 @@ class Study:
         if not self.random_n:
             return [{}]
         rng = np.random.default_rng(self.random_seed)
-        columns = {k: _draw(rng, kind, arg, self.random_n)
+        columns = {k: draw_values(rng, kind, arg, self.random_n)
                    for k, (kind, arg) in self.distributions.items()}
         return [{k: col[r] for k, col in columns.items()} for r in range(self.random_n)]
 
@@ -268,101 +276,9 @@ def _short(v: Any) -> str:
     return s if len(s) <= 60 else s[:57] + "..."
 
 
-def _draw(rng: np.random.Generator, kind: str, arg: Any, n: int) -> list[Any]:
-    if kind == "uniform":
-        lo, hi = arg
-        x = rng.uniform(np.asarray(lo, float), np.asarray(hi, float),
-                        size=(n, *np.shape(lo)))
-    elif kind == "normal":
-        mean, std = arg
-        x = rng.normal(np.asarray(mean, float), np.asarray(std, float),
-                       size=(n, *np.shape(mean)))
-    else:
-        idx = rng.integers(len(arg), size=n)
-        return [copy.deepcopy(arg[int(j)]) for j in idx]
-    return x.tolist()  # plain floats (lists for vectors), as the YAML would give
-
-
 # ---------------------------------------------------------------------------
 # Parsing
 # ---------------------------------------------------------------------------
-
-
-def _err(path: Path, key: str, value: Any, expected: str) -> StudyError:
-    return StudyError(f"{path}: {ScenarioError(key, value, expected)}")
-
-
-def _seed(v: Any, path: Path, key: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise _err(path, key, v, "a non-negative integer")
-    return v
-
-
-def _numbers(v: Any, path: Path, key: str) -> Any:
-    """A number or a flat list of numbers, as floats."""
-    def ok(x: Any) -> bool:
-        return isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x)
-
-    if ok(v):
-        return float(v)
-    if isinstance(v, list) and v and all(ok(x) for x in v):
-        return [float(x) for x in v]
-    raise _err(path, key, v, "a finite number or a non-empty list of finite numbers")
-
-
-def _distribution(v: Any, path: Path, key: str) -> tuple[str, Any]:
-    expected = ("a mapping with one of uniform: [lo, hi], normal: {mean, std}, "
-                "choice: [values]")
-    if not isinstance(v, dict) or len(v) != 1 or next(iter(v)) not in DISTRIBUTIONS:
-        raise _err(path, key, v, expected)
-    kind, arg = next(iter(v.items()))
-    where = f"{key}.{kind}"
-    if kind == "uniform":
-        if not isinstance(arg, list) or len(arg) != 2:
-            raise _err(path, where, arg, "[lo, hi]: two numbers or two equal-length lists")
-        lo, hi = _numbers(arg[0], path, f"{where}[0]"), _numbers(arg[1], path, f"{where}[1]")
-        if np.shape(lo) != np.shape(hi) or np.any(np.asarray(lo) > np.asarray(hi)):
-            raise _err(path, where, arg, "[lo, hi] of equal shape with lo <= hi")
-        return kind, (lo, hi)
-    if kind == "normal":
-        if not isinstance(arg, dict) or set(arg) != {"mean", "std"}:
-            raise _err(path, where, arg, "a mapping {mean, std}")
-        mean = _numbers(arg["mean"], path, f"{where}.mean")
-        std = _numbers(arg["std"], path, f"{where}.std")
-        if np.shape(mean) != np.shape(std) or np.any(np.asarray(std) < 0):
-            raise _err(path, where, arg, "mean and std of equal shape with std >= 0")
-        return kind, (mean, std)
-    if not isinstance(arg, list) or not arg:
-        raise _err(path, where, arg, "a non-empty list of values")
-    return kind, arg
-
-
-def _key_path(key: Any, path: Path, section: str) -> str:
-    where = f"{section}.{key}"
-    if not isinstance(key, str):
-        raise _err(path, where, key, "a key path such as controller.gains.K_d")
-    try:
-        parse_path(key, where)
-    except ScenarioError as e:
-        raise StudyError(f"{path}: {e}") from None
-    return key
-
-
-def resolve_base(base: str, study_dir: Path) -> Path | None:
-    """The base scenario file: relative to the study file, else a bundled name."""
-    p = Path(base)
-    candidates = [p if p.is_absolute() else study_dir / p]
-    if os.sep not in base and "/" not in base:
-        candidates.append(SCENARIOS_DIR / (base if base.endswith((".yaml", ".yml"))
-                                           else f"{base}.yaml"))
-    found = next((c for c in candidates if c.is_file()), None)
-    return None if found is None else found.resolve()
-
-
-def is_study_data(data: Any) -> bool:
-    """Whether parsed YAML data is a study rather than a scenario: a mapping with a
-    top-level ``base`` key (no scenario section is called ``base``)."""
-    return isinstance(data, dict) and "base" in data
 
 
 def is_study_file(arg: str | Path) -> bool:
@@ -405,58 +321,59 @@ def load_study(path: str | Path) -> Study:
     except ScenarioError as e:
         raise StudyError(f"{e}") from None
     if not isinstance(data, dict):
-        raise _err(path, "study", data, "a mapping with base and grid and/or random")
+        raise study_error(path, "study", data, "a mapping with base and grid and/or random")
     for k in data:
         if k not in STUDY_KEYS:
-            raise _err(path, str(k), data[k], f"one of the study keys {', '.join(STUDY_KEYS)}")
+            raise study_error(path, str(k), data[k],
+                              f"one of the study keys {', '.join(STUDY_KEYS)}")
     if "base" not in data or not isinstance(data["base"], str):
-        raise _err(path, "base", data.get("base"), "a scenario file (relative to the study "
+        raise study_error(path, "base", data.get("base"), "a scenario file (relative to the study "
                                                    "file) or a bundled scenario name")
     base_path = resolve_base(data["base"], path.resolve().parent)
     if base_path is None:
-        raise _err(path, "base", data["base"], "an existing scenario file (relative to the study "
-                                               "file) or a bundled scenario name")
+        raise study_error(path, "base", data["base"], "an existing scenario file (relative to "
+                          "the study file) or a bundled scenario name")
     try:
         base_data, _ = read_scenario_data(base_path)
     except ScenarioError as e:
         raise StudyError(f"{path}: base: {e}") from None
     if not isinstance(base_data, dict):
-        raise _err(path, "base", data["base"], "a scenario file holding a mapping")
-    seed = _seed(data.get("seed", 0), path, "seed")
+        raise study_error(path, "base", data["base"], "a scenario file holding a mapping")
+    seed = seed_value(data.get("seed", 0), path, "seed")
     name = data.get("name", path.stem)
     description = data.get("description", "") or ""
     if not isinstance(name, str) or not name.strip() or not isinstance(description, str):
-        raise _err(path, "name", name, "a non-empty string (and description a string)")
+        raise study_error(path, "name", name, "a non-empty string (and description a string)")
 
     grid: dict[str, list] = {}
     g = data.get("grid")
     if g is not None:
         if not isinstance(g, dict) or not g:
-            raise _err(path, "grid", g, "a mapping of key path -> list of values")
+            raise study_error(path, "grid", g, "a mapping of key path -> list of values")
         for key, values in g.items():
-            key = _key_path(key, path, "grid")
+            key = key_path(key, path, "grid")
             if not isinstance(values, list) or not values:
-                raise _err(path, f"grid.{key}", values, "a non-empty list of values")
+                raise study_error(path, f"grid.{key}", values, "a non-empty list of values")
             grid[key] = values
 
     n, rseed, dists = 0, seed, {}
     r = data.get("random")
     if r is not None:
         if not isinstance(r, dict) or "n" not in r:
-            raise _err(path, "random", r, "a mapping with n, seed (optional) and key paths")
+            raise study_error(path, "random", r, "a mapping with n, seed (optional) and key paths")
         n = r["n"]
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise _err(path, "random.n", n, "a positive number of draws")
-        rseed = _seed(r.get("seed", seed), path, "random.seed")
+            raise study_error(path, "random.n", n, "a positive number of draws")
+        rseed = seed_value(r.get("seed", seed), path, "random.seed")
         for key, v in r.items():
             if key in ("n", "seed"):
                 continue
-            key = _key_path(key, path, "random")
+            key = key_path(key, path, "random")
             if key in grid:
-                raise _err(path, f"random.{key}", v, "a key path not also in grid")
-            dists[key] = _distribution(v, path, f"random.{key}")
+                raise study_error(path, f"random.{key}", v, "a key path not also in grid")
+            dists[key] = distribution(v, path, f"random.{key}")
     if g is None and r is None:
-        raise _err(path, "grid", None, "a grid and/or a random section (what varies)")
+        raise study_error(path, "grid", None, "a grid and/or a random section (what varies)")
     size = math.prod(len(v) for v in grid.values()) * (n or 1)
     if size > MAX_RUNS:
         shown = " x ".join([*(str(len(v)) for v in grid.values()), *([str(n)] if n else [])])

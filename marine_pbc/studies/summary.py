@@ -94,7 +94,7 @@ SHORT_NAMES = {"all/rms_position": "RMS pos", "all/max_position": "max pos",
 """Column headings of the tables (the file's column names elsewhere)."""
 
 
-def _metric_head(metric: str, short: bool = False) -> str:
+def metric_head(metric: str, short: bool = False) -> str:
     unit, _ = _unit(metric)
     name = SHORT_NAMES.get(metric, metric) if short else metric
     return f"{name} [{unit}]" if unit else name
@@ -119,7 +119,7 @@ def grid_table(rows: list[dict[str, Any]], grid_keys: list[str],
     metrics = tuple(m for m in metrics if not _never_nonzero(rows, m))
     header = [*grid_keys, "runs", "failed"]
     for m in metrics:
-        head = _metric_head(m, short=True)
+        head = metric_head(m, short=True)
         header += [head] if single else [f"{head} mean", "std", "max"]
     lines = []
     for vals, g in groups:
@@ -146,10 +146,10 @@ def percentile_table(rows: list[dict[str, Any]],
         x = x[np.isfinite(x)]
         if x.size:
             p5, p50, p95 = np.percentile(x, [5, 50, 95])
-            lines.append([_metric_head(m), _num(p5), _num(p50), _num(p95), _num(x.mean()),
+            lines.append([metric_head(m), _num(p5), _num(p50), _num(p95), _num(x.mean()),
                           _num(x.max())])
         else:
-            lines.append([_metric_head(m), "-", "-", "-", "-", "-"])
+            lines.append([metric_head(m), "-", "-", "-", "-", "-"])
     return _table(["metric", "p5", "p50", "p95", "mean", "max"], lines)
 
 
@@ -159,7 +159,7 @@ def worst_runs(rows: list[dict[str, Any]], keys: list[str], metric: str,
           and math.isfinite(r[metric])]
     ok.sort(key=lambda r: r[metric], reverse=True)
     _, scale = _unit(metric)
-    out = [f"worst runs by {_metric_head(metric)}:"]
+    out = [f"worst runs by {metric_head(metric)}:"]
     for r in ok[:k]:
         shown = ", ".join(f"{key} = {fmt_value(r.get(key))}" for key in keys)
         out.append(f"  run {r['run']}: {_num(r[metric] * scale)}" + (f" ({shown})"

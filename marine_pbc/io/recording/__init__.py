@@ -74,6 +74,9 @@ adds it, identical only up to it). See :mod:`marine_pbc.io.recording.rrdfile`.
 
 from __future__ import annotations
 
+from marine_pbc.io.recording.blueprint import (
+    default_blueprint,
+)
 from marine_pbc.io.recording.layout import (
     META_ENTITY,
     RECORDING_NAMESPACE,
@@ -83,7 +86,6 @@ from marine_pbc.io.recording.layout import (
     VERSION_ENTITY,
     Recording,
     VehicleGeometry,
-    default_blueprint,
     series_layout,
 )
 from marine_pbc.io.recording.multi import CompareRun, run_prefixes, write_compare_recording

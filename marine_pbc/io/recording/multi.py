@@ -47,23 +47,25 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from marine_pbc.errors import RecordingError
+from marine_pbc.io.recording.blueprint import (
+    PlotData,
+    plot,
+    side_panels,
+    top_view_2d,
+)
 from marine_pbc.io.recording.layout import (
-    _REFERENCE,
     DEGREES_ROOT,
     META_ENTITY,
     RECORDING_NAMESPACE,
+    REFERENCE_COLOR,
     RUN_COLORS,
     RUNS_ENTITY,
     RUNS_ROOT,
     SCENARIO_ENTITY,
-    PlotData,
     RunStyle,
     TopView,
     VehicleGeometry,
-    plot,
-    side_panels,
     symbol,
-    top_view_2d,
 )
 from marine_pbc.io.recording.rrdfile import ChunkIds, captured_chunks
 from marine_pbc.io.recording.scene import TOP_VIEW_FRAME, log_top_view_frame
@@ -111,7 +113,7 @@ def run_prefixes(names: Sequence[str]) -> list[str]:
     return out
 
 
-def _extra_series(run: PreparedRun) -> list[tuple[str, np.ndarray]]:
+def extra_series_of(run: PreparedRun) -> list[tuple[str, np.ndarray]]:
     """``compare/position_error`` (as :func:`marine_pbc.analysis.metrics.position_error_norm`) and
     ``compare/effort`` (the running form of :func:`marine_pbc.analysis.metrics.effort`)."""
     a = run.arrays
@@ -236,7 +238,7 @@ def write_compare_recording(
 
     def root(capture: rr.RecordingStream) -> None:
         capture.send_recording_name(title)
-        legend = [*zip(names, colors, strict=True), ("reference", _REFERENCE)]
+        legend = [*zip(names, colors, strict=True), ("reference", REFERENCE_COLOR)]
         log_top_view_frame(capture, frame, legend)
         # NED: x north, y east, z down (as ``world`` in a single run).
         capture.log(RUNS_ROOT, rr.ViewCoordinates.FRD, static=True, strict=True)
@@ -248,10 +250,10 @@ def write_compare_recording(
         for k, (r, p, prefix) in enumerate(zip(runs, prepared, prefixes, strict=True)):
             style = RunStyle(r.name, colors[k])
             send_run(stream, ids, p, scenario_text=r.scenario_text, prefix=prefix,
-                     style=style, extra_series=_extra_series(p))
+                     style=style, extra_series=extra_series_of(p))
         send_end(stream, ids, f"runs: {len(runs)}")
 
-    data = run_plot_data([(prefix, p, _extra_series(p))
+    data = run_plot_data([(prefix, p, extra_series_of(p))
                           for prefix, p in zip(prefixes, prepared, strict=True)])
     blueprint = compare_blueprint(names, prefixes, [p.n for p in prepared],
                                   t_range=data, frame=frame)

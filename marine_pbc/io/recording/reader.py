@@ -18,21 +18,23 @@ import rerun.blueprint as rrb
 from rerun.error_utils import RerunWarning
 
 from marine_pbc.errors import RecordingError
+from marine_pbc.io.recording.blueprint import (
+    blueprint_tabs,
+    default_blueprint,
+)
 from marine_pbc.io.recording.layout import (
-    _SCALARS_COLUMN,
-    _SCENE_PREFIXES,
-    _TEXT_COLUMN,
     CURRENT_ENTITY,
     END_ENTITY,
     META_ENTITY,
     RUNS_ENTITY,
+    SCALARS_COLUMN,
     SCENARIO_ENTITY,
+    SCENE_PREFIXES,
+    TEXT_COLUMN,
     TIME_ENTITY,
     TIMELINE,
     VERSION_ENTITY,
     Recording,
-    blueprint_tabs,
-    default_blueprint,
     series_layout,
 )
 from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord
@@ -52,8 +54,8 @@ def _single_values(column: Any, entity: str) -> np.ndarray:
 def _last_text(batches: Iterable[Any]) -> str | None:
     text = None
     for rb in batches:
-        if _TEXT_COLUMN in rb.schema.names and rb.num_rows:
-            cell = rb.column(_TEXT_COLUMN)[rb.num_rows - 1].as_py()
+        if TEXT_COLUMN in rb.schema.names and rb.num_rows:
+            cell = rb.column(TEXT_COLUMN)[rb.num_rows - 1].as_py()
             if cell:
                 text = cell[0]
     return text
@@ -84,8 +86,8 @@ class _Loaded:
 
 def _is_scene(entity: str) -> bool:
     """``world/...`` or ``plots/...``, at the root or below a compare run's prefix."""
-    return entity.startswith(_SCENE_PREFIXES) or any(
-        f"/{p}" in entity for p in _SCENE_PREFIXES)
+    return entity.startswith(SCENE_PREFIXES) or any(
+        f"/{p}" in entity for p in SCENE_PREFIXES)
 
 
 def _open(path: Path) -> Any:
@@ -118,11 +120,11 @@ def _load(path: Path) -> _Loaded:
             if chunk.is_static:
                 static.setdefault(entity, []).append(rb)
                 continue
-            if _SCALARS_COLUMN not in rb.schema.names or TIMELINE not in rb.schema.names:
+            if SCALARS_COLUMN not in rb.schema.names or TIMELINE not in rb.schema.names:
                 continue  # e.g. a compare recording's scene (under its run's prefix)
             ns = rb.column(TIMELINE).cast("int64").to_numpy()
             times.setdefault(entity, []).append(ns)
-            values.setdefault(entity, []).append(_single_values(rb.column(_SCALARS_COLUMN),
+            values.setdefault(entity, []).append(_single_values(rb.column(SCALARS_COLUMN),
                                                                 entity))
     except RecordingError:
         raise
@@ -328,7 +330,7 @@ def recording_blueprint(path: str | os.PathLike[str]) -> tuple[
     ``(application id, tab names, blueprint_for)`` where ``blueprint_for(k)`` is that
     blueprint with tab ``k`` active (e.g. to open a recording at a given tab; used by
     ``scripts/screenshot_recording.py``). Works for single-run and compare recordings."""
-    from marine_pbc.io.recording.multi import _extra_series, compare_blueprint
+    from marine_pbc.io.recording.multi import compare_blueprint, extra_series_of
     from marine_pbc.io.recording.writer import prepare_run, run_plot_data, run_top_view
 
     path = Path(path)
@@ -349,7 +351,7 @@ def recording_blueprint(path: str | os.PathLike[str]) -> tuple[
     recs = [_assemble(path, data, r["prefix"], f"{path} ({r['name']})") for r in runs]
     prepared = [prepare_run(as_run_record(r)) for r in recs]
     names, prefixes = [r["name"] for r in runs], [r["prefix"] for r in runs]
-    t_range = run_plot_data([(prefix, p, _extra_series(p))
+    t_range = run_plot_data([(prefix, p, extra_series_of(p))
                              for prefix, p in zip(prefixes, prepared, strict=True)])
     frame = run_top_view(prepared)
     dofs = [p.n for p in prepared]

@@ -20,10 +20,10 @@ import rerun as rr
 from rerun.chunk import Chunk
 
 from marine_pbc.io.recording.layout import (
-    _ACTUAL,
-    _ARROW_LENGTH_FACTOR,
-    _PATH_RADIUS,
-    _REFERENCE,
+    ACTUAL_COLOR,
+    ARROW_LENGTH_FACTOR,
+    PATH_RADIUS,
+    REFERENCE_COLOR,
     TIME_ENTITY,
     TIMELINE,
     RunStyle,
@@ -37,12 +37,12 @@ from marine_pbc.io.recording.layout import (
 _HULL = (200, 200, 60)
 
 
-def _at(prefix: str, entity: str) -> str:
+def entity_at(prefix: str, entity: str) -> str:
     """``entity`` under ``prefix`` (itself when the prefix is empty)."""
     return f"{prefix}/{entity}" if prefix else entity
 
 
-def _quaternions(eta: np.ndarray, n: int) -> np.ndarray:
+def quaternions(eta: np.ndarray, n: int) -> np.ndarray:
     """(N, 4) quaternions ``[x, y, z, w]`` of the ZYX Euler angles in η (body → NED)."""
     if n == 6:
         phi, theta, psi = eta[:, 3], eta[:, 4], eta[:, 5]
@@ -72,7 +72,7 @@ def _finite_rows(points: np.ndarray) -> np.ndarray:
     return points[np.all(np.isfinite(points), axis=1)]
 
 
-def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
+def log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int, m: int,
                vehicle: VehicleGeometry | None, prefix: str = "",
                style: RunStyle | None = None,
                extra_series: Sequence[str] = (), frame: TopView | None = None) -> None:
@@ -87,43 +87,43 @@ def _log_scene(stream: rr.RecordingStream, arrays: dict[str, np.ndarray], n: int
         label, color = series_style(entity)
         if style is not None:  # one run among several: named and coloured by the run
             label, color = style.label, style.color
-        stream.log(_at(prefix, entity), rr.SeriesLines(names=[label], colors=[color]),
+        stream.log(entity_at(prefix, entity), rr.SeriesLines(names=[label], colors=[color]),
                    static=True, strict=True)
     if style is None:
         # NED: x forward (north), y right (east), z down. (rr.ViewCoordinates.RIGHT_HAND_Z_DOWN
         # is x right, y back, z down: also right-handed z-down, but not x-forward.)
         stream.log("world", rr.ViewCoordinates.FRD, static=True, strict=True)
-    actual = _ACTUAL if style is None else style.color
+    actual = ACTUAL_COLOR if style is None else style.color
     size = 0.5 if vehicle is None else float(np.max(vehicle.half_extents))
-    stream.log(_at(prefix, "world/vehicle"), rr.TransformAxes3D(axis_length=1.5 * size),
+    stream.log(entity_at(prefix, "world/vehicle"), rr.TransformAxes3D(axis_length=1.5 * size),
                static=True, strict=True)
     if vehicle is not None:
-        stream.log(_at(prefix, "world/vehicle/hull"),
+        stream.log(entity_at(prefix, "world/vehicle/hull"),
                    rr.Boxes3D(half_sizes=[vehicle.half_extents],
                               colors=[_HULL if style is None else style.color]),
                    static=True, strict=True)
         if m > 0:
             stream.log(
-                _at(prefix, "world/vehicle/thrusters"),
+                entity_at(prefix, "world/vehicle/thrusters"),
                 rr.Arrows3D(
                     origins=vehicle.thruster_positions,
-                    vectors=vehicle.thruster_directions * (_ARROW_LENGTH_FACTOR * size),
+                    vectors=vehicle.thruster_directions * (ARROW_LENGTH_FACTOR * size),
                     labels=[f"T{j + 1}" for j in range(m)],
                     colors=[(230, 80, 40)],
                 ),
                 static=True, strict=True,
             )
-    stream.log(_at(prefix, "world/target"),
-               rr.Points3D.from_fields(colors=[_REFERENCE], radii=[0.05]),
+    stream.log(entity_at(prefix, "world/target"),
+               rr.Points3D.from_fields(colors=[REFERENCE_COLOR], radii=[0.05]),
                static=True, strict=True)
-    stream.log(_at(prefix, "plots/xy/vehicle"),
+    stream.log(entity_at(prefix, "plots/xy/vehicle"),
                rr.Points2D.from_fields(colors=[actual], radii=[0.08]),
                static=True, strict=True)
-    stream.log(_at(prefix, "plots/xy/target"),
-               rr.Points2D.from_fields(colors=[_REFERENCE], radii=[0.06]),
+    stream.log(entity_at(prefix, "plots/xy/target"),
+               rr.Points2D.from_fields(colors=[REFERENCE_COLOR], radii=[0.06]),
                static=True, strict=True)
     if style is None and frame is not None:
-        log_top_view_frame(stream, frame, [("path", _ACTUAL), ("reference", _REFERENCE)])
+        log_top_view_frame(stream, frame, [("path", ACTUAL_COLOR), ("reference", REFERENCE_COLOR)])
 
 
 TOP_VIEW_FRAME = "plots/xy/frame"
@@ -173,7 +173,7 @@ def log_top_view_frame(stream: rr.RecordingStream, frame: TopView,
                static=True, strict=True)
 
 
-def _path_chunks(arrays: dict[str, np.ndarray], n: int, prefix: str = "",
+def path_chunks(arrays: dict[str, np.ndarray], n: int, prefix: str = "",
                  style: RunStyle | None = None) -> Iterator[Chunk]:
     """The whole paths as static line strips (3D scene and 2D top view).
 
@@ -182,26 +182,26 @@ def _path_chunks(arrays: dict[str, np.ndarray], n: int, prefix: str = "",
     """
     pos = _positions3(arrays["eta"], n, np.float32)
     ref = _positions3(arrays["eta_ref"], n, np.float32)
-    actual = _ACTUAL if style is None else style.color
+    actual = ACTUAL_COLOR if style is None else style.color
     for entity, points, color in (
             ("world/path", pos, actual),
-            ("world/reference_path", ref, _REFERENCE),
+            ("world/reference_path", ref, REFERENCE_COLOR),
             # 2D top view, north up and east right (TopView.to_view); no labels on the
             # strips (rerun puts them mid-strip, where they pile up): the legend names them
-            ("plots/xy/reference", TopView.to_view(ref[:, :2]), _REFERENCE),
+            ("plots/xy/reference", TopView.to_view(ref[:, :2]), REFERENCE_COLOR),
             ("plots/xy/path", TopView.to_view(pos[:, :2]), actual)):
         strip = _finite_rows(points)
         if points.shape[1] == 3:
             columns = rr.LineStrips3D.columns(strips=[strip], colors=[color],
-                                              radii=[_PATH_RADIUS])
+                                              radii=[PATH_RADIUS])
         else:
             columns = rr.LineStrips2D.columns(strips=[np.ascontiguousarray(strip)],
-                                              colors=[color], radii=[_PATH_RADIUS])
-        yield Chunk.from_columns(_at(prefix, entity), indexes=[], columns=columns)
+                                              colors=[color], radii=[PATH_RADIUS])
+        yield Chunk.from_columns(entity_at(prefix, entity), indexes=[], columns=columns)
         del strip, columns
 
 
-def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
+def temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: int,
                      s: int, e: int, prefix: str = "",
                      extra_series: Sequence[tuple[str, np.ndarray]] = ()) -> Iterator[Chunk]:
     """The chunks of rows ``s:e`` of every temporal entity (series, the ``(entity, (N,)
@@ -211,21 +211,21 @@ def _temporal_chunks(arrays: dict[str, np.ndarray], ns: np.ndarray, n: int, m: i
               for entity, attr, col in series_layout(n, m, "current" in arrays)]
     for entity, a in [*series, *extra_series]:
         yield Chunk.from_columns(
-            _at(prefix, entity), indexes=[time_col],
+            entity_at(prefix, entity), indexes=[time_col],
             columns=rr.Scalars.columns(scalars=np.ascontiguousarray(a[s:e], dtype=np.float64)))
     for entity, attr, col in degree_series(n):  # plot-only copies in degrees
         yield Chunk.from_columns(
-            _at(prefix, entity), indexes=[time_col],
+            entity_at(prefix, entity), indexes=[time_col],
             columns=rr.Scalars.columns(scalars=np.degrees(
                 np.asarray(arrays[attr][s:e, col], dtype=np.float64))))
     eta, eta_ref = arrays["eta"][s:e], arrays["eta_ref"][s:e]
     pos, ref = _positions3(eta, n), _positions3(eta_ref, n)
     yield Chunk.from_columns(
-        _at(prefix, "world/vehicle"), indexes=[time_col],
-        columns=rr.Transform3D.columns(translation=pos, quaternion=_quaternions(eta, n)))
-    yield Chunk.from_columns(_at(prefix, "world/target"), indexes=[time_col],
+        entity_at(prefix, "world/vehicle"), indexes=[time_col],
+        columns=rr.Transform3D.columns(translation=pos, quaternion=quaternions(eta, n)))
+    yield Chunk.from_columns(entity_at(prefix, "world/target"), indexes=[time_col],
                              columns=rr.Points3D.columns(positions=ref))
-    yield Chunk.from_columns(_at(prefix, "plots/xy/vehicle"), indexes=[time_col],
+    yield Chunk.from_columns(entity_at(prefix, "plots/xy/vehicle"), indexes=[time_col],
                              columns=rr.Points2D.columns(positions=TopView.to_view(pos[:, :2])))
-    yield Chunk.from_columns(_at(prefix, "plots/xy/target"), indexes=[time_col],
+    yield Chunk.from_columns(entity_at(prefix, "plots/xy/target"), indexes=[time_col],
                              columns=rr.Points2D.columns(positions=TopView.to_view(ref[:, :2])))

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
-import threading
 import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -20,43 +18,41 @@ from typing import Any
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
-import rerun_bindings as bindings
 
 from marine_pbc import __version__
 from marine_pbc.errors import RecordingError
+from marine_pbc.io.recording.blueprint import (
+    PLOT_SAMPLES,
+    PlotData,
+    default_blueprint,
+)
 from marine_pbc.io.recording.layout import (
     END_ENTITY,
     META_ENTITY,
-    PLOT_SAMPLES,
     RECORDING_NAMESPACE,
     SCENARIO_ENTITY,
     VERSION_ENTITY,
-    PlotData,
     RunStyle,
     TopView,
     VehicleGeometry,
-    default_blueprint,
     degree_series,
     series_layout,
     top_view,
 )
 from marine_pbc.io.recording.rrdfile import (
     ChunkIds,
-    blueprint_storage,
     captured_chunks,
-    captured_stderr,
-    deterministic_id,
-    patch_file,
-    rerun_reason,
-    sink_failure,
 )
-from marine_pbc.io.recording.scene import (  # noqa: F401  (re-exported)
-    _at,
-    _log_scene,
-    _path_chunks,
-    _quaternions,
-    _temporal_chunks,
+from marine_pbc.io.recording.scene import (
+    entity_at,
+    log_scene,
+    path_chunks,
+    temporal_chunks,
+)
+from marine_pbc.io.recording.stream import (  # noqa: F401  (temp_name re-exported)
+    flush,
+    temp_name,
+    write_stream,
 )
 from marine_pbc.record import CURRENT_COMPONENTS, POSE_NAMES, RunRecord, json_default
 
@@ -65,9 +61,6 @@ CHUNK_ROWS = 16_384
 flight (about 40 entities × 64 Ki rows × 8 B ≈ 20 MB for a planar record, twice
 that for 6 DOF), so its memory does not grow with the run; 64 Ki rows per chunk
 keeps rerun's per-chunk overhead negligible."""
-
-FLUSH_POLL_S = 0.5
-"""How often a waiting flush checks whether rerun's file writer has died [s]."""
 
 # ---------------------------------------------------------------------------
 # writing
@@ -140,17 +133,10 @@ def _log_series(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, pre
     N = run.ns.shape[0]
     for s in range(0, N, CHUNK_ROWS):
         e = min(s + CHUNK_ROWS, N)
-        for chunk in _temporal_chunks(run.arrays, run.ns, run.n, run.m, s, e, prefix,
+        for chunk in temporal_chunks(run.arrays, run.ns, run.n, run.m, s, e, prefix,
                                       extra_series):
             stream.send_chunks(ids.identify(chunk))
-        _flush(stream)
-
-
-def _remove(path: str) -> None:
-    try:
-        os.unlink(path)
-    except FileNotFoundError:
-        pass
+        flush(stream)
 
 
 @dataclass(frozen=True)
@@ -270,70 +256,6 @@ def run_top_view(runs: Sequence[PreparedRun]) -> TopView:
                      for r in runs for a in ("eta", "eta_ref")])
 
 
-def write_stream(path: Path, send: Callable[[rr.RecordingStream, ChunkIds], None], *,
-                 application_id: str, recording_id: str, blueprint: rrb.Blueprint,
-                 footer: bool) -> Path:
-    """Write a recording at ``path`` atomically: open a stream saved to a temporary
-    beside ``path`` with ``blueprint`` as its default, let ``send(stream, ids)`` send
-    every chunk (identified by ``ids``), close it, make the file deterministic and
-    rename it onto ``path``. On any error the temporary is removed, ``path`` is left
-    as it was and :class:`RecordingError` is raised (see :func:`write_recording`)."""
-    directory = path.parent
-    if not directory.is_dir():
-        raise RecordingError(f"cannot write recording {path}: directory {directory} does not exist")
-    tmp = temp_name(path)
-
-    stream: rr.RecordingStream | None = None
-    rerun_lines: list[str] = []
-    try:
-        with captured_stderr() as rerun_lines:
-            try:
-                # batcher NEVER: nothing is cut by wall-clock time (everything we send
-                # is an identified chunk anyway, which the batcher passes through).
-                stream = rr.RecordingStream(application_id, recording_id=recording_id,
-                                            send_properties=False,
-                                            batcher_config=rr.ChunkBatcherConfig.NEVER())
-                if not stream.is_enabled():
-                    raise RecordingError(
-                        f"cannot write recording {path}: rerun logging is disabled "
-                        "(is RERUN=off set in the environment?)")
-                blueprint_id = _write(stream, tmp, send, application_id=application_id,
-                                      blueprint=blueprint, footer=footer)
-            finally:
-                if stream is not None:
-                    _close(stream)
-                    stream = None
-        # Length-preserving: the blueprint store id rerun drew at random.
-        patch_file(tmp, {blueprint_id.encode("ascii"): deterministic_id(
-            RECORDING_NAMESPACE, f"blueprint\n{recording_id}", blueprint_id).encode("ascii")})
-        os.replace(tmp, path)
-    except BaseException as exc:
-        _remove(tmp)
-        if isinstance(exc, RecordingError) or not isinstance(exc, Exception):
-            raise
-        reason = rerun_reason(rerun_lines) or (str(exc).splitlines() or [repr(exc)])[0]
-        raise RecordingError(f"cannot write recording {path}: {reason}") from exc
-    return path
-
-
-def _write(stream: rr.RecordingStream, tmp: str,
-           send: Callable[[rr.RecordingStream, ChunkIds], None], *, application_id: str,
-           blueprint: rrb.Blueprint, footer: bool) -> str:
-    """Send everything to ``stream`` saved at ``tmp``; return the blueprint's store id."""
-    stream.set_log_time_enabled(False)
-    stream.set_log_tick_enabled(False)
-    ids = ChunkIds()
-    storage, blueprint_id = blueprint_storage(blueprint, application_id, ids,
-                                              RECORDING_NAMESPACE)
-    # No footer by default: its manifest lists columns in hash-map order (not
-    # deterministic); the last chunk, END_ENTITY, marks a complete file instead.
-    bindings.save(path=tmp, default_blueprint=storage, recording=stream.to_native(),
-                  write_footer=footer)
-    send(stream, ids)
-    _flush(stream)
-    return blueprint_id
-
-
 def send_run(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, *,
              scenario_text: str | None, prefix: str = "", style: RunStyle | None = None,
              head: Callable[[rr.RecordingStream], None] | None = None,
@@ -349,23 +271,23 @@ def send_run(stream: rr.RecordingStream, ids: ChunkIds, run: PreparedRun, *,
         if head is not None:
             head(capture)
         if scenario_text is not None:
-            capture.log(_at(prefix, SCENARIO_ENTITY),
+            capture.log(entity_at(prefix, SCENARIO_ENTITY),
                         rr.TextDocument(scenario_text, media_type=rr.MediaType.TEXT),
                         static=True, strict=True)
-        capture.log(_at(prefix, META_ENTITY),
+        capture.log(entity_at(prefix, META_ENTITY),
                     rr.TextDocument(run.meta_text, media_type=rr.MediaType.TEXT),
                     static=True, strict=True)
-        capture.log(_at(prefix, VERSION_ENTITY),
+        capture.log(entity_at(prefix, VERSION_ENTITY),
                     rr.TextDocument(__version__, media_type=rr.MediaType.TEXT),
                     static=True, strict=True)
-        _log_scene(capture, run.arrays, run.n, run.m, run.vehicle, prefix, style,
+        log_scene(capture, run.arrays, run.n, run.m, run.vehicle, prefix, style,
                    [e for e, _ in extra_series], frame)
 
     stream.send_chunks(captured_chunks(statics, ids))
-    for chunk in _path_chunks(run.arrays, run.n, prefix, style):
+    for chunk in path_chunks(run.arrays, run.n, prefix, style):
         stream.send_chunks(ids.identify(chunk))
         del chunk
-        _flush(stream)  # one long strip in flight at a time
+        flush(stream)  # one long strip in flight at a time
     _log_series(stream, ids, run, prefix, extra_series)
 
 
@@ -375,66 +297,3 @@ def send_end(stream: rr.RecordingStream, ids: ChunkIds, text: str) -> None:
         lambda c: c.log(END_ENTITY, rr.TextDocument(text), static=True, strict=True), ids))
 
 
-def _flush(stream: rr.RecordingStream) -> None:
-    """``stream.flush()``, but raise instead of waiting forever when the file writer died.
-
-    rerun's flush can block for good once its file-writer thread has stopped on a
-    write error (seen with EFBIG); the thread reports that only in its log, which
-    :func:`captured_stderr` collects, so poll with a timeout and look there.
-    """
-    while True:
-        try:
-            stream.flush(timeout_sec=FLUSH_POLL_S)
-            return
-        except RuntimeError as exc:
-            if "timeout" not in str(exc).lower() and "timed out" not in str(exc).lower():
-                raise
-        reason = sink_failure()
-        if reason is not None:
-            raise _SinkFailed(reason)
-
-
-class _SinkFailed(Exception):
-    """rerun's file writer stopped on a write error (the message is its reason)."""
-
-
-DISCONNECT_WAIT_S = 2.0
-"""How long a failed stream's ``disconnect()`` may take before it is abandoned [s]."""
-
-_ABANDONED: list[rr.RecordingStream] = []
-"""Streams whose ``disconnect()`` did not return after a write error (kept referenced)."""
-
-
-def _close(stream: rr.RecordingStream) -> None:
-    """Flush and close the file sink (raises what the file writer hit).
-
-    When rerun's file writer has died (a write error), ``disconnect()`` can wait
-    for it forever: it then runs in a daemon thread for at most
-    :data:`DISCONNECT_WAIT_S` (while rerun's log is still captured) and the
-    stream is abandoned if it has not returned (and rerun's exit hook, which would
-    wait for it too, unregistered); the caller removes the file.
-    """
-    failure = sink_failure()
-    if failure is None:
-        try:
-            _flush(stream)
-        except _SinkFailed as exc:
-            failure = str(exc)
-        else:
-            stream.disconnect()
-            return
-    closer = threading.Thread(target=stream.disconnect, daemon=True)
-    closer.start()
-    closer.join(DISCONNECT_WAIT_S)
-    if closer.is_alive():
-        _ABANDONED.append(stream)
-        # rerun's exit hook would flush the abandoned stream and wait forever too;
-        # every stream of ours is disconnected explicitly, so it has nothing to do.
-        rr.unregister_shutdown()
-    raise _SinkFailed(failure)
-
-
-def temp_name(path: Path) -> str:
-    """``.mpbc-<8 hex>.tmp`` beside ``path``: short and of fixed length, so any
-    name the file system accepts for ``path`` works."""
-    return str(path.parent / f".mpbc-{secrets.token_hex(4)}.tmp")
