@@ -43,8 +43,10 @@ class RunRecord:
     command : (N, m) thruster commands: the curve's units (T200: normalised V; a table:
         its command column); ideal thrusters: the commanded force [N] (= ``thrust``
         without a thruster model).
-    zeta : (N, n) integrator state ζ.
-    Hd : (N,) closed-loop energy H_d (42).
+    zeta : (N, n) the controller's integrator state: IDA-PBC's ζ (39), or a baseline's
+        integral of the pose error ∫η̃ dt (PID; backstepping with integral action).
+    Hd : (N,) the controller's energy function at the true state: IDA-PBC's H_d (42)
+        with α(d̄) (49), backstepping's Lyapunov function V, NaN for PID (it has none).
     tau_d : (N, n) disturbance τd (body frame).
     saturated : (N, m) True where a thruster command hit its limit.
     current : (N, 2) [v_N, v_E] (planar) or (N, 3) [v_N, v_E, v_D] (6 DOF) ocean current

@@ -1,7 +1,7 @@
 # BlueROV2 Heavy holding a pose in a current: the vehicle starts at rest at the
 # origin, 1 m deep, heading north, and must stay there while a 0.3 m/s current
 # towards east (direction_deg: 90, from north, clockwise) is switched on at
-# t = 10 s. Real thrusters: the T200 curve (DESIGN.md section 9; commands
+# t = 10 s. Real thrusters: the T200 curve (docs/equations.md section 8; commands
 # |V| <= 0.9717, ~30.6 N at most) with saturation-aware allocation.
 #
 # Seen from the controller (IDA-PBC, which does not know the current) a current

@@ -4,7 +4,7 @@
 # from north, clockwise) switched on at t = 10 s.
 #
 # The hydrodynamics use the velocity relative to the water, nu_r = nu - nu_c
-# (DESIGN.md section 10). Seen from the controller, which does not know the
+# (Fossen 2021, ch. 10; docs/equations.md section 9). Seen from the controller, which does not know the
 # current, it is an unknown disturbance that rotates in the body frame as the
 # vehicle turns around the circle (once every 75 s): the integral action
 # rejects only its constant body-frame part, so the tracking error oscillates

@@ -1,6 +1,6 @@
-"""The BlueROV2 Heavy model (``models/bluerov2_heavy.xml``, DESIGN.md §9, issue 9 part 1).
+"""The BlueROV2 Heavy model (``models/bluerov2_heavy.xml``, docs/equations.md §8).
 
-- The parameters read from the compiled model equal the DESIGN §9 table (von Benzon et al.
+- The parameters read from the compiled model equal the table of docs/equations.md §8 (von Benzon et al.
   2022), typed here a second time.
 - The 6×8 allocation matrix equals the closed form derived below from the thruster geometry,
   and MuJoCo's own actuator moments.
@@ -34,7 +34,7 @@ from marine_pbc.sim.native.fast import FastSimulator, make_simulator
 MODEL = MODELS / "bluerov2_heavy.xml"
 SCENARIO = SCENARIOS / "bluerov2_helix.yaml"
 
-# ----------------------------------------------------------------------------- DESIGN §9 table
+# ------------------------------------------------- the table of docs/equations.md §8
 MASS = 13.5
 """Dry mass m [kg]."""
 INERTIA = np.diag([0.26, 0.23, 0.37])
@@ -51,7 +51,7 @@ D_QUADRATIC = np.array([141.0, 217.0, 190.0, 1.19, 0.47, 1.5])
 T200_FULL = 30.4
 """T200 thrust at full command, F(±1) of the article's fit [N]."""
 T200_FIT = (-140.3, 389.9, -404.1, 176.0, 8.9)
-"""Coefficients of V⁹, V⁷, V⁵, V³, V in F(V) (DESIGN §9)."""
+"""Coefficients of V⁹, V⁷, V⁵, V³, V in F(V) (von Benzon et al. 2022; docs/equations.md §8)."""
 
 HORIZONTAL = [((0.156, 0.111), (1, -1)), ((0.156, -0.111), (1, 1)),
               ((-0.156, 0.111), (-1, -1)), ((-0.156, -0.111), (-1, 1))]
@@ -112,7 +112,7 @@ def test_allocation_matrix_equals_closed_form():
     B6 = closed_form_allocation()
     np.testing.assert_allclose(veh.B6, B6, rtol=0, atol=MATRIX_TOL)
     assert np.linalg.matrix_rank(veh.B6) == 6
-    # directions and moment arms as DESIGN §9 states them
+    # directions and moment arms as docs/equations.md §8 states them
     for i, ((x, y), (dx, dy)) in enumerate(HORIZONTAL):
         np.testing.assert_allclose(veh.thruster_positions[i], [x, y, Z_HORIZONTAL], atol=0)
         np.testing.assert_allclose(veh.thruster_directions[i], np.array([dx, dy, 0]) / np.sqrt(2),

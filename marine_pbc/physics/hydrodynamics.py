@@ -9,7 +9,7 @@ with ν = [u, v, w, p, q, r] the body velocity of the body-frame origin (CO) and
 work on 6-vectors; the planar (surge, sway, yaw) case is the restriction to the
 indices :data:`PLANAR` = (0, 1, 5).  Nothing here imports MuJoCo.
 
-In a current (Fossen 2021, ch. 10; DESIGN.md §10) the water terms use the
+In a current (Fossen 2021, ch. 10; docs/equations.md §9) the water terms use the
 relative velocity ν_r = ν − ν_c, ν_c = [Rᵀ v_c^n; 0, 0, 0]:
 
     M_RB ν̇ + C_RB(ν)ν + M_A ν̇_r + C_A(ν_r)ν_r + D(ν_r)ν_r + G(η) = τ,
@@ -194,7 +194,7 @@ def restoring_potential_gradient(
 
 
 def current_velocity(R: np.ndarray, v_c_ned: np.ndarray) -> np.ndarray:
-    """ν_c = [Rᵀ v_c^n; 0, 0, 0], the current in the body frame (DESIGN.md §10).  Shape (6,).
+    """ν_c = [Rᵀ v_c^n; 0, 0, 0], the current in the body frame (Fossen 2021, ch. 10).  Shape (6,).
 
     Parameters
     ----------
@@ -211,7 +211,7 @@ def current_acceleration(R: np.ndarray, omega: np.ndarray, v_c_ned: np.ndarray,
     """ν̇_c = [−S(ω) v_c + Rᵀ v̇_c^n; 0, 0, 0], v_c = Rᵀ v_c^n (Ṙᵀ = −S(ω) Rᵀ).  Shape (6,).
 
     Depends on the state (R, ω) and on time only, so M_A ν̇_c joins the known
-    body force of the exact added-mass method (DESIGN.md §6, §10).
+    body force of the exact added-mass method (docs/added-mass.md, "Ocean currents").
 
     Parameters
     ----------

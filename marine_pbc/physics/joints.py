@@ -9,7 +9,7 @@ initial states.  For both joint sets the body velocity is ν = E(q) q̇ with
   velocity]): E = blockdiag(Rᵀ, I), 6×6.
 
 Both give Ė q̇ = [−ω × ν₁; 0] with ν₁ = [u, v, w] and ω = [p, q, r]
-(DESIGN.md §6: T = blockdiag(Rᵀ, I), d/dt Rᵀ = −S(ω) Rᵀ).
+(docs/added-mass.md: T = blockdiag(Rᵀ, I), d/dt Rᵀ = −S(ω) Rᵀ).
 """
 
 from __future__ import annotations

@@ -20,8 +20,10 @@ Entity layout (``n`` = 3 or 6 DOF, ``m`` thrusters, pose names ``x, y, psi`` or
 ``velocity/<axis>``         ν [m/s, rad/s]
 ``tau_c/<axis>``            controller output τc [N, N m]
 ``disturbance/<axis>``      disturbance τd (body frame) [N, N m]
-``zeta/<1..n>``             integrator state ζ
-``Hd``                      closed-loop energy H_d (42)
+``zeta/<1..n>``             the controller's integrator state (IDA-PBC's ζ; a
+                            baseline's ∫η̃ dt)
+``Hd``                      the controller's energy function (IDA-PBC's H_d (42),
+                            backstepping's V; NaN for PID)
 ``thrust/<1..m>``           thruster forces applied [N] (after curve, limits,
                             dead band, rate limit; the lag's input)
 ``command/<1..m>``          thruster commands (curve units: T200 V; ideal: N)

@@ -2,14 +2,14 @@
 
 MuJoCo integrates the rigid body; at every callback call (every RK4 stage)
 :meth:`Simulator.callback` lets the control hook set ``ctrl`` and then applies
-the water's generalized force *exactly* (DESIGN.md §6).  With ν₆ = E q̇ the
+the water's generalized force *exactly* (docs/added-mass.md).  With ν₆ = E q̇ the
 body velocity and f = qfrc_passive − qfrc_bias + qfrc_actuator MuJoCo's rigid
 generalized force, it solves
 
     (M_mj + Eᵀ M_A E) q̈* = f + Eᵀ f_b,
     f_b = −M_A Ė q̇ − C_A(ν)ν − D(ν)ν + buoyancy(η) + τd(t, η)      (body frame)
 
-In a current v_c^n(t) (DESIGN.md §10) the water terms use ν_r = ν − ν_c,
+In a current v_c^n(t) (Fossen 2021, ch. 10; docs/equations.md §9) the water terms use ν_r = ν − ν_c,
 ν_c = [Rᵀ v_c^n; 0], and M_A ν̇_r = M_A ν̇ − M_A ν̇_c with
 ν̇_c = [−S(ω) v_c + Rᵀ v̇_c^n; 0] known from state and time, so
 
@@ -241,7 +241,7 @@ class Simulator:
                 -self._M_A @ E_dot_qdot(nu6) - (p.C_A(nu6) + p.D(nu6)) @ nu6
                 + p.buoyancy_wrench(eta6)
             )  # (6,) body-frame water force
-        else:  # relative velocity ν_r = ν − ν_c (DESIGN.md §10)
+        else:  # relative velocity ν_r = ν − ν_c (Fossen 2021, ch. 10)
             v, vd = self.current.table(np.array([t]), np.array([self._t_step]))
             v_c = v[0]
             R = hd.rotation(eta6[3], eta6[4], eta6[5])
