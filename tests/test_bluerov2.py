@@ -1,7 +1,7 @@
 """The BlueROV2 Heavy model (``models/bluerov2_heavy.xml``, docs/equations.md §8).
 
-- The parameters read from the compiled model equal the table of docs/equations.md §8 (von Benzon et al.
-  2022), typed here a second time.
+- The parameters read from the compiled model equal the table of docs/equations.md §8
+  (von Benzon et al. 2022), typed here a second time.
 - The 6×8 allocation matrix equals the closed form derived below from the thruster geometry,
   and MuJoCo's own actuator moments.
 - Open loop in MuJoCo against the independent scipy ODE (``free_vehicle_ode.py``, the same
