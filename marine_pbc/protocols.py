@@ -2,22 +2,18 @@
 
 Each names what one part of the loop needs from another, so that a user's own class fits
 without inheriting from ours.  The names do not clash with the concrete classes that
-satisfy them:
+satisfy them (``tests/test_public_names.py``):
 
-==========================  ======================================================
-protocol                    satisfied by (for example)
-==========================  ======================================================
-:class:`PlantModel`         :class:`marine_pbc.physics.vehicle.Plant`
-:class:`Controller`         ``IdaPbcController``, ``PidController``,
-                            ``BacksteppingController`` (:mod:`marine_pbc.control`)
-:class:`ReferenceTrajectory` the trajectories of :mod:`marine_pbc.guidance.references`
-:class:`ThrustAllocator`    :class:`marine_pbc.actuation.allocation.Allocator`
-:class:`MeasurementNoise`   :mod:`marine_pbc.navigation.noise`
-:class:`DisturbanceModel`   the terms of :mod:`marine_pbc.physics.disturbances`
-:class:`CurrentModel`       the currents of :mod:`marine_pbc.physics.currents`
-:class:`ControlHook`        ``ClosedLoop`` (:mod:`marine_pbc.control.closed_loop`),
-                            ``OpenLoop`` (:mod:`marine_pbc.sim.mujoco.simulator`)
-==========================  ======================================================
+- :class:`PlantModel`: :class:`marine_pbc.physics.vehicle.Plant`;
+- :class:`Controller`: ``IdaPbcController``, ``PidController``, ``BacksteppingController``
+  (:mod:`marine_pbc.control`);
+- :class:`ReferenceTrajectory`: the trajectories of :mod:`marine_pbc.guidance`;
+- :class:`ThrustAllocator`: :class:`marine_pbc.actuation.allocation.Allocator`;
+- :class:`MeasurementModel`: :class:`marine_pbc.navigation.noise.MeasurementNoise`;
+- :class:`DisturbanceModel`: the terms of :mod:`marine_pbc.physics.disturbances`;
+- :class:`CurrentModel`: the currents of :mod:`marine_pbc.physics.currents`;
+- :class:`ControlHook`: ``ClosedLoop`` (:mod:`marine_pbc.control.closed_loop`) and
+  ``OpenLoop`` (:mod:`marine_pbc.sim.mujoco.simulator`).
 
 This module imports nothing of the package, so every layer may use it
 (docs/architecture.md).
@@ -34,7 +30,7 @@ __all__ = [
     "Controller",
     "CurrentModel",
     "DisturbanceModel",
-    "MeasurementNoise",
+    "MeasurementModel",
     "PlantModel",
     "ReferenceTrajectory",
     "ThrustAllocator",
@@ -107,7 +103,7 @@ class ThrustAllocator(Protocol):
         ...
 
 
-class MeasurementNoise(Protocol):
+class MeasurementModel(Protocol):
     """What the closed loop needs from a measurement model (fed to the controller only)."""
 
     def measure(self, eta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
