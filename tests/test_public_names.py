@@ -161,7 +161,8 @@ def test_nothing_cites_a_document_users_do_not_have():
     assert KNOWN_DESIGN_CITATIONS - citing == set(), "clean now: remove from the list"
 
 
-POINTER = re.compile(r"`([A-Za-z_][A-Za-z0-9_.]*):([A-Za-z_][A-Za-z0-9_.]*)`")
+POINTER = re.compile(r"`([A-Za-z_][A-Za-z0-9_.]*):([A-Za-z_][A-Za-z0-9_.]*)[`(]")
+"""``module:name`` in backquotes, possibly called: ``module:name(arg=...)``."""
 
 
 def _pointers() -> list[tuple[str, str, str]]:
