@@ -76,9 +76,7 @@ adds it, identical only up to it). See :mod:`marine_pbc.io.recording.rrdfile`.
 
 from __future__ import annotations
 
-from marine_pbc.io.recording.blueprint import (
-    default_blueprint,
-)
+from marine_pbc.io.recording.blueprint import default_blueprint
 from marine_pbc.io.recording.layout import (
     META_ENTITY,
     RECORDING_NAMESPACE,

@@ -29,7 +29,7 @@ The recording is named ``compare <scenario>[, ...]`` (:func:`compare_name`), not
 file. The same runs give the same bytes under any file name (recording id: uuid5 of the
 application id and every run's name, scenario text and metadata; see
 :mod:`marine_pbc.io.recording.rrdfile`); the file
-is written atomically like a single run (:func:`~marine_pbc.io.recording.writer.write_stream`).
+is written atomically like a single run (:func:`~marine_pbc.io.recording.stream.write_stream`).
 """
 
 from __future__ import annotations
