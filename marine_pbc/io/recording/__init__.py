@@ -20,8 +20,10 @@ Entity layout (``n`` = 3 or 6 DOF, ``m`` thrusters, pose names ``x, y, psi`` or
 ``velocity/<axis>``         ν [m/s, rad/s]
 ``tau_c/<axis>``            controller output τc [N, N m]
 ``disturbance/<axis>``      disturbance τd (body frame) [N, N m]
-``zeta/<1..n>``             integrator state ζ
-``Hd``                      closed-loop energy H_d (42)
+``zeta/<1..n>``             the controller's integrator state (IDA-PBC's ζ; a
+                            baseline's ∫η̃ dt)
+``Hd``                      the controller's energy function (IDA-PBC's H_d (42),
+                            backstepping's V; NaN for PID)
 ``thrust/<1..m>``           thruster forces applied [N] (after curve, limits,
                             dead band, rate limit; the lag's input)
 ``command/<1..m>``          thruster commands (curve units: T200 V; ideal: N)
@@ -74,6 +76,7 @@ adds it, identical only up to it). See :mod:`marine_pbc.io.recording.rrdfile`.
 
 from __future__ import annotations
 
+from marine_pbc.io.recording.blueprint import default_blueprint
 from marine_pbc.io.recording.layout import (
     META_ENTITY,
     RECORDING_NAMESPACE,
@@ -83,7 +86,6 @@ from marine_pbc.io.recording.layout import (
     VERSION_ENTITY,
     Recording,
     VehicleGeometry,
-    default_blueprint,
     series_layout,
 )
 from marine_pbc.io.recording.multi import CompareRun, run_prefixes, write_compare_recording
