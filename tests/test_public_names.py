@@ -42,8 +42,7 @@ KNOWN_LONG_MODULES = {"scenario/sections.py"}
 KNOWN_DESIGN_CITATIONS = {
     "marine_pbc/physics/currents.py", "marine_pbc/physics/disturbances.py",
     "marine_pbc/control/backstepping.py", "marine_pbc/control/pid.py",
-    "marine_pbc/guidance/references.py", "tests/test_fast_actuation.py",
-    "tests/test_currents.py", "tests/closed_loop_cases.py",
+    "marine_pbc/guidance/references.py",
 }
 
 

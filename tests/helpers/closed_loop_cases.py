@@ -43,7 +43,8 @@ DURATION = 150.0
 """The paper's scenarios last 150 s."""
 
 CIRCLE = Circle(radius=3.5, period=75.0)
-"""Scenario 1 reference (DESIGN.md §5): radius 3.5 m, period 75 s, tangent heading."""
+"""Scenario 1 reference (docs/equations.md §7, the paper's section 5): radius 3.5 m, period
+75 s, tangent heading."""
 D_BAR = np.array([100.0, 200.0, 20.0])
 """The constant body-frame part of eq. (54) [N, N, N·m]."""
 SINUSOID = Sinusoid(forward_speed=0.2, amplitude=1.2, period=30.0)

@@ -1,5 +1,5 @@
-"""Ocean currents (issue 9 part 2, DESIGN.md §10): relative-velocity hydrodynamics on both
-simulators against independent solutions, analytic results and the water-frame energy;
+"""Ocean currents (Fossen 2021, ch. 10; docs/equations.md §9): relative-velocity hydrodynamics
+on both simulators against independent solutions, analytic results and the water-frame energy;
 the Gauss–Markov current against its closed-form statistics; scenario, CSV and recording.
 
 The oracles are written here from the equations
@@ -43,7 +43,7 @@ POSITION_TOL = 1e-5
 60 s, RK4 at dt = 0.01).  Measured: planar 4.3e-8 m (constant current) and 1.2e-8 m
 (sine), 6-DOF 9.0e-9 m and 3.1e-8 m, BlueROV2 1.8e-9 m (sine); larger than in still
 water (~1.5e-9 m) because
-components of ν_r cross zero, where |u_r|, |v_r| make RK4 locally O(dt²) (DESIGN §10)."""
+components of ν_r cross zero, where |u_r|, |v_r| make RK4 locally O(dt²) (docs/equations.md §9)."""
 HEADING_TOL = 1e-6
 """Planar heading against the ODE [rad], as the still-water test (measured ≤ 1.2e-9 rad)."""
 ATTITUDE_TOL = 1e-5

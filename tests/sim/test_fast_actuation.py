@@ -51,7 +51,7 @@ N_RANDOM = 400
 
 
 def bluerov2_heavy_B() -> np.ndarray:
-    """6×8 allocation matrix of the BlueROV2 Heavy layout (DESIGN.md §9)."""
+    """6×8 allocation matrix of the BlueROV2 Heavy layout (docs/equations.md §8)."""
     s = 1.0 / np.sqrt(2.0)
     pos = [(0.156, 0.111, 0.085), (0.156, -0.111, 0.085), (-0.156, 0.111, 0.085),
            (-0.156, -0.111, 0.085), (0.12, 0.218, 0.0), (0.12, -0.218, 0.0),
