@@ -19,10 +19,9 @@ from marine_pbc import __version__
 from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import T200, TableCurve, ThrusterModel
-from marine_pbc.control.backstepping import BacksteppingController, BacksteppingGains
 from marine_pbc.control.closed_loop import ClosedLoop, Controller
 from marine_pbc.control.ida_pbc import IdaPbcController
-from marine_pbc.control.pid import PidController, PidGains
+from marine_pbc.control.registry import CONTROLLERS
 from marine_pbc.errors import (
     DeadBandError,
     GainError,
@@ -249,25 +248,23 @@ def build(scenario: Scenario, *, fast: bool | None = None,
 
 
 def controller_states(cfg, n: int) -> int:
-    """Size of the controller's own state z: n, or 0 for backstepping without integral."""
-    if cfg.type == "backstepping" and not cfg.baseline["integral"]:
-        return 0
-    return n
+    """Size of the controller's own state z (its registry entry: n, or 0 for backstepping
+    without integral action)."""
+    return CONTROLLERS.get(cfg.type).states(cfg, n)
 
 
 def make_controller(cfg, plant: Plant) -> Controller:
-    """The controller of ``controller.type`` on the design model ``plant``; baseline gain
-    matrices left out of the scenario take their tuned defaults (``PidGains.tuned``,
-    ``BacksteppingGains.tuned``)."""
+    """The controller of ``controller.type`` on the design model ``plant`` (its registry
+    entry's builder); gain matrices a baseline's scenario leaves out take their tuned
+    defaults (``PidGains.tuned``, ``BacksteppingGains.tuned``, ...)."""
+    entry = CONTROLLERS.get(cfg.type)
+    if not entry.tuned:
+        return entry.build(cfg, plant)
     try:
-        if cfg.type == "pid":
-            return PidController(plant, PidGains.tuned(plant, **cfg.baseline))
-        if cfg.type == "backstepping":
-            return BacksteppingController(plant, BacksteppingGains.tuned(plant, **cfg.baseline))
+        return entry.build(cfg, plant)
     except GainError as exc:  # only together with a tuned default (each given gain is checked)
         raise ScenarioError(f"controller.gains.{exc.matrix}", "(with the tuned defaults)",
                             f"gains valid together with the tuned ones ({exc})") from None
-    return IdaPbcController(plant, cfg.gains(), singularity_margin=cfg.singularity_margin)
 
 
 def check_singularity(controller, cfg, eta: np.ndarray) -> None:
@@ -314,12 +311,18 @@ def simulator_meta(reason: str | None) -> dict:
                                                           "simulator_reason": reason}
 
 
+@functools.cache
+def _tuned_classes() -> frozenset:
+    """The controller classes whose gains may be tuned defaults (recorded in the meta)."""
+    return frozenset(entry.load() for entry in CONTROLLERS if entry.tuned)
+
+
 def gains_meta(controller: Controller) -> dict:
     """The gains a baseline ran with (its tuned defaults included), for the record's meta:
     ``{"controller_gains": {name: diagonal or matrix, flag: bool}}``; ``{}`` for IDA-PBC,
     whose gains are the scenario's (stored with it)."""
     gains = getattr(controller, "gains", None)
-    if not isinstance(gains, (PidGains, BacksteppingGains)):
+    if gains is None or type(controller) not in _tuned_classes():
         return {}
     out = {}
     for name, value in vars(gains).items():

@@ -25,10 +25,10 @@ from pathlib import Path
 import pytest
 
 import marine_pbc.scenario as scenario_pkg
+from marine_pbc.control.registry import CONTROLLER_TYPES
 from marine_pbc.errors import MarinePbcError, ScenarioError
 from marine_pbc.scenario import TOP_KEYS, read_scenario_data, scenario_from_data
 from marine_pbc.scenario import checks as checks_mod
-from marine_pbc.scenario.baselines import CONTROLLER_TYPES
 from marine_pbc.scenario.config import DISTURBANCE_TYPES, REFERENCE_TYPES
 from marine_pbc.scenario.water import CURRENT_TYPES
 from marine_pbc.studies.keypath import get_path, set_path

@@ -213,6 +213,23 @@ class Allocator:
         tol = self._bound_tol
         return (u <= self._lo + tol) | (u >= self._hi - tol)
 
+    def pinv_of(self, free: np.ndarray) -> np.ndarray:
+        """pinv(B[:, free]) of a boolean (m,) mask of free thrusters (cached; read-only use)."""
+        key = free.tobytes()
+        Bp = self._pinv_cache.get(key)
+        if Bp is None:
+            Bp = _pinv(self.B[:, free])
+            self._pinv_cache[key] = Bp
+        return Bp
+
+    def constants(self) -> dict:
+        """What the saturate method works with (the fast path copies it): the box ``lo``,
+        ``hi``, ``norm_B`` = ‖B‖₂, ``bound_tol`` (and its square ``bound_tol2``), the
+        ``fixed`` mask (lo = hi), the null-space basis ``N`` and its ``null_rows`` mask."""
+        return {"lo": self._lo, "hi": self._hi, "norm_B": self._norm_B,
+                "bound_tol": self._bound_tol, "bound_tol2": self._bound_tol2,
+                "fixed": self._fixed, "N": self._N, "null_rows": self._null_rows}
+
     def __repr__(self) -> str:
         lim = "None" if self.limits is None else self.limits.tolist()
         return f"Allocator(n={self.n}, m={self.m}, mode={self.mode!r}, limits={lim})"
@@ -224,14 +241,6 @@ class Allocator:
         r = self.B @ u - tau
         scale = math.sqrt(float(tau @ tau)) + self._norm_B * math.sqrt(float(u @ u))
         return float(r @ r) <= (FEASIBLE_RTOL * scale) ** 2
-
-    def _pinv_of(self, free: np.ndarray) -> np.ndarray:
-        key = free.tobytes()
-        Bp = self._pinv_cache.get(key)
-        if Bp is None:
-            Bp = _pinv(self.B[:, free])
-            self._pinv_cache[key] = Bp
-        return Bp
 
     def _bvls(self, tau: np.ndarray, u0: np.ndarray) -> np.ndarray:
         """Phase 1: a minimiser of ‖B u − τ‖ over the box (bounded-variable LS).
@@ -264,7 +273,7 @@ class Allocator:
                 if not free.any():
                     break
                 d = np.zeros(m)
-                d[free] = self._pinv_of(free) @ (tau - B @ u)
+                d[free] = self.pinv_of(free) @ (tau - B @ u)
                 z = u + d
                 over = free & (z > hi)
                 under = free & (z < lo)

@@ -92,6 +92,19 @@ class FaultSet:
         self._latched = [False] * len(self.faults)
         self.last = np.zeros(self.m)  # applied force at the last step's first call
 
+    @property
+    def latched(self) -> tuple[bool, ...]:
+        """Which stuck faults have taken their held force f_s (``held``) already."""
+        return tuple(self._latched)
+
+    def restore(self, flags, latched, held, last) -> None:
+        """Continue from a fault state (the fast path's): active flags, latched flags, the
+        held forces and the last applied force."""
+        self.flags = tuple(bool(v) for v in flags)
+        self._latched = [bool(v) for v in latched]
+        self.held[:] = held
+        self.last[:] = last
+
     def boundaries(self) -> list[float]:
         """The start and end times (finite), where the active flags may change."""
         return sorted({f.start for f in self.faults} |

@@ -39,11 +39,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from marine_pbc.control.registry import CONTROLLER_TYPES, CONTROLLERS
 from marine_pbc.errors import OutputError, ScenarioError, SimulationError, SingularityError
-
-CONTROLLER_TYPES = ("ida_pbc", "pid", "backstepping")
-"""The values of ``controller.type`` (:data:`marine_pbc.scenario.baselines.CONTROLLER_TYPES`;
-repeated so the CLI parser stays free of numpy at import)."""
 
 DEFAULT_CONTROLLERS = "ida_pbc,pid,backstepping"
 
@@ -76,7 +73,7 @@ def variant_data(data: dict, kind: str) -> dict:
     own = ctrl.get("type", "ida_pbc")
     if own == kind:
         return out
-    if kind == "ida_pbc":
+    if not CONTROLLERS.get(kind, "--controllers").tuned:  # its gains cannot be made up
         raise ScenarioError("controller.type", own,
                             "an ida_pbc scenario (with controller.gains S11 … K_d) to compare "
                             "ida_pbc against it")

@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from marine_pbc.control.pid import DEFAULT_OMEGA_N, _spd
+from marine_pbc.control.gains import spd_matrix
+from marine_pbc.control.pid import DEFAULT_OMEGA_N
 from marine_pbc.errors import GainError
 from marine_pbc.physics import kinematics as kin
 
@@ -50,7 +51,7 @@ class BacksteppingGains:
     def __post_init__(self) -> None:
         n = np.shape(self.Lambda)[0]
         for name in ("Lambda", "K_d", "K_p"):
-            object.__setattr__(self, name, _spd(name, getattr(self, name), n))
+            object.__setattr__(self, name, spd_matrix(name, getattr(self, name), n))
         KpL = self.K_p @ self.Lambda
         if not np.allclose(KpL, KpL.T, rtol=0, atol=1e-12 * max(1.0, np.abs(KpL).max())):
             raise GainError("K_p", "K_p Λ must be symmetric (e.g. both diagonal) for V̇ ≤ 0")

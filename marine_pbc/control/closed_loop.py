@@ -137,6 +137,22 @@ class ClosedLoop:
         """Sampled mode: the control period in time steps (1 in continuous mode)."""
         return self._every
 
+    @property
+    def zeta(self) -> np.ndarray:
+        """Sampled mode: the controller state ζ the next sample starts from (nz,)."""
+        return self._zeta
+
+    def sample_hold(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """Sampled mode: ``(ζ, held ζ, held τ, held u)`` (``u`` None before the first sample)."""
+        return self._zeta, self._held_zeta, self._tau, self._u
+
+    def restore_sample_hold(self, zeta, held_zeta, tau, u) -> None:
+        """Continue from a sample hold of :meth:`sample_hold`'s form (the fast path's)."""
+        self._zeta = np.array(zeta, dtype=float)[: self.nz]
+        self._held_zeta = np.array(held_zeta, dtype=float)[: self.nz]
+        self._tau = np.array(tau, dtype=float)
+        self._u = np.array(u, dtype=float)
+
     # -- hook protocol -------------------------------------------------------------------
     def reset(self, zeta0: np.ndarray | None = None) -> None:
         """Start again: ζ (sampled mode) from ``zeta0`` (zeros if None), nothing held.

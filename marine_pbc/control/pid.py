@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from marine_pbc.control.gains import spd_matrix
 from marine_pbc.errors import GainError
 from marine_pbc.physics import kinematics as kin
 
@@ -45,24 +46,6 @@ divergence at 103 s of ``bluerov2_survey_gauss_markov``). At 2 rad/s its attitud
 within 9° there (the IDA-PBC gains of the BlueROV2 scenarios use 2 1/s for rotations)."""
 
 
-def _spd(name: str, K: np.ndarray, n: int, *, semi: bool = False) -> np.ndarray:
-    K = np.array(K, dtype=float)
-    if K.ndim == 1:
-        K = np.diag(K)
-    if K.shape != (n, n):
-        raise GainError(name, f"must be {n} numbers or {n}×{n}, got shape {K.shape}")
-    if not np.all(np.isfinite(K)):
-        raise GainError(name, "must be finite")
-    if not np.allclose(K, K.T, rtol=0, atol=1e-12 * max(1.0, np.abs(K).max())):
-        raise GainError(name, "must be symmetric")
-    low = float(np.linalg.eigvalsh(K).min())
-    if low < 0 or (not semi and low <= 0):
-        kind = "positive semi-definite" if semi else "positive definite"
-        raise GainError(name, f"must be {kind}, eigenvalues {np.linalg.eigvalsh(K)}")
-    K.flags.writeable = False
-    return K
-
-
 @dataclass(frozen=True, eq=False)
 class PidGains:
     """K_p, K_d (n × n, SPD), K_i (n × n, SPSD: zero for a PD law), feed-forward and
@@ -79,7 +62,8 @@ class PidGains:
     def from_diagonals(cls, K_p, K_d, K_i, feed_forward: bool = False,
                        anti_windup: bool = False) -> PidGains:
         n = len(K_p)
-        return cls(_spd("K_p", K_p, n), _spd("K_d", K_d, n), _spd("K_i", K_i, n, semi=True),
+        return cls(spd_matrix("K_p", K_p, n), spd_matrix("K_d", K_d, n),
+                   spd_matrix("K_i", K_i, n, semi=True),
                    bool(feed_forward), bool(anti_windup))
 
     @classmethod
@@ -108,9 +92,9 @@ class PidGains:
 
     def __post_init__(self) -> None:
         n = np.shape(self.K_p)[0]
-        object.__setattr__(self, "K_p", _spd("K_p", self.K_p, n))
-        object.__setattr__(self, "K_d", _spd("K_d", self.K_d, n))
-        object.__setattr__(self, "K_i", _spd("K_i", self.K_i, n, semi=True))
+        object.__setattr__(self, "K_p", spd_matrix("K_p", self.K_p, n))
+        object.__setattr__(self, "K_d", spd_matrix("K_d", self.K_d, n))
+        object.__setattr__(self, "K_i", spd_matrix("K_i", self.K_i, n, semi=True))
 
     @property
     def n(self) -> int:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from marine_pbc import resources
+from marine_pbc.control.registry import GAIN_CONDITIONS, GAIN_NAMES  # noqa: F401 (re-exported)
 
 SCENARIOS_DIR = resources.scenarios_dir()
 """Bundled scenario files (``scenarios/``; see :mod:`marine_pbc.resources`)."""
@@ -50,16 +51,6 @@ ALLOCATION_MODES = ("pseudo_inverse", "saturate")
 THRUSTER_MODELS = ("ideal", "t200", "table")
 REFERENCE_TYPES = ("circle", "sinusoid", "constant", "waypoints", "helix")
 DISTURBANCE_TYPES = ("body_step", "body_sine", "ned_constant")
-GAIN_NAMES = ("S11", "S22", "S33", "K_I", "K_d")
-
-GAIN_CONDITIONS = {
-    "S11": "S11 + S11ᵀ negative definite",
-    "S22": "S22 + S22ᵀ negative definite",
-    "S33": "S33 + S33ᵀ negative definite",
-    "K_I": "K_I symmetric positive definite",
-    "K_d": "K_d symmetric positive definite",
-}
-"""What each gain must satisfy (section 4 of the paper), for error messages."""
 
 
 # ---------------------------------------------------------------------------
@@ -163,9 +154,9 @@ class ControllerConfig:
     model: DesignModelConfig | None = None
     """The design model (``controller.model``); None: the plant's own coefficients."""
     type: str = "ida_pbc"
-    """``controller.type``: ``ida_pbc``, ``pid`` or ``backstepping``."""
+    """``controller.type``: a name of :data:`marine_pbc.control.registry.CONTROLLERS`."""
     baseline: dict | None = None
-    """Baseline gains (:func:`marine_pbc.scenario.baselines.parse_baseline_gains`): the
+    """Baseline gains (:func:`marine_pbc.control.registry.parse_baseline_gains`): the
     matrices given (others tuned on the design model at build time) and the flags."""
 
     def gains(self) -> Any:

@@ -7,12 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from marine_pbc.actuation.thrusters import TableCurve
-from marine_pbc.errors import GainError, ScenarioError, ThrusterError, short_repr
-from marine_pbc.physics.vehicle import SCALE_FACTORS
-from marine_pbc.scenario.baselines import CONTROLLER_TYPES, parse_baseline_gains
+from marine_pbc.errors import ScenarioError, ThrusterError
 from marine_pbc.scenario.checks import (
     _check_keys,
     _choice,
@@ -25,22 +21,12 @@ from marine_pbc.scenario.checks import (
 )
 from marine_pbc.scenario.config import (
     ALLOCATION_MODES,
-    CONTROLLER_MODES,
-    GAIN_CONDITIONS,
-    GAIN_NAMES,
     INTEGRATORS,
     JOINT_DOFS,
-    MAX_GAIN_ABS,
-    MAX_SCALE_FACTOR,
-    MAX_SINGULARITY_MARGIN_DEG,
     MAX_STEPS,
-    MODELS_DIR,
-    RATE_MULTIPLE_TOL,
     STEP_COUNT_TOL,
     THRUSTER_MODELS,
     AllocationConfig,
-    ControllerConfig,
-    DesignModelConfig,
     InitialConfig,
     ModelConfig,
     NoiseConfig,
@@ -50,6 +36,7 @@ from marine_pbc.scenario.config import (
     ThrusterConfig,
     _frozen_array,
 )
+from marine_pbc.scenario.controller import model_file, parse_controller
 from marine_pbc.scenario.faults import parse_faults
 from marine_pbc.scenario.motion import _parse_disturbance, _parse_reference, _pose
 from marine_pbc.scenario.water import parse_current
@@ -70,55 +57,7 @@ def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
     file = _string(_required(d, "file", path, "the path of the MJCF model file"),
                    "model.file", "the path of the MJCF model file (a string)")
     joints = _choice(d.get("joints", "planar"), "model.joints", JOINT_DOFS)
-    return ModelConfig(file=file, path=_model_file(file, "model.file", base_dir), joints=joints)
-
-
-def _model_file(file: str, key: str, base_dir: Path) -> Path:
-    """An MJCF file relative to the scenario's directory, else among the bundled models."""
-    candidates = [Path(base_dir) / file]
-    if not Path(file).is_absolute():
-        candidates.append(MODELS_DIR / file)
-    for c in candidates:
-        try:
-            found = c.is_file()
-        except (OSError, ValueError):  # a name longer than NAME_MAX, a NUL
-            found = False
-        if found:
-            return c.resolve()
-    shown = " or ".join(str(c) if str(c).isprintable() and len(str(c)) <= 300
-                        else short_repr(str(c)) for c in dict.fromkeys(candidates))
-    raise ScenarioError(key, file, f"an existing model file (looked for {shown})")
-
-
-def _parse_design_model(v: Any, base_dir: Path) -> DesignModelConfig | None:
-    """``controller.model``: ``file`` (another MJCF) and/or ``scale`` (factors)."""
-    path = "controller.model"
-    if v is None:
-        return None
-    d = _mapping(v, path, "a mapping with file and/or scale")
-    _check_keys(d, path, ("file", "scale"))
-    file = model_path = None
-    if "file" in d:
-        file = _string(d["file"], f"{path}.file", "the path of an MJCF model file (a string)")
-        model_path = _model_file(file, f"{path}.file", base_dir)
-    scale: list[tuple[str, float]] = []
-    if "scale" in d:
-        spath = f"{path}.scale"
-        sd = _mapping(d["scale"], spath, f"a mapping of factors ({', '.join(SCALE_FACTORS)})")
-        _check_keys(sd, spath, SCALE_FACTORS)
-        for name in SCALE_FACTORS:
-            if name not in sd:
-                continue
-            key = f"{spath}.{name}"
-            what = (f"a factor in (0, {MAX_SCALE_FACTOR:g}]" if name == "mass"
-                    else f"a factor in [0, {MAX_SCALE_FACTOR:g}]")
-            x = _number(sd[name], key, positive=name == "mass", nonnegative=True, what=what)
-            if x > MAX_SCALE_FACTOR:
-                raise ScenarioError(key, sd[name], what)
-            scale.append((name, x))
-    if file is None and not scale:
-        return None  # `model: {}` or only factors of 1 omitted: the plant itself
-    return DesignModelConfig(file=file, path=model_path, scale=tuple(scale))
+    return ModelConfig(file=file, path=model_file(file, "model.file", base_dir), joints=joints)
 
 
 def _parse_simulation(v: Any) -> SimulationConfig:
@@ -154,87 +93,6 @@ def _check_step_count(duration: float, dt: float, value: Any) -> None:
         raise ScenarioError("simulation.duration", value,
                             f"at most {MAX_STEPS:,} steps of dt = {dt:g} s "
                             f"({MAX_STEPS * dt:g} s): the run record is kept in memory")
-
-
-def _gain_matrix(v: Any, path: str, n: int) -> np.ndarray:
-    expected = f"a list of {n} numbers (the diagonal) or a {n}×{n} nested list ({n} DOF)"
-    if not isinstance(v, list) or len(v) != n:
-        raise ScenarioError(path, v, expected)
-    if all(not isinstance(x, list) for x in v):
-        return np.diag([_gain(x, f"{path}[{i}]") for i, x in enumerate(v)])
-    if not all(isinstance(row, list) and len(row) == n for row in v):
-        raise ScenarioError(path, v, expected)
-    return np.array([[_gain(x, f"{path}[{i}][{j}]") for j, x in enumerate(row)]
-                     for i, row in enumerate(v)])
-
-
-def _gain(v: Any, path: str) -> float:
-    x = _number(v, path)
-    if abs(x) > MAX_GAIN_ABS:
-        raise ScenarioError(path, v, f"a gain entry of magnitude at most {MAX_GAIN_ABS:g}")
-    return x
-
-
-def _parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> ControllerConfig:
-    path = "controller"
-    d = _mapping(v, path, "a mapping with mode and gains")
-    _check_keys(d, path, ("type", "mode", "rate_hz", "singularity_margin_deg", "gains", "model"))
-    kind = _choice(d.get("type", "ida_pbc"), "controller.type", CONTROLLER_TYPES)
-    design = _parse_design_model(d.get("model"), base_dir)
-    mode = _choice(d.get("mode", "continuous"), "controller.mode", CONTROLLER_MODES)
-    rate_hz: float | None = None
-    sample_steps = 1
-    if mode == "sampled":
-        rate_v = _required(d, "rate_hz", path, "a positive control rate [Hz] for mode: sampled")
-        rate_hz = _number(rate_v, "controller.rate_hz", positive=True,
-                          what="a positive control rate [Hz]")
-        ratio = 1.0 / rate_hz / dt
-        k = round(ratio)
-        if k < 1 or abs(ratio - k) > RATE_MULTIPLE_TOL * max(1.0, ratio):
-            raise ScenarioError("controller.rate_hz", rate_v,
-                                f"a rate whose period 1/rate_hz is an integer multiple of "
-                                f"simulation.dt = {dt:g} s (1/rate_hz / dt = {ratio:.6g})")
-        sample_steps = int(k)
-    elif "rate_hz" in d:
-        raise ScenarioError("controller.rate_hz", d["rate_hz"],
-                            "no rate_hz with mode: continuous (set mode: sampled to use it)")
-    margin_v = d.get("singularity_margin_deg", 5.0)
-    margin = _number(margin_v, "controller.singularity_margin_deg", positive=True,
-                     what=f"an angle in (0, {MAX_SINGULARITY_MARGIN_DEG:g}) degrees")
-    if margin >= MAX_SINGULARITY_MARGIN_DEG:
-        raise ScenarioError("controller.singularity_margin_deg", margin_v,
-                            f"an angle in (0, {MAX_SINGULARITY_MARGIN_DEG:g}) degrees")
-    gpath = "controller.gains"
-    if kind != "ida_pbc":  # baseline gains: all optional, tuned defaults
-        g = _mapping(d.get("gains", {}), gpath, f"a mapping of {kind} gains")
-        return ControllerConfig(mode=mode, rate_hz=rate_hz, sample_steps=sample_steps,
-                                singularity_margin=math.radians(margin), model=design,
-                                type=kind, baseline=parse_baseline_gains(kind, g, n, _gain_matrix))
-    g = _mapping(_required(d, "gains", path, "a mapping of S11, S22, S33, K_I, K_d"), gpath,
-                 "a mapping of S11, S22, S33, K_I, K_d")
-    _check_keys(g, gpath, GAIN_NAMES)
-    mats = {}
-    for name in GAIN_NAMES:
-        raw = _required(g, name, gpath, f"a list of {n} numbers or a {n}×{n} nested list")
-        mats[name] = _gain_matrix(raw, f"{gpath}.{name}", n)
-
-    from marine_pbc.control.ida_pbc import Gains  # the design conditions live with the controller
-
-    try:
-        Gains(**{k: m.copy() for k, m in mats.items()})
-    except np.linalg.LinAlgError as e:  # MAX_GAIN_ABS should prevent it; never a traceback
-        raise ScenarioError(gpath, "(the gain matrices)",
-                            f"gains whose eigenvalues can be computed ({e})") from None
-    except GainError as e:
-        name = e.matrix if e.matrix in GAIN_NAMES else "S11"
-        cond = GAIN_CONDITIONS.get(e.matrix, "gains satisfying the IDA-PBC conditions")
-        detail = str(e).removeprefix(f"{e.matrix}: ")
-        if "eigenvalues" in detail:
-            detail = detail[detail.index("eigenvalues"):]
-        raise ScenarioError(f"{gpath}.{name}", g.get(name), f"{cond} ({detail})") from None
-    return ControllerConfig(mode=mode, rate_hz=rate_hz, sample_steps=sample_steps,
-                            singularity_margin=math.radians(margin),
-                            **{k: _frozen_array(m) for k, m in mats.items()}, model=design)
 
 
 def _parse_noise(v: Any, n: int) -> NoiseConfig | None:
@@ -410,7 +268,7 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
     n = model.n
     simulation = _parse_simulation(_required(d, "simulation", "",
                                              "a mapping with duration, dt and integrator"))
-    controller = _parse_controller(_required(d, "controller", "", "a mapping with gains"),
+    controller = parse_controller(_required(d, "controller", "", "a mapping with gains"),
                                    n, simulation.dt, Path(base_dir))
     reference = _parse_reference(_required(d, "reference", "", "a mapping with a type"), n)
 

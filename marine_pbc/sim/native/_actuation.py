@@ -42,20 +42,21 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     tab = np.zeros((1, m, n))
     # B, the box and the tolerances: the feasibility test (PID anti-windup) in every mode
     _fill(a.B, alloc.B)
-    a.lo[:m] = [float(v) for v in alloc._lo]
-    a.hi[:m] = [float(v) for v in alloc._hi]
-    a.norm_B, a.bound_tol, a.bound_tol2 = alloc._norm_B, alloc._bound_tol, alloc._bound_tol2
+    k = alloc.constants()
+    a.lo[:m] = [float(v) for v in k["lo"]]
+    a.hi[:m] = [float(v) for v in k["hi"]]
+    a.norm_B, a.bound_tol, a.bound_tol2 = k["norm_B"], k["bound_tol"], k["bound_tol2"]
     if a.saturate:
-        a.fixed[:m] = [int(v) for v in alloc._fixed]
-        a.null_row[:m] = [int(v) for v in alloc._null_rows]
-        a.k_null = alloc._N.shape[1]
-        _fill(a.N, alloc._N)
+        a.fixed[:m] = [int(v) for v in k["fixed"]]
+        a.null_row[:m] = [int(v) for v in k["null_rows"]]
+        a.k_null = k["N"].shape[1]
+        _fill(a.N, k["N"])
         a.kkt_rtol = KKT_RTOL
         # numpy's own pseudo-inverse of every free subset (the mask's bits, in column order)
         tab = np.zeros((1 << m, m, n))
         for mask in range(1, 1 << m):
             free = np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
-            P = alloc._pinv_of(free)
+            P = alloc.pinv_of(free)
             tab[mask, : P.shape[0]] = P
     a.pinv_tab = _ptr(tab)
     if th is None:
@@ -116,7 +117,7 @@ def faults_to_c(F, faults: FaultSet) -> None:
     """Copy the Python fault state (flags, stuck forces, last applied force) into C."""
     for i in range(len(faults.faults)):
         F.flags[i] = int(faults.flags[i])
-        F.latched[i] = int(faults._latched[i])
+        F.latched[i] = int(faults.latched[i])
         F.held[i] = float(faults.held[i])
     F.last[: faults.m] = [float(v) for v in faults.last]
 
@@ -124,7 +125,4 @@ def faults_to_c(F, faults: FaultSet) -> None:
 def faults_from_c(F, faults: FaultSet) -> None:
     """Copy the C fault state back (the clean simulator continues from it)."""
     nf = len(faults.faults)
-    faults.flags = tuple(bool(F.flags[i]) for i in range(nf))
-    faults._latched = [bool(F.latched[i]) for i in range(nf)]
-    faults.held[:] = F.held[:nf]
-    faults.last[:] = F.last[: faults.m]
+    faults.restore(F.flags[:nf], F.latched[:nf], F.held[:nf], F.last[: faults.m])

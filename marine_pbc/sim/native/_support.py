@@ -12,16 +12,14 @@ import mujoco
 from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import T200, TableCurve, ThrusterModel
-from marine_pbc.control.backstepping import BacksteppingController
 from marine_pbc.control.closed_loop import ClosedLoop
-from marine_pbc.control.ida_pbc import IdaPbcController
-from marine_pbc.control.pid import PidController
 from marine_pbc.navigation.noise import MeasurementNoise
 from marine_pbc.physics.currents import ConstantCurrent, GaussMarkovCurrent
 from marine_pbc.physics.joints import FreeJoints, PlanarJoints
 from marine_pbc.physics.vehicle import Plant
 from marine_pbc.sim.mujoco.model import CompiledVehicle
 from marine_pbc.sim.native import _native, _tables
+from marine_pbc.sim.native._controllers import native_controller, supported_names
 
 __all__ = ["SATURATE_MAXM", "unsupported_reason"]
 
@@ -31,12 +29,6 @@ pseudo-inverse of every subset of free thrusters from a table of 2^m subsets (m 
 1024 × m × n doubles, 0.5 MB, ~0.1 s to build)."""
 
 _INTEGRATORS = {mujoco.mjtIntegrator.mjINT_RK4: True, mujoco.mjtIntegrator.mjINT_EULER: False}
-
-
-_CTRL_TYPES = {IdaPbcController: _native.ControllerType.IDA_PBC,
-               PidController: _native.ControllerType.PID,
-               BacksteppingController: _native.ControllerType.BACKSTEPPING}
-"""The controllers the C code runs and their ``ctrl_type`` (``_controllers.c``)."""
 
 
 def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
@@ -49,9 +41,9 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
     if type(hook) is not ClosedLoop:
         return f"the control hook is {type(hook).__name__}, the fast path runs ClosedLoop only"
     ctrl, alloc, noise = hook.controller, hook.allocator, hook.noise
-    if type(ctrl) not in _CTRL_TYPES:
+    if native_controller(ctrl) is None:
         return (f"the controller is {type(ctrl).__name__}, the fast path runs "
-                "IdaPbcController, PidController and BacksteppingController")
+                f"{supported_names()}")
     if not isinstance(ctrl.plant, Plant) or tuple(ctrl.plant.dofs) != tuple(vehicle.joints.dofs):
         return ("the controller's design model is not a marine_pbc.physics.vehicle.Plant of "
                 "the same DOFs")

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import math
 import os
 from collections.abc import Callable, Iterator
 
@@ -40,7 +39,6 @@ import numpy as np
 from marine_pbc.actuation.allocation import FEASIBLE_RTOL
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
-from marine_pbc.control.pid import PidController
 from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
 from marine_pbc.physics.joints import FreeJoints
 from marine_pbc.record import RunRecord
@@ -49,13 +47,9 @@ from marine_pbc.sim.mujoco.model import CompiledVehicle
 from marine_pbc.sim.mujoco.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
 from marine_pbc.sim.native import _native, _tables
 from marine_pbc.sim.native._actuation import faults_from_c, faults_to_c, make_act, make_faults
+from marine_pbc.sim.native._controllers import native_controller
 from marine_pbc.sim.native._native import FastPathUnavailable
-from marine_pbc.sim.native._support import (
-    _CTRL_TYPES,
-    _INTEGRATORS,
-    SATURATE_MAXM,
-    unsupported_reason,
-)
+from marine_pbc.sim.native._support import _INTEGRATORS, SATURATE_MAXM, unsupported_reason
 
 __all__ = ["FastSimulator", "FastPathUnavailable", "SATURATE_MAXM", "make_simulator",
            "unsupported_reason"]
@@ -191,12 +185,10 @@ class FastSimulator(Simulator):
         c.c_W, c.c_B = q.W, q.B
         _fill(c.c_r_g, q.r_g)
         _fill(c.c_r_b, q.r_b)
-        c.ctrl_type = _CTRL_TYPES[type(ctrl)]
+        row = native_controller(ctrl)  # the controller's C id and encoder
+        c.ctrl_type = row.c_id
         c.feasible_rtol = FEASIBLE_RTOL
-        if c.ctrl_type:
-            self._configure_baseline(ctrl)
-        else:
-            self._configure_ida_pbc(ctrl)
+        row.encode(c, ctrl)
         c.period = float(hook.period)
         _fill(c.B_pinv, hook.allocator.B_pinv)
         c.divergence = DIVERGENCE_SPEED
@@ -210,36 +202,6 @@ class FastSimulator(Simulator):
         if self.faults is not None:
             self._faults_keep = make_faults(self._act, self.faults, aware, n, v.m)
             self._faults_c = self._faults_keep[0]
-
-    def _configure_baseline(self, ctrl) -> None:
-        """PID or backstepping gains and flags (``_controllers.c``); M the design inertia."""
-        c, g = self._ctx, ctrl.gains
-        _fill(c.M, ctrl.M)
-        if isinstance(ctrl, PidController):
-            _fill(c.b_Kp, g.K_p)
-            _fill(c.b_Kd, g.K_d)
-            _fill(c.b_Ki, g.K_i)
-            # anti-windup: the feasibility test of the allocator (of the fault state) in C
-            c.b_feed_forward, c.b_anti_windup = int(g.feed_forward), int(ctrl.anti_windup)
-        else:
-            _fill(c.b_Lambda, g.Lambda)
-            _fill(c.b_Kd, g.K_d)
-            _fill(c.b_Kp, g.K_p)
-            c.b_integral = int(g.integral)
-        c.sin_margin = -1.0  # the numpy baselines do not check the pitch: neither does C
-
-    def _configure_ida_pbc(self, ctrl) -> None:
-        """IDA-PBC constants: the same expressions as IdaPbcController.__init__."""
-        c = self._ctx
-        S11, S22, S33, K_I = ctrl.S11, ctrl.S22, ctrl.S33, ctrl.K_I
-        S22_S33T_K_I = (S22 + S33.T) @ K_I
-        for name, value in (("M", ctrl.M), ("M_inv", ctrl.M_inv), ("S11", S11), ("S22", S22),
-                            ("S33", S33), ("K_I", K_I), ("K_d", ctrl.K_d),
-                            ("hess_Vd", ctrl.hess_Vd), ("S11_hess", S11 @ ctrl.hess_Vd),
-                            ("M_K_I", ctrl.M @ K_I), ("S22S33T_K_I", S22_S33T_K_I),
-                            ("alpha_mat", np.linalg.inv(S22_S33T_K_I))):
-            _fill(getattr(c, name), value)
-        c.sin_margin = math.sin(ctrl.singularity_margin)
 
     # -- tables --------------------------------------------------------------------------
     def _tables_for(self, k0: int, steps: int, rows: int) -> None:
@@ -293,7 +255,7 @@ class FastSimulator(Simulator):
         _fill(c.noise_eta, np.zeros(n))
         _fill(c.noise_nu, np.zeros(n))
         if hook.mode == "sampled":
-            _fill(c.zeta, hook._zeta)
+            _fill(c.zeta, hook.zeta)
             c.have_u = 0
         with native_callback(self._native, ctypes.addressof(self._ctx), self.data):
             self._active = True
@@ -307,10 +269,8 @@ class FastSimulator(Simulator):
                 if self.faults is not None:  # and its fault state
                     faults_from_c(self._faults_c, self.faults)
                 if hook.mode == "sampled" and c.have_u:  # the clean hook keeps its ζ
-                    hook._zeta = np.array(c.zeta[:n])
-                    hook._held_zeta = np.array(c.held_zeta[:n])
-                    hook._tau = np.array(c.tau_held[:n])
-                    hook._u = np.array(c.u_held[: self.vehicle.m])
+                    hook.restore_sample_hold(c.zeta[:n], c.held_zeta[:n], c.tau_held[:n],
+                                             c.u_held[: self.vehicle.m])
 
     def _advance(self, steps: int) -> None:
         rec, k0 = self.record, self._steps_done
