@@ -84,6 +84,14 @@ CSV_STDOUT = "-"
 the summary and ``wrote`` lines, goes to stderr instead)."""
 
 
+def _tuned_names() -> str:
+    """``"pid, backstepping or pd"``: the controllers whose gains have tuned defaults."""
+    from marine_pbc.control.registry import CONTROLLERS
+
+    names = [e.name for e in CONTROLLERS if e.tuned]
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
 def _load_with_controller(path: str, controller: str | None) -> Scenario:
     """The scenario file, with ``controller.type`` set by ``--controller`` (a baseline the
     scenario does not configure gets its tuned default gains, as in ``compare``)."""
@@ -100,7 +108,7 @@ def _load_with_controller(path: str, controller: str | None) -> Scenario:
     except ScenarioError as e:
         raise UsageError(f"--controller: got {controller!r}, but {shown_path(path)} has "
                           f"controller.type {e.value!r} and no IDA-PBC gains (controller.gains "
-                          "S11 ... K_d); expected pid or backstepping, or no --controller"
+                          f"S11 ... K_d); expected {_tuned_names()}, or no --controller"
                           ) from None
     return scenario_from_data(data, path, text)
 
