@@ -61,6 +61,8 @@ CASES: list[tuple[str, dict, dict, str]] = [
      {"controller.type": "pid", "controller.gains": {"K_p": [1, 1, 1]}}, "controller.gains"),
     ("controller.gains[backstepping]", PLANAR,
      {"controller.type": "backstepping", "controller.gains": {}}, "controller.gains"),
+    ("controller.gains[pd]", PLANAR,
+     {"controller.type": "pd", "controller.gains": {"K_d": [1, 1, 1]}}, "controller.gains"),
     ("controller.model", PLANAR, {"controller.model": {"scale": {"mass": 1.1}}},
      "controller.model"),
     ("controller.model.scale", PLANAR, {"controller.model": {"scale": {"mass": 1.1}}},

@@ -230,6 +230,13 @@ CONTROLLERS.add(ControllerEntry(
     states=_backstepping_states, matrices=("Lambda", "K_d", "K_p"),
     flags=MappingProxyType({"integral": False})))
 
+CONTROLLERS.add(ControllerEntry(
+    name="pd", implementation="marine_pbc.control.pd:PdController",
+    summary="MIMO nonlinear PD in NED with restoring-force compensation, no integral action",
+    parse_gains=parse_baseline_gains, build=_tuned_builder("marine_pbc.control.pd:PdGains"),
+    states=_no_states, matrices=("K_p", "K_d"),
+    flags=MappingProxyType({"feed_forward": False})))
+
 CONTROLLER_TYPES = CONTROLLERS.names
 """The values of ``controller.type``."""
 

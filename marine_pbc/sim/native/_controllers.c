@@ -1,5 +1,5 @@
-/* The baseline controllers of the fast path, MIMO nonlinear PID (Fossen 2021, ch. 15) and
- * backstepping (Fossen 2021, ch. 16) (marine_pbc/control/pid.py, marine_pbc/control/backstepping.py), and the
+/* The baseline controllers of the fast path, MIMO nonlinear PID and PD (Fossen 2021, ch. 15) and
+ * backstepping (Fossen 2021, ch. 16) (marine_pbc/control/pid.py, pd.py, backstepping.py), and the
  * controller TABLE: one row {control law, energy, after-allocation hook} per controller,
  * indexed by the controller enum (CTRL_* in _mpbc.h).  The callback calls control(),
  * control_energy() and control_after_allocation(), which go through the table; adding a
@@ -10,6 +10,7 @@
  *
  *   PID:          τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇ + K_i z) [+ M J⁻¹ η̈*],   ż = η̃
  *                 anti-windup: while saturated, ż_i = 0 where sign η̃_i = sign (K_i z)_i
+ *   PD:           τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇) [+ M J⁻¹ η̈*],   no state
  *   backstepping: e = η̃ [+ Λz], s = ė + Λe, ν_r = J⁻¹ η̇_r,
  *                 τ = M ν̇_r + (C(ν) + D(ν)) ν_r + g(η) − Jᵀ K_d s − Jᵀ K_p e,  ż = η̃
  *                 V = ½ (J⁻¹s)ᵀ M (J⁻¹s) + ½ eᵀ K_p e
@@ -39,6 +40,35 @@ static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, c
   }
   for (int i = 0; i < n; i++) {
     zdot[i] = et[i];
+    if (!isfinite(tau[i])) return ST_NONFINITE;
+  }
+  return ST_OK;
+}
+
+/* PD: τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇) [+ M J⁻¹ η̈*], no state (ζ̇ = 0) (marine_pbc/control/pd.py). */
+static int pd_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                      const double *ref, double *tau, double *zdot) {
+  (void)z; /* no integral state */
+  const int n = c->n;
+  const double *er = ref, *erd = ref + n, *erdd = ref + 2 * n;
+  double J[36], Ji[36], et[6], etd[6], Jnu[6], a[6], b[6], x[6], g[6], JTx[6];
+  kin_J(n, eta, J, Ji);
+  mv(n, J, nu, Jnu);
+  for (int i = 0; i < n; i++) { et[i] = eta[i] - er[i]; etd[i] = Jnu[i] - erd[i]; }
+  mv(n, c->b_Kp, et, a);  /* K_p η̃ */
+  mv(n, c->b_Kd, etd, b); /* K_d η̃̇ */
+  for (int i = 0; i < n; i++) x[i] = a[i] + b[i];
+  mtv(n, J, x, JTx);
+  design_restoring(c, eta, g);
+  for (int i = 0; i < n; i++) tau[i] = g[i] - JTx[i];
+  if (c->b_feed_forward) { /* + M J⁻¹ η̈* */
+    double y[6], My[6];
+    mv(n, Ji, erdd, y);
+    mv(n, c->M, y, My);
+    for (int i = 0; i < n; i++) tau[i] = tau[i] + My[i];
+  }
+  for (int i = 0; i < n; i++) {
+    zdot[i] = 0.0;
     if (!isfinite(tau[i])) return ST_NONFINITE;
   }
   return ST_OK;
@@ -121,7 +151,8 @@ static double bs_energy(const mpbc_ctx *c, const double *eta, const double *nu, 
   return 0.5 * A + 0.5 * B;
 }
 
-/* PID has no energy function: NaN where IDA-PBC logs H_d (PidController.energy). */
+/* PID and PD have no energy function: NaN where IDA-PBC logs H_d (PidController.energy,
+ * PdController.energy). */
 static double pid_energy(const mpbc_ctx *c, const double *eta, const double *nu,
                          const double *z, const double *ref, const double *dbar) {
   (void)c; (void)eta; (void)nu; (void)z; (void)ref; (void)dbar;
@@ -146,6 +177,7 @@ static const mpbc_controller CONTROLLERS[] = {
     [CTRL_IDA_PBC] = {ida_pbc_control, ida_pbc_energy, 0},
     [CTRL_PID] = {pid_control, pid_energy, anti_windup},
     [CTRL_BACKSTEPPING] = {bs_control, bs_energy, 0},
+    [CTRL_PD] = {pd_control, pid_energy, 0},
 };
 #define N_CONTROLLERS ((int)(sizeof CONTROLLERS / sizeof CONTROLLERS[0]))
 #define MPBC_ONE(cname, value, pyname) +1

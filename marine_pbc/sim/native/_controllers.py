@@ -18,6 +18,7 @@ import numpy as np
 
 from marine_pbc.control.backstepping import BacksteppingController
 from marine_pbc.control.ida_pbc import IdaPbcController
+from marine_pbc.control.pd import PdController
 from marine_pbc.control.pid import PidController
 from marine_pbc.sim.native import _native
 
@@ -73,11 +74,22 @@ def encode_backstepping(c: _native.Ctx, ctrl: BacksteppingController) -> None:
     c.sin_margin = -1.0
 
 
+def encode_pd(c: _native.Ctx, ctrl: PdController) -> None:
+    """PD gains and the feed-forward flag (``pd_control``); M the design inertia."""
+    g = ctrl.gains
+    _fill(c.M, ctrl.M)
+    _fill(c.b_Kp, g.K_p)
+    _fill(c.b_Kd, g.K_d)
+    c.b_feed_forward = int(g.feed_forward)
+    c.sin_margin = -1.0
+
+
 NATIVE_CONTROLLERS: dict[type, NativeController] = {
     IdaPbcController: NativeController(_native.ControllerType.IDA_PBC, encode_ida_pbc),
     PidController: NativeController(_native.ControllerType.PID, encode_pid),
     BacksteppingController: NativeController(_native.ControllerType.BACKSTEPPING,
                                              encode_backstepping),
+    PdController: NativeController(_native.ControllerType.PD, encode_pd),
 }
 """The controllers the C code runs (exact class: a subclass may change the law)."""
 

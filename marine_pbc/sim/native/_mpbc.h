@@ -92,7 +92,8 @@
 #define MPBC_CONTROLLER_LIST(E) \
   E(CTRL_IDA_PBC, 0, IDA_PBC)           /* the paper's (39)-(40) */ \
   E(CTRL_PID, 1, PID)                   /* Fossen (2021) ch. 15 */ \
-  E(CTRL_BACKSTEPPING, 2, BACKSTEPPING) /* Fossen (2021) ch. 16 */
+  E(CTRL_BACKSTEPPING, 2, BACKSTEPPING) /* Fossen (2021) ch. 16 */ \
+  E(CTRL_PD, 3, PD)                     /* Fossen (2021) §15.3 without K_i */
 
 #define MPBC_ENUM_MEMBER(cname, value, pyname) cname = value,
 enum { MPBC_STATUS_LIST(MPBC_ENUM_MEMBER) };

@@ -111,6 +111,7 @@ class ControllerType(IntEnum):
     IDA_PBC = 0
     PID = 1
     BACKSTEPPING = 2
+    PD = 3
 
 
 STATUS = {
