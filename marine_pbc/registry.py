@@ -10,8 +10,10 @@ before numpy is imported.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Iterator
-from typing import Generic, Protocol, TypeVar
+from dataclasses import dataclass
+from typing import Any, Generic, Protocol, TypeVar
 
 from marine_pbc.errors import ScenarioError
 
@@ -24,6 +26,24 @@ class Named(Protocol):
 
 
 E = TypeVar("E", bound=Named)
+
+
+@dataclass(frozen=True)
+class Implementation:
+    """An entry naming its numpy class by ``module:Class`` (imported on :meth:`load`, so a
+    registry is cheap to import)."""
+
+    name: str
+    """The value used in YAML."""
+    implementation: str
+    """``module:Class`` of the numpy implementation."""
+    summary: str = ""
+    """One line: what it is."""
+
+    def load(self) -> Any:
+        """The numpy class (imports its module)."""
+        module, _, name = self.implementation.partition(":")
+        return getattr(importlib.import_module(module), name)
 
 
 class Registry(Generic[E]):

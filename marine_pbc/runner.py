@@ -18,7 +18,7 @@ import numpy as np
 from marine_pbc import __version__
 from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
-from marine_pbc.actuation.thrusters import T200, TableCurve, ThrusterModel
+from marine_pbc.actuation.thrusters import THRUSTER_MODELS, ThrusterModel
 from marine_pbc.control.closed_loop import ClosedLoop, Controller
 from marine_pbc.control.ida_pbc import IdaPbcController
 from marine_pbc.control.registry import CONTROLLERS
@@ -127,9 +127,7 @@ def thruster_model(scenario: Scenario, vehicle: CompiledVehicle) -> ThrusterMode
     model, ids = vehicle.model, vehicle.thruster_ids
     limited = model.actuator_ctrllimited[ids].astype(bool)[:, None]
     limits = np.where(limited, model.actuator_ctrlrange[ids], [-np.inf, np.inf])
-    curve = {"ideal": None, "t200": T200}.get(cfg.model)
-    if cfg.model == "table":
-        curve = TableCurve(cfg.curve)
+    curve = THRUSTER_MODELS.get(cfg.model).curve(cfg.curve)
     try:
         return ThrusterModel(vehicle.m, curve, limits, cfg.dead_band, cfg.rate_limit)
     except DeadBandError as exc:

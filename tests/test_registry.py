@@ -55,3 +55,29 @@ def test_the_run_command_offers_every_controller():
     parser = build_parser()
     for name in CONTROLLERS.names:
         assert parser.parse_args(["run", "x.yaml", "--controller", name]).controller == name
+
+
+def test_every_family_has_one_registry_read_by_the_scenario_and_the_fast_path():
+    """The YAML names of thruster models, references, disturbances and currents come from
+    their registries, every entry loads its numpy class, and the fast path has a C id for
+    every thruster curve and tabulates every current and reference type."""
+    from marine_pbc.actuation.thrusters import THRUSTER_MODELS
+    from marine_pbc.guidance.references import REFERENCES
+    from marine_pbc.physics.currents import CURRENTS
+    from marine_pbc.physics.disturbances import DISTURBANCES
+    from marine_pbc.scenario import config, water
+    from marine_pbc.sim.native import _tables
+    from marine_pbc.sim.native._actuation import THRUSTER_CURVES
+
+    assert config.THRUSTER_MODELS == THRUSTER_MODELS.names == ("ideal", "t200", "table")
+    assert config.REFERENCE_TYPES == REFERENCES.names
+    assert config.DISTURBANCE_TYPES == DISTURBANCES.names
+    assert water.CURRENT_TYPES == CURRENTS.names == ("constant", "gauss_markov")
+    points = [[-1.0, -2.0], [0.0, 0.0], [1.0, 3.0]]
+    assert {type(e.curve(points)) for e in THRUSTER_MODELS} == set(THRUSTER_CURVES)
+    assert {e.load() for e in CURRENTS} == set(_tables.TABULATED_CURRENTS)
+    for family in (REFERENCES, DISTURBANCES, CURRENTS):
+        for entry in family:
+            assert isinstance(entry.load(), type), entry
+    with pytest.raises(ScenarioError, match="^thrusters.model.*one of ideal, t200, table"):
+        THRUSTER_MODELS.get("t300")

@@ -37,11 +37,14 @@ the last bit.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from marine_pbc.errors import DeadBandError, ThrusterError
+from marine_pbc.registry import Registry
 
 __all__ = ["T200", "T200_V_PEAK", "ThrusterModel", "TableCurve", "t200_force", "t200_inverse",
            "t200_slope", "CURVES"]
@@ -331,6 +334,28 @@ class ThrusterModel:
         name = "ideal" if self.curve is None else ("t200" if self.curve is T200 else "table")
         return (f"ThrusterModel({name}, m={self.m}, dead_band={self.dead_band:g}, "
                 f"rate_limit={self.rate_limit})")
+
+
+@dataclass(frozen=True)
+class ThrusterModelType:
+    """A ``thrusters.model``: the curve from command to force it gives the
+    :class:`ThrusterModel` (``curve(points)``; ``points`` says whether ``thrusters.curve``
+    is required)."""
+
+    name: str
+    summary: str
+    curve: Callable[[Any], Any]
+    points: bool = False
+
+
+THRUSTER_MODELS: Registry[ThrusterModelType] = Registry("thruster model", "thrusters.model")
+"""Every ``thrusters.model``; the fast path's C id of each curve is in
+``marine_pbc.sim.native._actuation`` (``THRUSTER_CURVES``)."""
+THRUSTER_MODELS.add(ThrusterModelType("ideal", "command = force", lambda points: None))
+THRUSTER_MODELS.add(ThrusterModelType("t200", "the Blue Robotics T200 fit, command in volts",
+                                      lambda points: T200))
+THRUSTER_MODELS.add(ThrusterModelType("table", "a (command, force) table, linear in between",
+                                      TableCurve, points=True))
 
 
 def per_thruster_limits(limits: Sequence | None, m: int) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 
 from marine_pbc.guidance.waypoints import Waypoints
 from marine_pbc.physics.params import check_dof, finite, positive, vector
+from marine_pbc.registry import Implementation, Registry
 
 __all__ = [
     "Reference",
@@ -383,3 +384,17 @@ class ConstantPose:
         """Return ``(pose, 0, 0)`` (new arrays) for any ``t``."""
         n = self.n
         return np.array(self.pose), np.zeros(n), np.zeros(n)
+
+
+REFERENCES: Registry[Implementation] = Registry("reference", "reference.type")
+"""Every ``reference.type`` and its class (the scenario's parameters are its keyword
+arguments); the fast path tabulates any reference on the stage times."""
+for _name, _cls, _summary in (
+        ("circle", "Circle", "a circle at constant speed (the paper's section 6)"),
+        ("sinusoid", "Sinusoid", "a sinusoid along a straight line (the paper's section 6)"),
+        ("constant", "ConstantPose", "a fixed pose (station keeping)"),
+        ("waypoints", "marine_pbc.guidance.waypoints:Waypoints",
+         "a smooth path through waypoints"),
+        ("helix", "Helix", "a circle with a constant depth rate (6 DOF)")):
+    REFERENCES.add(Implementation(_name, _cls if ":" in _cls else f"{__name__}:{_cls}",
+                                  _summary))

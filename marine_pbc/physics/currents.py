@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
 from marine_pbc.physics.params import finite, positive, vector
+from marine_pbc.registry import Implementation, Registry
 
 __all__ = ["Current", "ConstantCurrent", "GaussMarkovCurrent", "current_rng", "CURRENT_STREAM"]
 
@@ -270,3 +272,30 @@ class GaussMarkovCurrent:
         v[~on] = 0.0
         vd[~on] = 0.0
         return v, vd
+
+
+def _build_constant(params: dict, seed: int, dt: float) -> ConstantCurrent:
+    return ConstantCurrent(**params)
+
+
+def _build_gauss_markov(params: dict, seed: int, dt: float) -> GaussMarkovCurrent:
+    return GaussMarkovCurrent(dict(params["speed"]), dict(params["direction"]), dt,
+                              current_rng(seed), params["start"], params["end"])
+
+
+@dataclass(frozen=True)
+class CurrentType(Implementation):
+    """A ``current.type``: its class and ``build(params, seed, dt)`` (a Gauss–Markov current
+    draws from ``current_rng(seed)`` on the step ``dt``)."""
+
+    build: Callable[[dict, int, float], Current] | None = None
+
+
+CURRENTS: Registry[CurrentType] = Registry("current", "current.type")
+"""Every ``current.type``; the fast path tabulates each on the stage times
+(``marine_pbc.sim.native._tables``)."""
+CURRENTS.add(CurrentType("constant", f"{__name__}:ConstantCurrent",
+                         "a constant NED velocity in a window", _build_constant))
+CURRENTS.add(CurrentType("gauss_markov", f"{__name__}:GaussMarkovCurrent",
+                         "speed and direction as Gauss-Markov processes (Fossen 2021, §10.3)",
+                         _build_gauss_markov))

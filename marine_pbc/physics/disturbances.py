@@ -21,6 +21,7 @@ import numpy as np
 
 from marine_pbc.physics.kinematics import rotation
 from marine_pbc.physics.params import check_dof, vector
+from marine_pbc.registry import Implementation, Registry
 
 __all__ = [
     "Disturbance",
@@ -316,3 +317,14 @@ def paper_eq54() -> DisturbanceSum:
             BodySine((50.0, 100.0, 10.0), omega=0.5 * math.pi, start=70.0, end=120.0),
         )
     )
+
+
+DISTURBANCES: Registry[Implementation] = Registry("disturbance", "disturbances[].type")
+"""Every ``disturbances[].type`` and its class (the scenario's parameters are its keyword
+arguments); the fast path tabulates each type (``marine_pbc.sim.native._tables``)."""
+DISTURBANCES.add(Implementation("body_step", f"{__name__}:BodyStep",
+                                "a body-frame wrench switched on in a window"))
+DISTURBANCES.add(Implementation("body_sine", f"{__name__}:BodySine",
+                                "a body-frame sinusoidal wrench"))
+DISTURBANCES.add(Implementation("ned_constant", f"{__name__}:NedConstant",
+                                "a constant wrench in NED (rotated into the body frame)"))

@@ -11,7 +11,10 @@ from typing import Any
 import numpy as np
 
 from marine_pbc import resources
+from marine_pbc.actuation.thrusters import THRUSTER_MODELS as _THRUSTER_MODELS
 from marine_pbc.control.registry import GAIN_CONDITIONS, GAIN_NAMES  # noqa: F401 (re-exported)
+from marine_pbc.guidance.references import REFERENCES
+from marine_pbc.physics.disturbances import DISTURBANCES
 
 SCENARIOS_DIR = resources.scenarios_dir()
 """Bundled scenario files (``scenarios/``; see :mod:`marine_pbc.resources`)."""
@@ -48,9 +51,9 @@ JOINT_DOFS = {"planar": 3, "free": 6}
 INTEGRATORS = ("RK4", "Euler")
 CONTROLLER_MODES = ("continuous", "sampled")
 ALLOCATION_MODES = ("pseudo_inverse", "saturate")
-THRUSTER_MODELS = ("ideal", "t200", "table")
-REFERENCE_TYPES = ("circle", "sinusoid", "constant", "waypoints", "helix")
-DISTURBANCE_TYPES = ("body_step", "body_sine", "ned_constant")
+THRUSTER_MODELS = _THRUSTER_MODELS.names
+REFERENCE_TYPES = REFERENCES.names
+DISTURBANCE_TYPES = DISTURBANCES.names
 
 
 # ---------------------------------------------------------------------------
@@ -189,12 +192,7 @@ class ReferenceConfig:
 
     def build(self) -> Any:
         """The reference object, e.g. ``Circle(**params)``."""
-        from marine_pbc.guidance import references
-
-        cls = {"circle": references.Circle, "sinusoid": references.Sinusoid,
-               "constant": references.ConstantPose, "waypoints": references.Waypoints,
-               "helix": references.Helix}[self.kind]
-        return cls(**self.params)
+        return REFERENCES.get(self.kind).load()(**self.params)
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,11 +212,7 @@ class DisturbanceConfig:
 
     def build(self) -> Any:
         """The disturbance object, e.g. ``BodyStep(**params)``."""
-        from marine_pbc.physics import disturbances
-
-        cls = {"body_step": disturbances.BodyStep, "body_sine": disturbances.BodySine,
-               "ned_constant": disturbances.NedConstant}[self.kind]
-        return cls(**self.params)
+        return DISTURBANCES.get(self.kind).load()(**self.params)
 
     @property
     def start(self) -> float:

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from marine_pbc.actuation.thrusters import TableCurve
+from marine_pbc.actuation.thrusters import THRUSTER_MODELS, TableCurve
 from marine_pbc.errors import ScenarioError, ThrusterError
 from marine_pbc.scenario.checks import (
     _check_keys,
@@ -25,7 +25,6 @@ from marine_pbc.scenario.config import (
     JOINT_DOFS,
     MAX_STEPS,
     STEP_COUNT_TOL,
-    THRUSTER_MODELS,
     AllocationConfig,
     InitialConfig,
     ModelConfig,
@@ -158,9 +157,9 @@ def _parse_thrusters(v: Any) -> ThrusterConfig:
         time_constant = _number(tc, "thrusters.time_constant", positive=True,
                                 what="null (no dynamics) or a positive time constant [s]")
     model = _choice(d.get("model", "table" if "curve" in d else "ideal"), "thrusters.model",
-                    THRUSTER_MODELS)
+                    THRUSTER_MODELS.names)
     curve = None
-    if model == "table":
+    if THRUSTER_MODELS.get(model).points:
         raw = _required(d, "curve", path, "[[command, force], ...] points for model: table")
         try:
             curve = tuple(map(tuple, TableCurve(raw).points.tolist()))

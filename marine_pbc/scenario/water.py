@@ -21,6 +21,7 @@ from types import MappingProxyType
 from typing import Any
 
 from marine_pbc.errors import ScenarioError
+from marine_pbc.physics.currents import CURRENTS
 from marine_pbc.scenario.checks import (
     _check_keys,
     _choice,
@@ -32,7 +33,7 @@ from marine_pbc.scenario.checks import (
     _window,
 )
 
-CURRENT_TYPES = ("constant", "gauss_markov")
+CURRENT_TYPES = CURRENTS.names
 PROCESS_KEYS = ("mean", "time_constant", "sigma", "min", "max", "initial")
 
 
@@ -50,13 +51,7 @@ class CurrentConfig:
 
     def build(self, seed: int, dt: float) -> Any:
         """The current object; a Gauss–Markov one draws from ``current_rng(seed)``, step ``dt``."""
-        from marine_pbc.physics import currents
-
-        p = dict(self.params)
-        if self.kind == "constant":
-            return currents.ConstantCurrent(**p)
-        return currents.GaussMarkovCurrent(dict(p["speed"]), dict(p["direction"]), dt,
-                                           currents.current_rng(seed), p["start"], p["end"])
+        return CURRENTS.get(self.kind).build(dict(self.params), seed, dt)
 
 
 def _process(v: Any, path: str, unit: str, degrees: bool) -> dict:

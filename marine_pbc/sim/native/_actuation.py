@@ -29,6 +29,13 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(_native._D)
 
 
+THRUSTER_CURVES = {type(None): _native.ThrusterModelId.IDEAL,
+                   type(T200): _native.ThrusterModelId.T200,
+                   TableCurve: _native.ThrusterModelId.TABLE}
+"""The thruster curves the C code runs (the classes of ``THRUSTER_MODELS``' curves) and their
+``mpbc_act.model`` (``MPBC_THRUSTER_LIST``); a table's points are copied by :func:`make_act`."""
+
+
 def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     """The C ``mpbc_act`` of an allocator and a thruster model, and the array it points to.
 
@@ -62,8 +69,7 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     if th is None:
         return a, tab
     curve = th.curve
-    a.model = (_native.ThrusterModelId.IDEAL if curve is None else
-               _native.ThrusterModelId.T200 if curve is T200 else _native.ThrusterModelId.TABLE)
+    a.model = THRUSTER_CURVES[type(curve)]
     if type(curve) is TableCurve:
         a.n_pts = len(curve.c)
         a.tab_c[: a.n_pts] = curve.c

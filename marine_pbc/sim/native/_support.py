@@ -11,14 +11,14 @@ import mujoco
 
 from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
-from marine_pbc.actuation.thrusters import T200, TableCurve, ThrusterModel
+from marine_pbc.actuation.thrusters import ThrusterModel
 from marine_pbc.control.closed_loop import ClosedLoop
 from marine_pbc.navigation.noise import MeasurementNoise
-from marine_pbc.physics.currents import ConstantCurrent, GaussMarkovCurrent
 from marine_pbc.physics.joints import FreeJoints, PlanarJoints
 from marine_pbc.physics.vehicle import Plant
 from marine_pbc.sim.mujoco.model import CompiledVehicle
 from marine_pbc.sim.native import _native, _tables
+from marine_pbc.sim.native._actuation import THRUSTER_CURVES
 from marine_pbc.sim.native._controllers import native_controller, supported_names
 
 __all__ = ["SATURATE_MAXM", "unsupported_reason"]
@@ -35,7 +35,7 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
                        thrusters: ThrusterModel | None = None, current=None,
                        faults: FaultSet | None = None) -> str | None:
     """Why the fast path cannot run this configuration, or ``None`` if it can."""
-    if current is not None and type(current) not in (ConstantCurrent, GaussMarkovCurrent):
+    if current is not None and type(current) not in _tables.TABULATED_CURRENTS:
         return (f"current of type {type(current).__name__} (the fast path tabulates "
                 "ConstantCurrent and GaussMarkovCurrent)")
     if type(hook) is not ClosedLoop:
@@ -63,8 +63,7 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
         return (f"saturate allocation of {alloc.m} thrusters (the fast path does up to "
                 f"{SATURATE_MAXM})")
     if thrusters is not None and (type(thrusters) is not ThrusterModel or thrusters.m != vehicle.m
-                                  or not (thrusters.curve is None or thrusters.curve is T200
-                                          or type(thrusters.curve) is TableCurve)):
+                                  or type(thrusters.curve) not in THRUSTER_CURVES):
         return f"thruster model {thrusters!r} is not supported"
     if alloc.B_pinv.shape != (vehicle.m, vehicle.n) or vehicle.m > _native.MAXM:
         return f"allocation shape {alloc.B_pinv.shape} does not fit {vehicle.m} thrusters"

@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from marine_pbc.guidance.references import Circle, ConstantPose, Helix, Sinusoid, Waypoints
+from marine_pbc.physics.currents import ConstantCurrent, GaussMarkovCurrent
 from marine_pbc.physics.disturbances import BodySine, BodyStep, DisturbanceSum, NedConstant
 
 
@@ -185,6 +186,10 @@ def disturbance_tables(terms: list, t: np.ndarray, body: np.ndarray, ned: np.nda
             ned[on, 0:3] += np.asarray(term.force)
             if term.torque is not None:
                 ned[on, 3:6] += np.asarray(term.torque)
+
+
+TABULATED_CURRENTS = (ConstantCurrent, GaussMarkovCurrent)
+"""The currents (``CURRENTS``) the fast path tabulates: each has ``table(t, t_window)``."""
 
 
 def current_table(current, t: np.ndarray, t_window: np.ndarray, out: np.ndarray) -> None:
