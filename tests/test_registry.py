@@ -81,3 +81,13 @@ def test_every_family_has_one_registry_read_by_the_scenario_and_the_fast_path():
             assert isinstance(entry.load(), type), entry
     with pytest.raises(ScenarioError, match="^thrusters.model.*one of ideal, t200, table"):
         THRUSTER_MODELS.get("t300")
+
+
+def test_every_reference_and_disturbance_type_has_its_parameter_parser():
+    """The scenario side of REFERENCES and DISTURBANCES: one parser per registered name."""
+    from marine_pbc.guidance.references import REFERENCES
+    from marine_pbc.physics.disturbances import DISTURBANCES
+    from marine_pbc.scenario.motion import DISTURBANCE_PARAMETERS, REFERENCE_PARAMETERS
+
+    assert tuple(REFERENCE_PARAMETERS) == REFERENCES.names
+    assert tuple(DISTURBANCE_PARAMETERS) == DISTURBANCES.names

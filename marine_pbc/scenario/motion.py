@@ -92,65 +92,76 @@ HELIX_KEYS = ("type", "radius", "period", "depth_rate", "center", "start_phase_d
               "direction", "heading", "heading_deg")
 
 
+def _positive(d: dict, path: str, key: str, what: str) -> float:
+    return _number(_required(d, key, path, what), _key(path, key), positive=True, what=what)
+
+
+def _circle_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    _check_keys(d, path, CIRCLE_KEYS)
+    p: dict[str, Any] = {}
+    p["radius"] = _positive(d, path, "radius", "a positive radius [m]")
+    p["period"] = _positive(d, path, "period", "a positive period [s]")
+    p["center"] = _planar_xy(d.get("center", [0.0, 0.0]), "reference.center")
+    p["start_phase"] = math.radians(_number(d.get("start_phase_deg", 0.0),
+                                            "reference.start_phase_deg",
+                                            what="a phase in degrees"))
+    p["direction"] = _direction(d, path)
+    p["heading"] = _heading_option(d, path)
+    p["n"] = n
+    p["depth"] = _depth(d, path, n)
+    return p
+
+
+def _sinusoid_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    _check_keys(d, path, SINUSOID_KEYS)
+    p: dict[str, Any] = {}
+    p["forward_speed"] = _positive(d, path, "forward_speed", "a positive forward speed [m/s]")
+    p["amplitude"] = _number(_required(d, "amplitude", path, "an amplitude [m]"),
+                             "reference.amplitude", what="an amplitude [m]")
+    p["period"] = _positive(d, path, "period", "a positive period [s]")
+    p["start"] = _planar_xy(d.get("start", [0.0, 0.0]), "reference.start")
+    p["start_heading"] = math.radians(_number(d.get("start_heading_deg", 0.0),
+                                              "reference.start_heading_deg",
+                                              what="a heading in degrees"))
+    p["heading"] = _heading_option(d, path)
+    p["n"] = n
+    p["depth"] = _depth(d, path, n)
+    return p
+
+
+def _constant_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    _check_keys(d, path, ("type", "position", "attitude_deg"))
+    return {"pose": _frozen_array(_pose(d, path, n, required=True))}
+
+
+def _helix_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    if n != 6:
+        raise ScenarioError("reference.type", "helix",
+                            "a planar reference type (helix needs model.joints: free)")
+    _check_keys(d, path, HELIX_KEYS)
+    p: dict[str, Any] = {}
+    p["radius"] = _positive(d, path, "radius", "a positive radius [m]")
+    p["period"] = _positive(d, path, "period", "a positive period [s]")
+    p["depth_rate"] = _number(_required(d, "depth_rate", path, "a depth rate [m/s]"),
+                              "reference.depth_rate", what="a depth rate [m/s]")
+    center = d.get("center", [0.0, 0.0, 0.0])
+    if isinstance(center, list) and len(center) == 2:
+        center = [*center, 0.0]
+    p["center"] = _vector(center, "reference.center", 3, "[x, y, z] or [x, y] in m")
+    p["start_phase"] = math.radians(_number(d.get("start_phase_deg", 0.0),
+                                            "reference.start_phase_deg",
+                                            what="a phase in degrees"))
+    p["direction"] = _direction(d, path)
+    p["heading"] = _heading_option(d, path)
+    return p
+
+
 def _parse_reference(v: Any, n: int) -> ReferenceConfig:
     path = "reference"
     d = _mapping(v, path, "a mapping with a type")
     kind = _choice(_required(d, "type", path, "one of " + ", ".join(REFERENCE_TYPES)),
                    "reference.type", REFERENCE_TYPES)
-    p: dict[str, Any] = {}
-
-    def pos(key: str, what: str) -> float:
-        return _number(_required(d, key, path, what), _key(path, key), positive=True,
-                       what=what)
-
-    if kind == "circle":
-        _check_keys(d, path, CIRCLE_KEYS)
-        p["radius"] = pos("radius", "a positive radius [m]")
-        p["period"] = pos("period", "a positive period [s]")
-        p["center"] = _planar_xy(d.get("center", [0.0, 0.0]), "reference.center")
-        p["start_phase"] = math.radians(_number(d.get("start_phase_deg", 0.0),
-                                                "reference.start_phase_deg",
-                                                what="a phase in degrees"))
-        p["direction"] = _direction(d, path)
-        p["heading"] = _heading_option(d, path)
-        p["n"] = n
-        p["depth"] = _depth(d, path, n)
-    elif kind == "sinusoid":
-        _check_keys(d, path, SINUSOID_KEYS)
-        p["forward_speed"] = pos("forward_speed", "a positive forward speed [m/s]")
-        p["amplitude"] = _number(_required(d, "amplitude", path, "an amplitude [m]"),
-                                 "reference.amplitude", what="an amplitude [m]")
-        p["period"] = pos("period", "a positive period [s]")
-        p["start"] = _planar_xy(d.get("start", [0.0, 0.0]), "reference.start")
-        p["start_heading"] = math.radians(_number(d.get("start_heading_deg", 0.0),
-                                                  "reference.start_heading_deg",
-                                                  what="a heading in degrees"))
-        p["heading"] = _heading_option(d, path)
-        p["n"] = n
-        p["depth"] = _depth(d, path, n)
-    elif kind == "constant":
-        _check_keys(d, path, ("type", "position", "attitude_deg"))
-        p["pose"] = _frozen_array(_pose(d, path, n, required=True))
-    elif kind == "waypoints":
-        p.update(_parse_waypoints(d, path, n))
-    elif kind == "helix":
-        if n != 6:
-            raise ScenarioError("reference.type", "helix",
-                                "a planar reference type (helix needs model.joints: free)")
-        _check_keys(d, path, HELIX_KEYS)
-        p["radius"] = pos("radius", "a positive radius [m]")
-        p["period"] = pos("period", "a positive period [s]")
-        p["depth_rate"] = _number(_required(d, "depth_rate", path, "a depth rate [m/s]"),
-                                  "reference.depth_rate", what="a depth rate [m/s]")
-        center = d.get("center", [0.0, 0.0, 0.0])
-        if isinstance(center, list) and len(center) == 2:
-            center = [*center, 0.0]
-        p["center"] = _vector(center, "reference.center", 3, "[x, y, z] or [x, y] in m")
-        p["start_phase"] = math.radians(_number(d.get("start_phase_deg", 0.0),
-                                                "reference.start_phase_deg",
-                                                what="a phase in degrees"))
-        p["direction"] = _direction(d, path)
-        p["heading"] = _heading_option(d, path)
+    p = REFERENCE_PARAMETERS[kind](d, path, n)
     config = ReferenceConfig(kind=kind, params=MappingProxyType(p))
     try:
         config.build()
@@ -158,6 +169,13 @@ def _parse_reference(v: Any, n: int) -> ReferenceConfig:
         raise ScenarioError(path, {k: d[k] for k in d if k != "type"},
                             f"a valid {kind} reference ({e})") from None
     return config
+
+
+REFERENCE_PARAMETERS = MappingProxyType({
+    "circle": _circle_params, "sinusoid": _sinusoid_params, "constant": _constant_params,
+    "waypoints": lambda d, path, n: _parse_waypoints(d, path, n), "helix": _helix_params})
+"""The YAML parameter parser of each ``reference.type`` (``REFERENCES`` in
+:mod:`marine_pbc.guidance.references`): ``(mapping, key path, n) -> keyword arguments``."""
 
 
 def _parse_waypoints(d: dict, path: str, n: int) -> dict[str, Any]:
@@ -204,55 +222,77 @@ def _parse_waypoints(d: dict, path: str, n: int) -> dict[str, Any]:
             "heading": heading}
 
 
+def _axes(n: int) -> str:
+    return "[X, Y, N]" if n == 3 else "[X, Y, Z, K, M, N]"
+
+
+def _body_step_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    axes = _axes(n)
+    _check_keys(d, path, ("type", "value", "start", "end"))
+    return {"value": _frozen_array(_vector(
+        _required(d, "value", path, f"a list of {n} numbers {axes}"),
+        _key(path, "value"), n, f"body-frame force/moment {axes}"))}
+
+
+def _body_sine_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    axes = _axes(n)
+    p: dict[str, Any] = {}
+    _check_keys(d, path, ("type", "amplitude", "omega", "frequency_hz", "phase",
+                          "phase_deg", "start", "end"))
+    p["amplitude"] = _frozen_array(_vector(
+        _required(d, "amplitude", path, f"a list of {n} numbers {axes}"),
+        _key(path, "amplitude"), n, f"body-frame force/moment amplitude {axes}"))
+    if "omega" in d and "frequency_hz" in d:
+        raise ScenarioError(_key(path, "frequency_hz"), d["frequency_hz"],
+                            "either omega [rad/s] or frequency_hz, not both")
+    if "frequency_hz" in d:
+        p["omega"] = 2 * math.pi * _number(d["frequency_hz"], _key(path, "frequency_hz"),
+                                           positive=True, what="a positive frequency [Hz]")
+    else:
+        p["omega"] = _number(_required(d, "omega", path, "an angular frequency [rad/s] "
+                                       "(or frequency_hz)"),
+                             _key(path, "omega"), positive=True,
+                             what="a positive angular frequency [rad/s]")
+    if "phase" in d and "phase_deg" in d:
+        raise ScenarioError(_key(path, "phase_deg"), d["phase_deg"],
+                            "either phase [rad] or phase_deg, not both")
+    if "phase_deg" in d:
+        p["phase"] = math.radians(_number(d["phase_deg"], _key(path, "phase_deg")))
+    else:
+        p["phase"] = _number(d.get("phase", 0.0), _key(path, "phase"),
+                             what="a phase [rad]")
+    return p
+
+
+def _ned_constant_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    p: dict[str, Any] = {}
+    _check_keys(d, path, ("type", "force", "torque", "start", "end"))
+    k = n_position(n)
+    what = "[F_N, F_E] in N" if n == 3 else "[F_N, F_E, F_D] in N"
+    p["force"] = _frozen_array(_vector(
+        _required(d, "force", path, f"a list of {k} numbers {what}"),
+        _key(path, "force"), k, what))
+    if d.get("torque") is not None:
+        tpath = _key(path, "torque")
+        if n == 3:
+            p["torque"] = _number(d["torque"], tpath, what="a yaw moment [N·m]")
+        else:
+            p["torque"] = _vector(d["torque"], tpath, 3, "NED moment [M_N, M_E, M_D] in N·m")
+    return p
+
+
+DISTURBANCE_PARAMETERS = MappingProxyType({
+    "body_step": _body_step_params, "body_sine": _body_sine_params,
+    "ned_constant": _ned_constant_params})
+"""The YAML parameter parser of each ``disturbances[].type`` (``DISTURBANCES`` in
+:mod:`marine_pbc.physics.disturbances`), without the window (``start``, ``end``)."""
+
+
 def _parse_disturbance(v: Any, path: str, n: int) -> DisturbanceConfig:
     d = _mapping(v, path, "a mapping with a type")
     kind = _choice(_required(d, "type", path, "one of " + ", ".join(DISTURBANCE_TYPES)),
                    _key(path, "type"), DISTURBANCE_TYPES)
-    axes = "[X, Y, N]" if n == 3 else "[X, Y, Z, K, M, N]"
-    p: dict[str, Any] = {}
-    if kind == "body_step":
-        _check_keys(d, path, ("type", "value", "start", "end"))
-        p["value"] = _frozen_array(_vector(
-            _required(d, "value", path, f"a list of {n} numbers {axes}"),
-            _key(path, "value"), n, f"body-frame force/moment {axes}"))
-    elif kind == "body_sine":
-        _check_keys(d, path, ("type", "amplitude", "omega", "frequency_hz", "phase",
-                              "phase_deg", "start", "end"))
-        p["amplitude"] = _frozen_array(_vector(
-            _required(d, "amplitude", path, f"a list of {n} numbers {axes}"),
-            _key(path, "amplitude"), n, f"body-frame force/moment amplitude {axes}"))
-        if "omega" in d and "frequency_hz" in d:
-            raise ScenarioError(_key(path, "frequency_hz"), d["frequency_hz"],
-                                "either omega [rad/s] or frequency_hz, not both")
-        if "frequency_hz" in d:
-            p["omega"] = 2 * math.pi * _number(d["frequency_hz"], _key(path, "frequency_hz"),
-                                               positive=True, what="a positive frequency [Hz]")
-        else:
-            p["omega"] = _number(_required(d, "omega", path, "an angular frequency [rad/s] "
-                                           "(or frequency_hz)"),
-                                 _key(path, "omega"), positive=True,
-                                 what="a positive angular frequency [rad/s]")
-        if "phase" in d and "phase_deg" in d:
-            raise ScenarioError(_key(path, "phase_deg"), d["phase_deg"],
-                                "either phase [rad] or phase_deg, not both")
-        if "phase_deg" in d:
-            p["phase"] = math.radians(_number(d["phase_deg"], _key(path, "phase_deg")))
-        else:
-            p["phase"] = _number(d.get("phase", 0.0), _key(path, "phase"),
-                                 what="a phase [rad]")
-    else:  # ned_constant
-        _check_keys(d, path, ("type", "force", "torque", "start", "end"))
-        k = n_position(n)
-        what = "[F_N, F_E] in N" if n == 3 else "[F_N, F_E, F_D] in N"
-        p["force"] = _frozen_array(_vector(
-            _required(d, "force", path, f"a list of {k} numbers {what}"),
-            _key(path, "force"), k, what))
-        if d.get("torque") is not None:
-            tpath = _key(path, "torque")
-            if n == 3:
-                p["torque"] = _number(d["torque"], tpath, what="a yaw moment [N·m]")
-            else:
-                p["torque"] = _vector(d["torque"], tpath, 3, "NED moment [M_N, M_E, M_D] in N·m")
+    p = DISTURBANCE_PARAMETERS[kind](d, path, n)
     p["start"], p["end"] = _window(d, path)
     config = DisturbanceConfig(kind=kind, params=MappingProxyType(p))
     try:
