@@ -83,11 +83,14 @@ def test_every_family_has_one_registry_read_by_the_scenario_and_the_fast_path():
         THRUSTER_MODELS.get("t300")
 
 
-def test_every_reference_and_disturbance_type_has_its_parameter_parser():
-    """The scenario side of REFERENCES and DISTURBANCES: one parser per registered name."""
+def test_every_reference_disturbance_and_current_type_has_its_parameter_parser():
+    """The scenario side of REFERENCES, DISTURBANCES and CURRENTS: one parser per name."""
     from marine_pbc.guidance.references import REFERENCES
+    from marine_pbc.physics.currents import CURRENTS
     from marine_pbc.physics.disturbances import DISTURBANCES
     from marine_pbc.scenario.motion import DISTURBANCE_PARAMETERS, REFERENCE_PARAMETERS
+    from marine_pbc.scenario.water import CURRENT_PARAMETERS
 
+    assert tuple(CURRENT_PARAMETERS) == CURRENTS.names
     assert tuple(REFERENCE_PARAMETERS) == REFERENCES.names
     assert tuple(DISTURBANCE_PARAMETERS) == DISTURBANCES.names

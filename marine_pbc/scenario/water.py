@@ -90,6 +90,50 @@ def _process(v: Any, path: str, unit: str, degrees: bool) -> dict:
             "max": conv(hi), "initial": conv(init)}
 
 
+def _constant_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    p: dict[str, Any] = {}
+    _check_keys(d, path, ("type", "velocity", "speed", "direction_deg", "start", "end"))
+    if "velocity" in d and ("speed" in d or "direction_deg" in d):
+        raise ScenarioError(_key(path, "speed"), d.get("speed", d.get("direction_deg")),
+                            "either velocity or speed + direction_deg, not both")
+    if "velocity" in d:
+        vel = d["velocity"]
+        if n == 3:
+            p["velocity"] = _vector(vel, _key(path, "velocity"), 2, "[v_N, v_E] in m/s")
+        else:
+            length = len(vel) if isinstance(vel, list) and len(vel) in (2, 3) else 3
+            p["velocity"] = _vector(vel, _key(path, "velocity"), length,
+                                    "[v_N, v_E] or [v_N, v_E, v_D] in m/s")
+    else:
+        speed = _number(_required(d, "speed", path, "a speed [m/s] (with direction_deg) "
+                                  "or velocity [v_N, v_E]"), _key(path, "speed"),
+                        nonnegative=True, what="a non-negative speed [m/s]")
+        beta = math.radians(_number(_required(d, "direction_deg", path,
+                                              "the direction it flows towards [deg from "
+                                              "north, clockwise]"),
+                                    _key(path, "direction_deg")))
+        p["velocity"] = (speed * math.cos(beta), speed * math.sin(beta))
+    return p
+
+
+def _gauss_markov_params(d: dict, path: str, n: int) -> dict[str, Any]:
+    p: dict[str, Any] = {}
+    _check_keys(d, path, ("type", "speed", "direction_deg", "start", "end"))
+    p["speed"] = MappingProxyType(_process(
+        _required(d, "speed", path, "a mapping of " + ", ".join(PROCESS_KEYS)),
+        _key(path, "speed"), "m/s", False))
+    p["direction"] = MappingProxyType(_process(
+        _required(d, "direction_deg", path, "a mapping of " + ", ".join(PROCESS_KEYS)),
+        _key(path, "direction_deg"), "deg", True))
+    return p
+
+
+CURRENT_PARAMETERS = MappingProxyType({"constant": _constant_params,
+                                       "gauss_markov": _gauss_markov_params})
+"""The YAML parameter parser of each ``current.type`` (``CURRENTS`` in
+:mod:`marine_pbc.physics.currents`), without the window (``start``, ``end``)."""
+
+
 def parse_current(v: Any, n: int) -> CurrentConfig | None:
     """The ``current:`` section for a vehicle of ``n`` DOF, or None (still water)."""
     if v is None:
@@ -98,36 +142,6 @@ def parse_current(v: Any, n: int) -> CurrentConfig | None:
     d = _mapping(v, path, "a mapping with a type (constant or gauss_markov), or null")
     kind = _choice(_required(d, "type", path, "one of " + ", ".join(CURRENT_TYPES)),
                    _key(path, "type"), CURRENT_TYPES)
-    p: dict[str, Any] = {}
-    if kind == "constant":
-        _check_keys(d, path, ("type", "velocity", "speed", "direction_deg", "start", "end"))
-        if "velocity" in d and ("speed" in d or "direction_deg" in d):
-            raise ScenarioError(_key(path, "speed"), d.get("speed", d.get("direction_deg")),
-                                "either velocity or speed + direction_deg, not both")
-        if "velocity" in d:
-            vel = d["velocity"]
-            if n == 3:
-                p["velocity"] = _vector(vel, _key(path, "velocity"), 2, "[v_N, v_E] in m/s")
-            else:
-                length = len(vel) if isinstance(vel, list) and len(vel) in (2, 3) else 3
-                p["velocity"] = _vector(vel, _key(path, "velocity"), length,
-                                        "[v_N, v_E] or [v_N, v_E, v_D] in m/s")
-        else:
-            speed = _number(_required(d, "speed", path, "a speed [m/s] (with direction_deg) "
-                                      "or velocity [v_N, v_E]"), _key(path, "speed"),
-                            nonnegative=True, what="a non-negative speed [m/s]")
-            beta = math.radians(_number(_required(d, "direction_deg", path,
-                                                  "the direction it flows towards [deg from "
-                                                  "north, clockwise]"),
-                                        _key(path, "direction_deg")))
-            p["velocity"] = (speed * math.cos(beta), speed * math.sin(beta))
-    else:
-        _check_keys(d, path, ("type", "speed", "direction_deg", "start", "end"))
-        p["speed"] = MappingProxyType(_process(
-            _required(d, "speed", path, "a mapping of " + ", ".join(PROCESS_KEYS)),
-            _key(path, "speed"), "m/s", False))
-        p["direction"] = MappingProxyType(_process(
-            _required(d, "direction_deg", path, "a mapping of " + ", ".join(PROCESS_KEYS)),
-            _key(path, "direction_deg"), "deg", True))
+    p = CURRENT_PARAMETERS[kind](d, path, n)
     p["start"], p["end"] = _window(d, path)
     return CurrentConfig(kind=kind, params=MappingProxyType(p))
