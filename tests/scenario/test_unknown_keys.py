@@ -26,10 +26,10 @@ import pytest
 from helpers.paths import REPO
 
 import marine_pbc.scenario as scenario_pkg
+from marine_pbc.control.registry import CONTROLLER_TYPES
 from marine_pbc.errors import MarinePbcError, ScenarioError
 from marine_pbc.scenario import TOP_KEYS, read_scenario_data, scenario_from_data
 from marine_pbc.scenario import checks as checks_mod
-from marine_pbc.scenario.baselines import CONTROLLER_TYPES
 from marine_pbc.scenario.config import DISTURBANCE_TYPES, REFERENCE_TYPES
 from marine_pbc.scenario.water import CURRENT_TYPES
 from marine_pbc.studies.keypath import get_path, set_path
@@ -62,6 +62,8 @@ CASES: list[tuple[str, dict, dict, str]] = [
      {"controller.type": "pid", "controller.gains": {"K_p": [1, 1, 1]}}, "controller.gains"),
     ("controller.gains[backstepping]", PLANAR,
      {"controller.type": "backstepping", "controller.gains": {}}, "controller.gains"),
+    ("controller.gains[pd]", PLANAR,
+     {"controller.type": "pd", "controller.gains": {"K_d": [1, 1, 1]}}, "controller.gains"),
     ("controller.model", PLANAR, {"controller.model": {"scale": {"mass": 1.1}}},
      "controller.model"),
     ("controller.model.scale", PLANAR, {"controller.model": {"scale": {"mass": 1.1}}},

@@ -29,6 +29,13 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(_native._D)
 
 
+THRUSTER_CURVES = {type(None): _native.ThrusterModelId.IDEAL,
+                   type(T200): _native.ThrusterModelId.T200,
+                   TableCurve: _native.ThrusterModelId.TABLE}
+"""The thruster curves the C code runs (the classes of ``THRUSTER_MODELS``' curves) and their
+``mpbc_act.model`` (``MPBC_THRUSTER_LIST``); a table's points are copied by :func:`make_act`."""
+
+
 def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     """The C ``mpbc_act`` of an allocator and a thruster model, and the array it points to.
 
@@ -42,27 +49,27 @@ def make_act(alloc: Allocator, th: ThrusterModel | None, n: int, m: int):
     tab = np.zeros((1, m, n))
     # B, the box and the tolerances: the feasibility test (PID anti-windup) in every mode
     _fill(a.B, alloc.B)
-    a.lo[:m] = [float(v) for v in alloc._lo]
-    a.hi[:m] = [float(v) for v in alloc._hi]
-    a.norm_B, a.bound_tol, a.bound_tol2 = alloc._norm_B, alloc._bound_tol, alloc._bound_tol2
+    k = alloc.constants()
+    a.lo[:m] = [float(v) for v in k["lo"]]
+    a.hi[:m] = [float(v) for v in k["hi"]]
+    a.norm_B, a.bound_tol, a.bound_tol2 = k["norm_B"], k["bound_tol"], k["bound_tol2"]
     if a.saturate:
-        a.fixed[:m] = [int(v) for v in alloc._fixed]
-        a.null_row[:m] = [int(v) for v in alloc._null_rows]
-        a.k_null = alloc._N.shape[1]
-        _fill(a.N, alloc._N)
+        a.fixed[:m] = [int(v) for v in k["fixed"]]
+        a.null_row[:m] = [int(v) for v in k["null_rows"]]
+        a.k_null = k["N"].shape[1]
+        _fill(a.N, k["N"])
         a.kkt_rtol = KKT_RTOL
         # numpy's own pseudo-inverse of every free subset (the mask's bits, in column order)
         tab = np.zeros((1 << m, m, n))
         for mask in range(1, 1 << m):
             free = np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
-            P = alloc._pinv_of(free)
+            P = alloc.pinv_of(free)
             tab[mask, : P.shape[0]] = P
     a.pinv_tab = _ptr(tab)
     if th is None:
         return a, tab
     curve = th.curve
-    a.model = (_native.ThrusterModelId.IDEAL if curve is None else
-               _native.ThrusterModelId.T200 if curve is T200 else _native.ThrusterModelId.TABLE)
+    a.model = THRUSTER_CURVES[type(curve)]
     if type(curve) is TableCurve:
         a.n_pts = len(curve.c)
         a.tab_c[: a.n_pts] = curve.c
@@ -116,7 +123,7 @@ def faults_to_c(F, faults: FaultSet) -> None:
     """Copy the Python fault state (flags, stuck forces, last applied force) into C."""
     for i in range(len(faults.faults)):
         F.flags[i] = int(faults.flags[i])
-        F.latched[i] = int(faults._latched[i])
+        F.latched[i] = int(faults.latched[i])
         F.held[i] = float(faults.held[i])
     F.last[: faults.m] = [float(v) for v in faults.last]
 
@@ -124,7 +131,4 @@ def faults_to_c(F, faults: FaultSet) -> None:
 def faults_from_c(F, faults: FaultSet) -> None:
     """Copy the C fault state back (the clean simulator continues from it)."""
     nf = len(faults.faults)
-    faults.flags = tuple(bool(F.flags[i]) for i in range(nf))
-    faults._latched = [bool(F.latched[i]) for i in range(nf)]
-    faults.held[:] = F.held[:nf]
-    faults.last[:] = F.last[: faults.m]
+    faults.restore(F.flags[:nf], F.latched[:nf], F.held[:nf], F.last[: faults.m])
