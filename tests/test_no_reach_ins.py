@@ -8,9 +8,10 @@ from another package: each is what :func:`reach_ins` reports."""
 from __future__ import annotations
 
 import ast
-from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "marine_pbc"
+from helpers.paths import REPO
+
+PACKAGE = REPO / "marine_pbc"
 
 FILES = [*sorted((PACKAGE / "control").glob("*.py")), *sorted((PACKAGE / "scenario").glob("*.py")),
          *sorted((PACKAGE / "sim" / "native").glob("*.py")),

@@ -33,17 +33,10 @@ MAX_MODULE_LINES = 420
 KNOWN_PRIVATE_IMPORTS = {
     # the scenario parsers share their checkers privately; to become public there
     "scenario/sections.py", "scenario/faults.py", "scenario/motion.py", "scenario/water.py",
-    "scenario/baselines.py",  # control.pid._spd
-    "control/backstepping.py",  # control.pid._spd
-    "analysis/compare.py",  # analysis.metrics._time_slack -> analysis.series.time_slack
-    "studies/worker.py",  # sim.native._native (load): to be re-exported by sim.native
+    "scenario/controller.py",
 }
-KNOWN_LONG_MODULES = {"scenario/sections.py"}
-KNOWN_DESIGN_CITATIONS = {
-    "marine_pbc/physics/currents.py", "marine_pbc/physics/disturbances.py",
-    "marine_pbc/control/backstepping.py", "marine_pbc/control/pid.py",
-    "marine_pbc/guidance/references.py",
-}
+KNOWN_LONG_MODULES: set[str] = set()
+KNOWN_DESIGN_CITATIONS: set[str] = set()
 
 
 def _modules() -> list[Path]:

@@ -103,9 +103,9 @@ def settling_time(t, pos, start: float, end: float, band: float = SETTLE_BAND_M)
     """Settling time [s] in the window [start, end] (see :data:`SETTLE_BAND_M`)."""
     import numpy as np
 
-    from marine_pbc.analysis.metrics import _time_slack
+    from marine_pbc.analysis.series import time_slack
 
-    sel = np.flatnonzero((t >= start - _time_slack(start)) & (t <= end + _time_slack(end)))
+    sel = np.flatnonzero((t >= start - time_slack(start)) & (t <= end + time_slack(end)))
     if sel.size == 0:
         return math.nan
     outside = np.flatnonzero(pos[sel] > band)

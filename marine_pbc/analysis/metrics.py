@@ -44,7 +44,6 @@ from marine_pbc.analysis.series import (  # noqa: F401  (re-exported: documented
 )
 from marine_pbc.record import RunRecord
 
-_time_slack = time_slack
 """Old private name, kept until :mod:`marine_pbc.analysis.compare` uses :func:`time_slack`."""
 
 FORCE_NAMES = {3: ("X", "Y", "N"), 6: ("X", "Y", "Z", "K", "M", "N")}

@@ -1,7 +1,7 @@
 """Backstepping / Slotine–Li passivity-based tracking (a baseline to compare with).
 
 Fossen (2021), *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2nd ed.,
-ch. 16, and Slotine & Li, *Applied Nonlinear Control* (1991), §9.2 (DESIGN §11).
+ch. 16, and Slotine & Li, *Applied Nonlinear Control* (1991), §9.2 (docs/equations.md §10).
 With η̃ = η − η*(t), a matrix Λ = Λᵀ > 0 and, for integral action, z = ∫η̃ dt:
 
     e   = η̃            (no integral action)     e = η̃ + Λ z   (integral action)

@@ -26,53 +26,16 @@ do not know about MuJoCo either.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
 
 import numpy as np
 
+from marine_pbc.protocols import (  # noqa: F401  (Controller re-exported)
+    Controller,
+    MeasurementModel,
+    ReferenceTrajectory,
+    ThrustAllocator,
+)
 from marine_pbc.record import RunRecord
-
-
-class Controller(Protocol):
-    """What the closed loop needs from a controller (IDA-PBC, PID, backstepping)."""
-
-    n: int
-    """Degrees of freedom (size of η, ν, τ)."""
-    n_states: int
-    """Size of the controller's own state z (integrated by the simulator or Euler)."""
-    anti_windup: bool
-    """Whether :meth:`integrator_rate` replaces ż while the thrusters saturate."""
-
-    def evaluate(self, eta: np.ndarray, nu: np.ndarray, z: np.ndarray, eta_ref: np.ndarray,
-                 eta_ref_dot: np.ndarray, eta_ref_ddot: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """The control force τ (n,) and ż (n_states,)."""
-        ...
-
-    def energy(self, eta: np.ndarray, nu: np.ndarray, z: np.ndarray, eta_ref: np.ndarray,
-               eta_ref_dot: np.ndarray, d_bar: np.ndarray | None = None) -> float:
-        """The controller's energy function at the true state (NaN if it has none)."""
-        ...
-
-    def integrator_rate(self, z_dot: np.ndarray, z: np.ndarray, saturated: bool,
-                        eta: np.ndarray) -> np.ndarray:
-        """ż given the allocator's saturation flag (used only when ``anti_windup``)."""
-        ...
-
-
-class Reference(Protocol):
-    n: int
-
-    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
-
-
-class Allocator(Protocol):
-    def allocate(self, tau: np.ndarray) -> tuple[np.ndarray, bool]: ...
-
-
-class Noise(Protocol):
-    def measure(self, eta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
-
 
 MODES = ("continuous", "sampled")
 
@@ -104,13 +67,13 @@ class ClosedLoop:
     def __init__(
         self,
         controller,
-        reference: Reference,
-        allocator: Allocator,
+        reference: ReferenceTrajectory,
+        allocator: ThrustAllocator,
         *,
         mode: str = "continuous",
         dt: float,
         steps_per_sample: int = 1,
-        noise: Noise | None = None,
+        noise: MeasurementModel | None = None,
         d_bar: Callable[[float], np.ndarray] | None = None,
     ) -> None:
         if mode not in MODES:

@@ -56,7 +56,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from math import cos, degrees, sin
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -72,21 +72,6 @@ Loose enough for matrices typed in YAML or built by products (rounding at
 _GAIN_NAMES = ("S11", "S22", "S33", "K_I", "K_d")
 _NEGATIVE_SYMMETRIC_PART = ("S11", "S22", "S33")
 _SYMMETRIC_POSITIVE = ("K_I", "K_d")
-
-
-class Plant(Protocol):
-    """What the controller needs from a vehicle model (paper eq. 13)."""
-
-    n: int
-    M: np.ndarray  # (n, n) constant total inertia M_RB + M_A, SPD
-
-    def C(self, nu: np.ndarray) -> np.ndarray: ...  # (n, n) Coriolis–centripetal, skew
-
-    def D(self, nu: np.ndarray) -> np.ndarray: ...  # (n, n) damping, positive definite
-
-    def G(self, eta: np.ndarray) -> np.ndarray: ...  # (n,) restoring force, = Jᵀ∇V
-
-    def grad_V(self, eta: np.ndarray) -> np.ndarray: ...  # (n,) ∇V
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,7 +192,8 @@ class IdaPbcController:
 
     Parameters
     ----------
-    plant : object with ``n``, ``M``, ``C(nu)``, ``D(nu)``, ``G(eta)`` (see :class:`Plant`).
+    plant : object with ``n``, ``M``, ``C(nu)``, ``D(nu)``, ``G(eta)``
+        (:class:`~marine_pbc.protocols.PlantModel`).
     gains : :class:`Gains` of size ``plant.n``.
     singularity_margin : float
         In 6 DOF, :meth:`evaluate` refuses states with θ within this angle [rad]

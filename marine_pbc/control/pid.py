@@ -1,7 +1,7 @@
 """MIMO nonlinear PID in NED with restoring-force compensation (a baseline to compare with).
 
 Fossen (2021), *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2nd ed.,
-ch. 15 ("MIMO nonlinear PID control"; DESIGN §11):
+ch. 15 ("MIMO nonlinear PID control"; docs/equations.md §10):
 
     τ = g(η) − Jᵀ(η) (K_p η̃ + K_d η̃̇ + K_i z)  [+ M J⁻¹(η) η̈*]            (PID)
     ż = η̃                                                                (integral)

@@ -6,13 +6,13 @@ Every reference is a small frozen dataclass with a DOF count ``n`` (3: planar
 ``(n,)`` arrays. The controller of section 4 needs η*, η̇* and η̈*
 (eqs. 39, 40, 46), so all three are analytic, never finite differences.
 
-Conventions (DESIGN.md section 3)
+Conventions (docs/conventions.md)
 ---------------------------------
 - NED frame: x north, y east, z down; ψ measured from north towards east.
 - A vehicle moving with horizontal velocity (ẋ, ẏ) has *tangent heading*
   ψ = atan2(ẏ, ẋ). Tangent headings here are continuous functions of time
   (unwrapped, never wrapped to ±π), because the controller's quadratic
-  V_d(η̃) is defined on ℝⁿ and needs a continuous ψ* (DESIGN.md section 4).
+  V_d(η̃) is defined on ℝⁿ and needs a continuous ψ* (docs/equations.md §4).
 - For the 6-DOF references φ* = θ* = 0 unless given explicitly.
 - Parameters are validated at construction; a bad value is a programming
   error here (the scenario loader validates user input first), so it raises
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
@@ -32,7 +31,6 @@ from marine_pbc.physics.params import check_dof, finite, positive, vector
 from marine_pbc.registry import Implementation, Registry
 
 __all__ = [
-    "Reference",
     "Circle",
     "Sinusoid",
     "ConstantPose",
@@ -43,19 +41,6 @@ __all__ = [
 TWO_PI = 2.0 * math.pi
 
 Evaluation = tuple[np.ndarray, np.ndarray, np.ndarray]
-
-
-class Reference(Protocol):
-    """What the controller needs from a reference trajectory."""
-
-    @property
-    def n(self) -> int:
-        """Number of generalized coordinates (3 or 6)."""
-        ...
-
-    def evaluate(self, t: float) -> Evaluation:
-        """Return ``(eta_ref, eta_ref_dot, eta_ref_ddot)`` at time ``t`` [s]."""
-        ...
 
 
 # --------------------------------------------------------------------------- helpers

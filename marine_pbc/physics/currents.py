@@ -1,6 +1,6 @@
 """Ocean currents: the NED current velocity v_c^n(t) and its time derivative v̇_c^n(t).
 
-Irrotational currents (Fossen 2021, ch. 10; DESIGN.md §10).  A current depends on
+Irrotational currents (Fossen 2021, ch. 10; docs/equations.md §9).  A current depends on
 time only, so its values can be tabulated on the integrator's stage times like
 the reference and the disturbances.  The hydrodynamics use the relative velocity
 ν_r = ν − ν_c, ν_c = [Rᵀ v_c^n; 0, 0, 0] (:mod:`marine_pbc.physics.hydrodynamics`).
@@ -23,14 +23,14 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
 from marine_pbc.physics.params import finite, positive, vector
+from marine_pbc.protocols import CurrentModel
 from marine_pbc.registry import Implementation, Registry
 
-__all__ = ["Current", "ConstantCurrent", "GaussMarkovCurrent", "current_rng", "CURRENT_STREAM"]
+__all__ = ["ConstantCurrent", "GaussMarkovCurrent", "current_rng", "CURRENT_STREAM"]
 
 CURRENT_STREAM = 0x63757272
 """Second entropy word of the current's Generator (``b"curr"``): the current draws from
@@ -52,15 +52,6 @@ def current_rng(seed: int) -> np.random.Generator:
     """The Generator of a scenario's current: seeded from the scenario seed, independent
     of the noise stream (see :data:`CURRENT_STREAM`)."""
     return np.random.default_rng([int(seed), CURRENT_STREAM])
-
-
-class Current(Protocol):
-    """What the simulators need from a current."""
-
-    def table(self, t: np.ndarray, t_step: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
-        """(v_c^n (N, 3), v̇_c^n (N, 3)) at times ``t`` of steps starting at ``t_step``."""
-        ...
 
 
 def _window(start: float, end: float) -> tuple[float, float]:
@@ -288,7 +279,7 @@ class CurrentType(Implementation):
     """A ``current.type``: its class and ``build(params, seed, dt)`` (a Gauss–Markov current
     draws from ``current_rng(seed)`` on the step ``dt``)."""
 
-    build: Callable[[dict, int, float], Current] | None = None
+    build: Callable[[dict, int, float], CurrentModel] | None = None
 
 
 CURRENTS: Registry[CurrentType] = Registry("current", "current.type")

@@ -15,38 +15,21 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
 from marine_pbc.physics.kinematics import rotation
 from marine_pbc.physics.params import check_dof, vector
+from marine_pbc.protocols import DisturbanceModel
 from marine_pbc.registry import Implementation, Registry
 
 __all__ = [
-    "Disturbance",
     "BodyStep",
     "BodySine",
     "NedConstant",
     "DisturbanceSum",
     "paper_eq54",
 ]
-
-
-class Disturbance(Protocol):
-    """What the simulator needs from a disturbance term."""
-
-    @property
-    def n(self) -> int:
-        """Number of generalized axes (3 or 6)."""
-        ...
-
-    def wrench(self, t: float, eta: np.ndarray, t_window: float | None = None) -> np.ndarray:
-        """Body-frame generalized force τd (n,) at time ``t`` and pose ``eta``.
-
-        On/off windows are tested at ``t_window`` (default ``t``).
-        """
-        ...
 
 
 # --------------------------------------------------------------------------- helpers
@@ -167,7 +150,7 @@ class BodySine:
 class NedConstant:
     """Force (and moment) constant in the NED frame, seen in the body frame.
 
-    f_body = R(Θ)ᵀ f_NED, the rotation part of J(η) (DESIGN.md section 4):
+    f_body = R(Θ)ᵀ f_NED, the rotation part of J(η) (docs/equations.md §1):
     for n = 3, R is the rotation about z by ψ = η[2]; for n = 6, R(φ, θ, ψ)
     with ZYX Euler angles η[3:6]. The moment is rotated the same way.
 
@@ -257,7 +240,7 @@ class DisturbanceSum:
         Dimension; required when ``terms`` is empty, else checked.
     """
 
-    terms: tuple[Disturbance, ...] = ()
+    terms: tuple[DisturbanceModel, ...] = ()
     n: int | None = None
 
     def __post_init__(self) -> None:
@@ -282,7 +265,7 @@ class DisturbanceSum:
         return cls((), n)
 
     @classmethod
-    def of(cls, terms: Iterable[Disturbance], n: int | None = None) -> DisturbanceSum:
+    def of(cls, terms: Iterable[DisturbanceModel], n: int | None = None) -> DisturbanceSum:
         """Build from any iterable of terms."""
         return cls(tuple(terms), n)
 
@@ -309,7 +292,7 @@ def paper_eq54() -> DisturbanceSum:
 
     (μ the Heaviside step, μ(0) = 1). The paper's Figure 3 force plots look
     consistent with the opposite sign of τd; this is the equation as printed
-    (DESIGN.md section 5).
+    (docs/equations.md §7).
     """
     return DisturbanceSum(
         (

@@ -53,11 +53,11 @@ class Task:
 def warm() -> None:
     """Import the simulator and load (compiling once per machine, cached) the fast path."""
     from marine_pbc import runner  # noqa: F401
-    from marine_pbc.sim.native import _native
-    from marine_pbc.sim.native._native import FastPathUnavailable
+    from marine_pbc.sim import native
+    from marine_pbc.sim.native import FastPathUnavailable
 
     try:
-        _native.load()
+        native.load()
     except FastPathUnavailable:
         pass  # runs use the clean path; RunResult.path says why
 

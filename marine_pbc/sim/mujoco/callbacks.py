@@ -20,7 +20,7 @@ from typing import Any
 import mujoco
 
 from marine_pbc.errors import SimulationError
-from marine_pbc.sim.native._native import FastPathUnavailable
+from marine_pbc.sim.native import FastPathUnavailable
 
 __all__ = ["callback_lifted", "control_callback", "mujoco_warnings_collected", "native_callback"]
 

@@ -5,7 +5,7 @@
  *
  * It computes, at every MuJoCo callback call (every RK4 stage), exactly what
  * the clean path computes in Python (marine_pbc/sim/mujoco/simulator.py
- * Simulator._callback with marine_pbc/control/closed_loop.py ClosedLoop and the controller):
+ * Simulator.callback with marine_pbc/control/closed_loop.py ClosedLoop and the controller):
  *
  *   1. the state: η from qpos (planar: directly; free: quaternion -> ZYX Euler,
  *      φ and ψ unwrapped next to the previous step's pose), ν = E q̇;

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import yaml
 from conftest import MODELS, SCENARIOS
+from helpers.fastpath import assert_same
 from test_controller_fastpath import SHORT, run_both, scenario
-from test_fastpath import assert_same
 from test_native_stages import (
     DRAWS,
     SEED,
