@@ -6,7 +6,7 @@
 # t = 60 s on. With allocation.fault_aware: true the allocator re-allocates around it from
 # that step (column 1 of B removed: the seven left still span all six DOF), as a vehicle
 # with fault detection would; the tracking error stays small after a short transient
-# (see tests/test_faults.py). Set fault_aware: false to see the allocator that does not know.
+# (see tests/actuation/test_faults.py). Set fault_aware: false to see the allocator that does not know.
 name: bluerov2_helix_lost_thruster
 description: "BlueROV2 Heavy, 6-DOF helix as bluerov2_helix, thruster 1 lost at t = 60 s, fault-aware allocation"
 seed: 0

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerate ``tests/goldens.json``, the golden metrics of the regression tests.
 
-Runs every scenario in ``scenarios/`` exactly as ``tests/test_regression.py``
+Runs every scenario in ``scenarios/`` exactly as ``tests/analysis/test_regression.py``
 does (``marine-pbc run SCENARIO --out X.rrd --quiet`` in a subprocess, the
 ``.rrd`` read back, :func:`marine_pbc.analysis.metrics.golden_metrics`), prints a table
 of old against new values for review and writes the file only with
@@ -38,7 +38,7 @@ GOLDENS = REPO / "tests" / "goldens.json"
 SCENARIOS = resources.scenarios_dir()
 
 ABOUT = (
-    "Golden metrics of every scenario in scenarios/, checked by tests/test_regression.py. "
+    "Golden metrics of every scenario in scenarios/, checked by tests/analysis/test_regression.py. "
     "Each comes from `python -m marine_pbc run SCENARIO --out X.rrd --quiet` (default seed "
     "and duration), the .rrd read back with marine_pbc.io.recording.record_from_recording and "
     "marine_pbc.analysis.metrics.golden_metrics. SI units (m, N, N m, s), angles in radians; "

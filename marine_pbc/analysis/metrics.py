@@ -17,7 +17,7 @@ A record whose ``length`` is 0 is taken as full (all rows), like the CSV export.
 
 The last section holds the golden values of the regression tests
 (:func:`golden_metrics`, their tolerances and :func:`golden_run`, shared by
-``tests/test_regression.py`` and ``scripts/regen_goldens.py``).
+``tests/analysis/test_regression.py`` and ``scripts/regen_goldens.py``).
 """
 
 from __future__ import annotations
@@ -242,7 +242,7 @@ def format_summary(summary: Summary, wall_time_s: float, sim_duration: float) ->
 
 
 # ---------------------------------------------------------------------------
-# Golden values (tests/test_regression.py and scripts/regen_goldens.py)
+# Golden values (tests/analysis/test_regression.py and scripts/regen_goldens.py)
 # ---------------------------------------------------------------------------
 
 GOLDEN_RTOL = 1e-6
@@ -250,7 +250,7 @@ GOLDEN_RTOL = 1e-6
 
 The runs are deterministic: fixed step, no wall-clock input, seeded noise
 (numpy's PCG64, the same stream on every platform). On one machine two runs
-are bit-identical (tests/test_roundtrip.py checks it). Across machines the
+are bit-identical (tests/io/test_roundtrip.py checks it). Across machines the
 only differences come from floating-point libraries (libm's sin/cos/exp,
 BLAS kernels, compiler FMA contraction in MuJoCo): ~1 ulp (1e-16 relative) per
 operation. The closed loop is exponentially stable, so such perturbations are

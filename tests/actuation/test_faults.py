@@ -4,7 +4,7 @@ Oracles: the fault definitions (lost 0, stuck f_s, efficiency value·f) checked 
 value; the reduced pseudo-inverse against numpy's pinv of B without the failed column
 (closed form, and B u = τ exactly when the remaining columns span τ); the clean numpy
 simulator as the oracle of the native fast path (≤ 1e-10 relative over 60 s closed loop,
-like tests/test_fastpath.py); two outcome tests of the issue.
+like tests/sim/test_fastpath.py); two outcome tests of the issue.
 """
 
 from __future__ import annotations

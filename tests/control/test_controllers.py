@@ -1,6 +1,6 @@
 """The baseline controllers wired into the closed loop and the scenario (``controller.type``).
 
-The control laws themselves are proved in ``tests/test_baselines.py``; here: the common
+The control laws themselves are proved in ``tests/control/test_baselines.py``; here: the common
 interface (ClosedLoop treats every controller alike, z sized by ``n_states``, the energy
 column, the anti-windup hook), the scenario key and its one-line errors, and the tuned
 defaults converging on the bundled vehicles (clean numpy path).
@@ -117,7 +117,7 @@ def test_backstepping_without_integral_has_no_states():
                                          ("backstepping", {"integral": True})])
 def test_tuned_defaults_converge(file, kind, gains):
     # The native fast path where the machine has one (it equals the clean path to 1e-10,
-    # tests/test_controller_fastpath.py): a property of the closed loop, not of a simulator.
+    # tests/sim/test_controller_fastpath.py): a property of the closed loop, not of a simulator.
     res = run_scenario(load(station(kind, file, **gains)))
     e = res.record.error
     n = e.shape[1]

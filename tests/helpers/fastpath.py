@@ -74,7 +74,7 @@ def planar_case(*, mode="continuous", noise=True, limits=None, tau=None, integra
 def coupled_params(p: VehicleParams) -> VehicleParams:
     """``p`` with the couplings the bundled 6-DOF model lacks (it has only M_A's sway–yaw pair).
 
-    A full symmetric M_A (``full_added_mass()`` of ``tests/test_open_loop.py``), a non-symmetric
+    A full symmetric M_A (``full_added_mass()`` of ``tests/sim/test_open_loop.py``), a non-symmetric
     off-diagonal D_lin (symmetric part still positive definite), B = 1.002 W and a centre
     of buoyancy off the z axis.
     """

@@ -60,7 +60,7 @@ HANG_LIMIT_S = 20
 
 FUZZ_SCALE = int(os.environ.get("MARINE_PBC_FUZZ_SCALE", "1"))
 """Multiplier of the example counts below, for a longer campaign by hand
-(``MARINE_PBC_FUZZ_SCALE=50 pytest -n0 tests/test_fuzz_parsers.py``); 1 in the suite."""
+(``MARINE_PBC_FUZZ_SCALE=50 pytest -n0 tests/scenario/test_fuzz_parsers.py``); 1 in the suite."""
 
 MAX_EXAMPLES_DOCUMENTS = 150 * FUZZ_SCALE
 MAX_EXAMPLES_MUTATIONS = 120 * FUZZ_SCALE

@@ -17,7 +17,8 @@ from marine_pbc.scenario import load_scenario, parse_scenario, with_overrides
 from marine_pbc.sim.native import _native
 
 SAME_RTOL = 1e-10
-"""As tests/test_fastpath.py: fast vs clean, per series, relative to the series' largest value."""
+"""As tests/sim/test_fastpath.py: fast vs clean, per series, relative to the series'
+largest value."""
 
 BASE = yaml.safe_load((SCENARIOS / "station_keeping_saturation.yaml").read_text())
 

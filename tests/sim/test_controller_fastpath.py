@@ -1,6 +1,6 @@
 """The baseline controllers on the native fast path (``_controllers.c``) against numpy.
 
-Pattern of ``tests/test_fastpath.py``: the same scenario run on the clean numpy path (the
+Pattern of ``tests/sim/test_fastpath.py``: the same scenario run on the clean numpy path (the
 oracle: :mod:`marine_pbc.control.pid`, :mod:`marine_pbc.control.backstepping` through ClosedLoop)
 and on
 the fast path, every logged series compared.  60 s closed loops with the paper's

@@ -6,7 +6,7 @@
  * controller is its functions and its row (and its CTRL_* member).
  *
  * Same equations, term by term, as the numpy classes, which are the oracle
- * (tests/test_controller_fastpath.py, tests/test_native_stages.py):
+ * (tests/sim/test_controller_fastpath.py, tests/sim/test_native_stages.py):
  *
  *   PID:          τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇ + K_i z) [+ M J⁻¹ η̈*],   ż = η̃
  *                 anti-windup: while saturated, ż_i = 0 where sign η̃_i = sign (K_i z)_i
