@@ -28,13 +28,14 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+from helpers.paths import REPO
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 
 from marine_pbc import resources
 from marine_pbc.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = REPO
 
 NOT_SOURCE = shutil.ignore_patterns(".venv", ".git", "build", "dist", "*.egg-info", "__pycache__",
                                     ".pytest_cache", ".ruff_cache", "*.rrd", "*.csv", "out")
@@ -134,7 +135,8 @@ def test_resources_hold_the_checkouts_models_scenarios_and_c_source() -> None:
             == {p.name for p in (ROOT / "scenarios").glob("*.yaml")})
     assert resources.studies_dir().parent == resources.scenarios_dir()
     source = resources.fastpath_source()
-    assert source.read_bytes() == (ROOT / "marine_pbc" / "adapter" / "_fastpath.c").read_bytes()
+    checkout = ROOT / "marine_pbc" / "sim" / "native" / "_fastpath.c"
+    assert source.read_bytes() == checkout.read_bytes()
 
 
 def test_bundled_scenarios_find_their_models_among_the_bundled_ones() -> None:
@@ -208,7 +210,7 @@ def test_wheel_and_sdist_carry_models_scenarios_and_c_source(wheel_env: dict) ->
     expected = _expected_wheel_files(wheel_env["src"])
     assert any(f.startswith("marine_pbc/models/") and f.endswith(".xml") for f in expected)
     assert any(f.startswith("marine_pbc/scenarios/") and f.endswith(".yaml") for f in expected)
-    assert "marine_pbc/adapter/_fastpath.c" in expected
+    assert "marine_pbc/sim/native/_fastpath.c" in expected
     with zipfile.ZipFile(wheel_env["wheel"]) as zf:
         names = {n for n in zf.namelist() if not n.split("/")[0].endswith(".dist-info")}
     assert expected - names == set(), "files of the checkout missing from the wheel"
@@ -224,7 +226,8 @@ def test_wheel_and_sdist_carry_models_scenarios_and_c_source(wheel_env: dict) ->
 
 @pytest.mark.wheel
 def test_package_comes_from_the_wheel_not_the_checkout(wheel_env: dict) -> None:
-    probe = ("import json, sys, marine_pbc, marine_pbc.resources as r, marine_pbc.adapter._native"
+    probe = ("import json, sys, marine_pbc, marine_pbc.resources as r, "
+             "marine_pbc.sim.native._native"
              " as n; print(json.dumps({'file': marine_pbc.__file__, 'path': sys.path,"
              " 'models': str(r.models_dir()), 'scenarios': str(r.scenarios_dir()),"
              " 'source': str(n.SOURCE), 'cache': str(n.cache_dir())}))")
@@ -270,7 +273,7 @@ def test_short_bundled_run_writes_to_the_working_directory(wheel_env: dict) -> N
     assert "wrote x.rrd" in out and (work / "x.rrd").stat().st_size > 0
     assert list(wheel_env["cache"].joinpath("marine_pbc").glob("*.so")), "no native library"
 
-    probe = ("import json, sys; from marine_pbc.recording import record_from_recording as r;"
+    probe = ("import json, sys; from marine_pbc.io.recording import record_from_recording as r;"
              " rec = r(sys.argv[1]); print(json.dumps([len(rec.t), float(rec.t[-1])]))")
     rows, last = json.loads(_run([wheel_env["python"], "-c", probe, "x.rrd"], work, env).stdout)
     assert rows == round(RUN_DURATION_S / DT_S) + 1

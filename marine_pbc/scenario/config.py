@@ -10,7 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import resources
+from marine_pbc import resources
+from marine_pbc.actuation.thrusters import THRUSTER_MODELS as _THRUSTER_MODELS
+from marine_pbc.control.registry import GAIN_CONDITIONS, GAIN_NAMES  # noqa: F401 (re-exported)
+from marine_pbc.guidance.references import REFERENCES
+from marine_pbc.physics.disturbances import DISTURBANCES
 
 SCENARIOS_DIR = resources.scenarios_dir()
 """Bundled scenario files (``scenarios/``; see :mod:`marine_pbc.resources`)."""
@@ -47,19 +51,9 @@ JOINT_DOFS = {"planar": 3, "free": 6}
 INTEGRATORS = ("RK4", "Euler")
 CONTROLLER_MODES = ("continuous", "sampled")
 ALLOCATION_MODES = ("pseudo_inverse", "saturate")
-THRUSTER_MODELS = ("ideal", "t200", "table")
-REFERENCE_TYPES = ("circle", "sinusoid", "constant", "waypoints", "helix")
-DISTURBANCE_TYPES = ("body_step", "body_sine", "ned_constant")
-GAIN_NAMES = ("S11", "S22", "S33", "K_I", "K_d")
-
-GAIN_CONDITIONS = {
-    "S11": "S11 + S11ᵀ negative definite",
-    "S22": "S22 + S22ᵀ negative definite",
-    "S33": "S33 + S33ᵀ negative definite",
-    "K_I": "K_I symmetric positive definite",
-    "K_d": "K_d symmetric positive definite",
-}
-"""What each gain must satisfy (section 4 of the paper), for error messages."""
+THRUSTER_MODELS = _THRUSTER_MODELS.names
+REFERENCE_TYPES = REFERENCES.names
+DISTURBANCE_TYPES = DISTURBANCES.names
 
 
 # ---------------------------------------------------------------------------
@@ -127,7 +121,7 @@ class DesignModelConfig:
 
     The design coefficients are those of ``path`` (another MJCF, same joints) or,
     when ``path`` is None, the plant's own, with the factors of ``scale`` applied
-    (:func:`marine_pbc.vehicle.scaled`).
+    (:func:`marine_pbc.physics.vehicle.scaled`).
     """
 
     file: str | None
@@ -163,14 +157,14 @@ class ControllerConfig:
     model: DesignModelConfig | None = None
     """The design model (``controller.model``); None: the plant's own coefficients."""
     type: str = "ida_pbc"
-    """``controller.type``: ``ida_pbc``, ``pid`` or ``backstepping``."""
+    """``controller.type``: a name of :data:`marine_pbc.control.registry.CONTROLLERS`."""
     baseline: dict | None = None
-    """Baseline gains (:func:`marine_pbc.scenario.baselines.parse_baseline_gains`): the
+    """Baseline gains (:func:`marine_pbc.control.registry.parse_baseline_gains`): the
     matrices given (others tuned on the design model at build time) and the flags."""
 
     def gains(self) -> Any:
-        """A :class:`marine_pbc.controller.Gains` built from the matrices."""
-        from ..controller import Gains
+        """A :class:`marine_pbc.control.ida_pbc.Gains` built from the matrices."""
+        from marine_pbc.control.ida_pbc import Gains
 
         return Gains(**{name: np.array(getattr(self, name)) for name in GAIN_NAMES})
 
@@ -198,12 +192,7 @@ class ReferenceConfig:
 
     def build(self) -> Any:
         """The reference object, e.g. ``Circle(**params)``."""
-        from .. import references
-
-        cls = {"circle": references.Circle, "sinusoid": references.Sinusoid,
-               "constant": references.ConstantPose, "waypoints": references.Waypoints,
-               "helix": references.Helix}[self.kind]
-        return cls(**self.params)
+        return REFERENCES.get(self.kind).load()(**self.params)
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,11 +212,7 @@ class DisturbanceConfig:
 
     def build(self) -> Any:
         """The disturbance object, e.g. ``BodyStep(**params)``."""
-        from .. import disturbances
-
-        cls = {"body_step": disturbances.BodyStep, "body_sine": disturbances.BodySine,
-               "ned_constant": disturbances.NedConstant}[self.kind]
-        return cls(**self.params)
+        return DISTURBANCES.get(self.kind).load()(**self.params)
 
     @property
     def start(self) -> float:
@@ -264,8 +249,8 @@ class NoiseConfig:
         return np.array([self.velocity_linear] * k + [self.velocity_angular] * (n - k))
 
     def build(self, rng: np.random.Generator, n: int) -> Any:
-        """A :class:`marine_pbc.noise.MeasurementNoise` with these sigmas."""
-        from ..noise import MeasurementNoise
+        """A :class:`marine_pbc.navigation.noise.MeasurementNoise` with these sigmas."""
+        from marine_pbc.navigation.noise import MeasurementNoise
 
         return MeasurementNoise(self.position, self.attitude, self.velocity_linear,
                                 self.velocity_angular, rng=rng, n=n)
@@ -316,7 +301,7 @@ class AllocationConfig:
     """``"pseudo_inverse"`` or ``"saturate"`` (needs thruster limits)."""
     fault_aware: bool = False
     """True: the allocator re-allocates around the faulted thrusters from the fault time
-    (:class:`~marine_pbc.faults.FaultAwareAllocator`); False: it does not know."""
+    (:class:`~marine_pbc.actuation.faults.FaultAwareAllocator`); False: it does not know."""
 
 
 @dataclass(frozen=True, eq=False)
