@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Benchmark of the closed loop (issue 5): a benchmark, not a test.
+"""Benchmark of the closed loop: a benchmark, not a test.
 
 For each configuration (the planar paper vehicle, ``scenarios/paper_circle.yaml``;
 the 6-DOF vehicle, ``scenarios/helix_6dof.yaml``; both continuous control, RK4,
@@ -20,9 +20,9 @@ imports / set-up / stepping / logging measured by a driver subprocess that does
 what the CLI does.  Last, memory: a 1-hour simulated run (peak traced allocation
 against the size of its preallocated record), and the peak resident set size of that
 run without outputs and with the ``.rrd`` and the CSV written, each in its own
-subprocess, with their ratio (issue 8: with outputs ≤ 1.5× without).
+subprocess, with their ratio (target: with outputs ≤ 1.5× without).
 
-Study throughput (issue 11, :func:`bench_study`): 64 paper-scenario runs on the local
+Study throughput (:func:`bench_study`): 64 paper-scenario runs on the local
 pool and on a Dask LocalCluster against the ideal (workers × the rate of one warm
 in-process run); ``--json`` keys ``study.local.efficiency``, ``study.dask.efficiency``.
 
@@ -58,12 +58,12 @@ CONFIGS = {"planar": "paper_circle.yaml", "6dof": "helix_6dof.yaml",
 TARGETS = {"planar": 3.0, "6dof": 5.0, "saturate": 3.0, "bluerov2": 5.0, "planar_real": 3.0,
            "pid": 3.0,
            "backstepping": 3.0, "pid_6dof": 5.0, "backstepping_6dof": 5.0}
-"""Issue 5: closed loop / bare step, per configuration (issue 9: saturate allocation with
+"""Closed loop / bare step, per configuration (saturate allocation with
 limited, lagged thrusters on the planar vehicle, planar target; the BlueROV2 with a
 Gauss–Markov current, the T200 curve, saturate allocation and a fault, 6-DOF target; the
 paper vehicle in its current with ±150 N thrusters, a dead band, a rate limit, saturate
 fault-aware allocation and a fault, planar target;
-issue 10: the baseline controllers with their tuned default gains, their vehicle's target)."""
+the baseline controllers with their tuned default gains, their vehicle's target)."""
 EDITS = {"bluerov2": (("  mode: saturate\n", "  mode: saturate\n  fault_aware: true\n"),
                       ("initial:\n", "faults:\n  - {thruster: 3, type: efficiency, value: 0.5, "
                                      "start: 20}\ninitial:\n")),
@@ -77,7 +77,7 @@ CONTROLLER_TYPE = {"pid": "pid", "backstepping": "backstepping", "pid_6dof": "pi
                    "backstepping_6dof": "backstepping"}
 """Configurations that replace the scenario's controller (``controller.type``, default gains)."""
 MEMORY_RATIO_TARGET = 1.5
-"""Issue 8: peak RSS with outputs / without, 1-hour run."""
+"""Peak RSS with outputs / without, 1-hour run."""
 E2E_TARGET_S = 2.0
 E2E_FINE_FACTOR = 4.0
 
@@ -287,7 +287,7 @@ def bench_end_to_end(reps: int) -> dict:
     return out
 
 STUDY_TARGETS = {"local": 0.8, "dask": 0.7}
-"""Issue 11: study throughput / (workers × the rate of one warm in-process run)."""
+"""Study throughput / (workers × the rate of one warm in-process run)."""
 
 
 def bench_study(runs: int = 64, workers: int | None = None) -> dict:

@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "marine_pbc"
 
 MAX_MODULE_LINES = 420
-"""~400 lines per module (issue 17), with a margin so a docstring line does not force a split."""
+"""~400 lines per module (modules of one concern), with a margin so a docstring line does
+not force a split."""
 
 KNOWN_PRIVATE_IMPORTS = {
     # the scenario parsers share their checkers privately; to become public there

@@ -1,4 +1,4 @@
-"""Issue 12: the bundled files are found through marine_pbc.resources, and the built
+"""The bundled files are found through marine_pbc.resources, and the built
 wheel is complete and works outside the checkout (tests marked ``wheel``).
 
 The sdist and the wheel are built from a copy of the checkout, offline

@@ -1,4 +1,4 @@
-"""Thruster faults (issue 9 §4): the fault model, fault-aware allocation, both simulators.
+"""Thruster faults: the fault model, fault-aware allocation, both simulators.
 
 Oracles: the fault definitions (lost 0, stuck f_s, efficiency value·f) checked value by
 value; the reduced pseudo-inverse against numpy's pinv of B without the failed column

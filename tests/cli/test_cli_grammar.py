@@ -1,4 +1,5 @@
-"""One grammar for all commands (issue 16, part C): ``run --controller``, ``run --csv -``,
+"""One grammar for all commands (a user who learns ``run`` can guess the others):
+``run --controller``, ``run --csv -``,
 ``compare --seed/--duration/-q`` and ``--csv-dir``, ``validate`` of study files and the
 headless-viewing note. Each test names what failed before.
 """

@@ -1,5 +1,5 @@
 """``marine-pbc plot``: the figure of a run (.rrd, .csv, a compare recording) or a study
-(.parquet), with ``run``'s output rules. Before issue 16 there was no ``plot`` command
+(.parquet), with ``run``'s output rules. Before, there was no ``plot`` command
 (exit 2, "invalid choice") and the figure code lived only in a script outside the wheel.
 """
 

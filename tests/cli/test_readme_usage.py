@@ -6,7 +6,7 @@ on PATH, in a fresh directory laid out like the repository root (``scenarios`` a
 ``models`` linked there), without a display. Skipped: ``rerun ...`` (a viewer). The
 ``--spawn`` line runs (without a display it prints a note instead of opening a viewer).
 
-This failed on the README before issue 16: its ``run paper_circle --seed 7 --duration 60
+This failed on an older README: its ``run paper_circle --seed 7 --duration 60
 --spawn`` found the ``paper_circle.rrd`` the set-up had written and was refused (exit 2).
 """
 

@@ -1,4 +1,4 @@
-"""Baseline controllers (issue 10, section 1): MIMO nonlinear PID and backstepping.
+"""Baseline controllers: MIMO nonlinear PID and backstepping.
 
 Oracles: central differences in time of the backstepping virtual velocity ν_r along the
 flow (its analytic ν̇_r), the backstepping Lyapunov function's rate at random states

@@ -1,5 +1,5 @@
 """The IDA-PBC tracking loop closed in MuJoCo: Properties 2 and 3, the paper's scenarios,
-6 DOF, the sampled controller and measurement noise (issue 3, "What it must show").
+6 DOF, the sampled controller and measurement noise.
 
 Continuous mode integrates ζ as MuJoCo activations with the vehicle (RK4, dt = 0.01 s), so
 these runs are the paper's continuous-time closed loop (41); thrusters are ideal and the

@@ -1,4 +1,4 @@
-"""A design model that is not the plant: ``controller.model`` (issue 10, section 2).
+"""A design model that is not the plant: ``controller.model``.
 
 The controller cancels C(ν)ν + D(ν)ν and shapes the energy with the *design* model's M;
 when that model is wrong the cancellation is not exact.  On the paper's circle the

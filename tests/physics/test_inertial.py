@@ -3,7 +3,7 @@
 Oracles: the body-fixed model (12)–(13) mapped through ℓ = J⁻ᵀMν (its time derivative by
 the chain rule with the analytic J̇⁻¹), central finite differences of H_η for ∇_ηH_η and
 the identity (29), the energy balance Ḣ_η = νᵀτ − νᵀDν, and an scipy solution of (23)
-against a MuJoCo run of the same vehicle (issue 10, section 4).
+against a MuJoCo run of the same vehicle.
 """
 
 from __future__ import annotations

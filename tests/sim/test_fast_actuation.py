@@ -1,4 +1,4 @@
-"""Saturate allocation and thruster models on the native fast path against numpy (issue 9 §3).
+"""Saturate allocation and thruster models on the native fast path against numpy.
 
 - the C allocator (``_allocation.c``) against :class:`marine_pbc.actuation.allocation.Allocator` at
   random inputs, 3×4 and 6×8 layouts, asymmetric and fixed limits;

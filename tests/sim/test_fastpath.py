@@ -1,4 +1,4 @@
-"""The native fast path (issue 5) against the clean numpy path, its oracle.
+"""The native fast path against the clean numpy path, its oracle.
 
 Fast and clean must give the same trajectories and logged series, with the
 added-mass and disturbance terms active, for the planar paper vehicle and the

@@ -1,4 +1,4 @@
-"""The native cache heals itself (issue 8), with real files in a temporary cache.
+"""The native cache heals itself, with real files in a temporary cache.
 
 A damaged cached library (truncated, foreign, garbage, stale checksum) is never
 loaded and is rebuilt; an unusable cache directory falls back to one per-user
