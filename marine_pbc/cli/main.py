@@ -44,8 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(
         prog=PROG,
         description="Simulate underwater vehicles in MuJoCo under the IDA-PBC tracking "
-                    "controller with integral action (Donaire, Romero & Perez 2017) or the PID "
-                    "and backstepping baselines. Runs are headless; view the written .rrd "
+                    "controller with integral action (Donaire, Romero & Perez 2017) or a "
+                    "baseline (PID, PD, backstepping). Runs are headless; view the written .rrd "
                     "recordings with `rerun FILE.rrd`.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")

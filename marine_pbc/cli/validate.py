@@ -108,7 +108,8 @@ def add_validate_commands(sub: argparse._SubParsersAction) -> None:
                           "(or studies)")
     val.set_defaults(func=cmd_validate)
 
-    lst = sub.add_parser("list", help="list the bundled scenarios and models",
-                         description="List the bundled scenario files (with their "
-                                     "description) and MJCF models.")
+    lst = sub.add_parser("list", help="list the bundled scenarios, studies and models",
+                         description="List the bundled scenario and study files (with their "
+                                     "description; run or sweep them by name) and MJCF "
+                                     "models.")
     lst.set_defaults(func=cmd_list)
