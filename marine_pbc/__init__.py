@@ -9,3 +9,23 @@ callback (docs/added-mass.md) and a native C fast path.
 """
 
 __version__ = "0.1.0"
+
+__all__ = ["Result", "__version__", "load", "run"]
+
+_API_NAMES = frozenset({"Result", "load", "run"})
+"""The Python API (:mod:`marine_pbc.api`), imported on first use so that importing the
+package (the command line's start-up) stays light."""
+
+
+def __getattr__(name: str):
+    if name in _API_NAMES:
+        # By name, on first use: every layer imports this package for __version__, and
+        # the API (a layer above them) must not become their static dependency.
+        import importlib
+
+        return getattr(importlib.import_module("marine_pbc.api"), name)
+    raise AttributeError(f"module 'marine_pbc' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_API_NAMES})
