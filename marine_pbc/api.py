@@ -1,13 +1,16 @@
 """The Python API: load a scenario, change it by key path, run it, read its metrics and
 write its outputs, as ``marine-pbc run`` does (README "Python API").
 
->>> import marine_pbc
->>> sc = marine_pbc.load("paper_circle", {"controller.gains.K_d": [30, 30, 30]},
-...                      duration=2.0)
->>> res = marine_pbc.run(sc)
->>> res.metrics["rms_position_m"]        # doctest: +SKIP
->>> print(res.summary())                 # the CLI's summary text   # doctest: +SKIP
->>> res.write(rrd="run.rrd", csv="run.csv")   # doctest: +SKIP
+::
+
+    import marine_pbc
+
+    sc = marine_pbc.load("paper_circle", {"controller.gains.K_d": [0.6, 1.0, 0.2]},
+                         duration=30.0)
+    res = marine_pbc.run(sc)
+    res.metrics["rms_position_m"]         # a ``marine-pbc compare`` row
+    print(res.summary())                  # the text ``marine-pbc run`` prints
+    res.write(rrd="run.rrd", csv="run.csv")
 
 Overrides use the key paths of study files (``controller.gains.K_d``,
 ``disturbances[0].value``, ``seed``; :mod:`marine_pbc.studies.keypath`): each value is
@@ -140,12 +143,14 @@ def load(name_or_path: str | Path, overrides: Mapping[str, Any] | None = None, *
             scenario_from_data(data, path, text)
         for key, value in overrides.items():
             set_path(data, key, _plain(value), key)
-    scenario = scenario_from_data(data, path, scenario_text(data) if changed else text)
+    scenario = scenario_from_data(data, path, text)
+    if changed:  # the text stored with the run is the data that ran
+        scenario = dataclasses.replace(scenario, text=scenario_text(data))
     scenario = with_overrides(scenario, seed=_plain(seed))
     return with_overrides(scenario, duration=_plain(duration))
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Result:
     """One finished run: what :func:`run` returns.
 

@@ -5,6 +5,7 @@ writing follows run's rules (no input, no existing file without force)."""
 from __future__ import annotations
 
 import copy
+import re
 import subprocess
 import sys
 
@@ -193,3 +194,16 @@ def test_run_takes_a_file_and_reports_the_simulator(tmp_path, base):
     assert base.simulator == "fast" and base.reason is None
     assert base.summary().splitlines()[-1] == "simulator: fast"
     assert clean.record.t[-1] == pytest.approx(SHORT_S)
+
+
+def test_the_readme_python_block_runs(tmp_path):
+    """The README's "Python API" code block, run as written in a fresh directory."""
+    text = (REPO / "README.md").read_text()
+    start = text.index("\n## Python API\n")
+    section = text[start:text.index("\n## ", start + 1)]
+    (block,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    r = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=SUBPROCESS_TIMEOUT_S)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("paper_circle: 3 DOF, 5 s, circle reference, seed 3\n")
+    assert (tmp_path / "kd.rrd").is_file() and (tmp_path / "kd.csv").is_file()
