@@ -99,7 +99,8 @@ def test_same_seed_same_record_and_another_seed_another(base):
 
 @pytest.mark.parametrize("kwargs,key", [
     ({"overrides": {"controller.gains.K_d": [-1, 1, 1]}}, "controller.gains.K_d"),
-    ({"overrides": {"controller.gains.K_dd": [1, 1, 1]}}, "controller.gains"),
+    ({"overrides": {"controller.gains.K_dd": [1, 1, 1]}}, "controller.gains.K_dd"),
+    ({"overrides": {"reference.radius": {1, 2}}}, "reference.radius"),
     ({"overrides": {"disturbances[5].value": [1, 1, 1]}}, "disturbances[5].value"),
     ({"overrides": {"controller..K_d": 1}}, "controller..K_d"),
     ({"overrides": {"seed": "seven"}}, "seed"),
@@ -207,3 +208,19 @@ def test_the_readme_python_block_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("paper_circle: 3 DOF, 5 s, circle reference, seed 3\n")
     assert (tmp_path / "kd.rrd").is_file() and (tmp_path / "kd.csv").is_file()
+
+
+def test_the_example_script_prints_one_row_per_gain():
+    """scripts/api_example.py (short runs): one row per K_d factor, through the API; a
+    larger K_d tracks better on the circle (the error the script reports can change)."""
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "api_example.py"),
+                        "--duration", "5", "--scale", "0.5", "2"], cwd=REPO,
+                       capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S)
+    assert r.returncode == 0, r.stderr
+    rows = r.stdout.splitlines()[2:]
+    assert len(rows) == 2 and all(row.endswith("fast") for row in rows)
+    rms = [float(row.split()[-3]) for row in rows]
+    assert rms[1] < rms[0]
+    expected = marine_pbc.run(marine_pbc.load(
+        "paper_circle", {"controller.gains.K_d": [0.6, 1.0, 0.2]}, duration=5.0))
+    assert rms[1] == round(expected.metrics["rms_position_m"], 4)
