@@ -253,8 +253,8 @@ def controller_states(cfg, n: int) -> int:
 
 def make_controller(cfg, plant: Plant) -> Controller:
     """The controller of ``controller.type`` on the design model ``plant`` (its registry
-    entry's builder); gain matrices a baseline's scenario leaves out take their tuned
-    defaults (``PidGains.tuned``, ``BacksteppingGains.tuned``, ...)."""
+    entry's builder); gain matrices the scenario leaves out take their tuned defaults
+    (``ida_pbc_tuned.tuned_gains``, ``PidGains.tuned``, ``BacksteppingGains.tuned``, ...)."""
     entry = CONTROLLERS.get(cfg.type)
     if not entry.tuned:
         return entry.build(cfg, plant)
@@ -316,9 +316,9 @@ def _tuned_classes() -> frozenset:
 
 
 def gains_meta(controller: Controller) -> dict:
-    """The gains a baseline ran with (its tuned defaults included), for the record's meta:
-    ``{"controller_gains": {name: diagonal or matrix, flag: bool}}``; ``{}`` for IDA-PBC,
-    whose gains are the scenario's (stored with it)."""
+    """The gains the controller ran with (its tuned defaults included), for the record's
+    meta: ``{"controller_gains": {name: diagonal or matrix, flag: bool}}``; ``{}`` for a
+    controller without tuned defaults."""
     gains = getattr(controller, "gains", None)
     if gains is None or type(controller) not in _tuned_classes():
         return {}

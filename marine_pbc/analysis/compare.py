@@ -1,6 +1,6 @@
 """``marine-pbc compare``: scenarios run under several controllers, side by side.
 
-Every run uses the scenario as written except ``controller.type`` (and, for a baseline
+Every run uses the scenario as written except ``controller.type`` (and, for a controller
 the scenario does not configure, its tuned default gains): the same vehicle, design
 model, thrusters, allocation, seed (so the same noise draws), disturbances and current.
 The table holds RMS / max position and heading error overall and per disturbance window
@@ -63,9 +63,10 @@ def parse_controllers(text: str) -> list[str]:
 
 
 def variant_data(data: dict, kind: str) -> dict:
-    """The scenario data with ``controller.type = kind``; a baseline gets its tuned default
-    gains unless the scenario already is of that type.  Raises :class:`ScenarioError` for
-    ``ida_pbc`` when the scenario has no IDA-PBC gains."""
+    """The scenario data with ``controller.type = kind``; the controller gets its tuned
+    default gains (IDA-PBC: :func:`marine_pbc.control.ida_pbc_tuned.tuned_gains`) unless the
+    scenario already is of that type.  Raises :class:`ScenarioError` for a controller
+    without tuned defaults (none of the bundled ones) of another type than the scenario's."""
     out = copy.deepcopy(data)
     ctrl = out.get("controller")
     if not isinstance(ctrl, dict):

@@ -22,7 +22,7 @@ from marine_pbc.errors import GainError, ScenarioError
 from marine_pbc.registry import Registry
 
 GAIN_NAMES = ("S11", "S22", "S33", "K_I", "K_d")
-"""IDA-PBC's gain matrices under ``controller.gains`` (all required)."""
+"""IDA-PBC's gain matrices under ``controller.gains`` (each optional: tuned defaults)."""
 
 GAIN_CONDITIONS = {
     "S11": "S11 + S11ᵀ negative definite",
@@ -66,7 +66,7 @@ class ControllerEntry:
     """``(ControllerConfig, n)`` -> the size of the controller's own state z."""
     tuned: bool = True
     """Gains left out take defaults tuned on the design model (``controller.gains``
-    optional); False: every gain is required (IDA-PBC)."""
+    optional; every bundled controller); False: every gain is required."""
     matrices: tuple[str, ...] = ()
     """Gain matrices under ``controller.gains``, in the order of the gains dataclass."""
     flags: Mapping[str, bool] = field(default_factory=dict)
@@ -91,20 +91,23 @@ class ControllerEntry:
 
 
 def parse_ida_pbc_gains(entry: ControllerEntry, g: dict, n: int, reader: GainReader) -> dict:
-    """S11, S22, S33, K_I, K_d, all required and checked together against the paper's
-    conditions (:class:`marine_pbc.control.ida_pbc.Gains`)."""
+    """S11, S22, S33, K_I, K_d, each optional (left out: tuned on the design model at build
+    time, :func:`marine_pbc.control.ida_pbc_tuned.tuned_gains`), each given one checked
+    against its condition of the paper (:class:`marine_pbc.control.ida_pbc.Gains`; the
+    conditions are per matrix, so a given matrix that meets its own holds with any tuned
+    others).  The ``ControllerConfig`` fields of the given matrices (None for the others)."""
     import numpy as np
 
     from marine_pbc.control.ida_pbc import Gains
 
     gpath = "controller.gains"
     reader.check_keys(g, gpath, GAIN_NAMES)
-    mats = {}
-    for name in GAIN_NAMES:
-        raw = reader.required(g, name, gpath, f"a list of {n} numbers or a {n}×{n} nested list")
-        mats[name] = reader.matrix(raw, f"{gpath}.{name}", n)
+    mats = {name: reader.matrix(g[name], f"{gpath}.{name}", n)
+            for name in GAIN_NAMES if name in g}
+    stand_in = {name: (-np.eye(n) if name.startswith("S") else np.eye(n))
+                for name in GAIN_NAMES}  # meet every condition: only the given ones are judged
     try:
-        Gains(**{k: m.copy() for k, m in mats.items()})
+        Gains(**{**stand_in, **{k: m.copy() for k, m in mats.items()}})
     except np.linalg.LinAlgError as e:  # MAX_GAIN_ABS should prevent it; never a traceback
         raise ScenarioError(gpath, "(the gain matrices)",
                             f"gains whose eigenvalues can be computed ({e})") from None
@@ -115,7 +118,7 @@ def parse_ida_pbc_gains(entry: ControllerEntry, g: dict, n: int, reader: GainRea
         if "eigenvalues" in detail:
             detail = detail[detail.index("eigenvalues"):]
         raise ScenarioError(f"{gpath}.{name}", g.get(name), f"{cond} ({detail})") from None
-    out = {}
+    out: dict = dict.fromkeys(GAIN_NAMES)
     for k, m in mats.items():
         arr = np.array(m, dtype=float)
         arr.flags.writeable = False
@@ -176,9 +179,17 @@ def parse_backstepping_gains(entry: ControllerEntry, g: dict, n: int,
 
 
 def _build_ida_pbc(cfg, plant):
+    """IDA-PBC with the scenario's gains, any left out tuned on ``plant``."""
     from marine_pbc.control.ida_pbc import IdaPbcController
 
-    return IdaPbcController(plant, cfg.gains(), singularity_margin=cfg.singularity_margin)
+    given = {name: getattr(cfg, name) for name in GAIN_NAMES}
+    if all(m is not None for m in given.values()):
+        gains = cfg.gains()  # all given: exactly as before the tuned defaults existed
+    else:
+        from marine_pbc.control.ida_pbc_tuned import tuned_gains
+
+        gains = tuned_gains(plant, **{k: m for k, m in given.items() if m is not None})
+    return IdaPbcController(plant, gains, singularity_margin=cfg.singularity_margin)
 
 
 def _tuned_builder(gains_path: str) -> Callable[[Any, Any], Any]:
@@ -213,7 +224,7 @@ CONTROLLERS: Registry[ControllerEntry] = Registry("controller", "controller.type
 CONTROLLERS.add(ControllerEntry(
     name="ida_pbc", implementation="marine_pbc.control.ida_pbc:IdaPbcController",
     summary="the paper's IDA-PBC with integral action, (39)-(40)",
-    parse_gains=parse_ida_pbc_gains, build=_build_ida_pbc, states=_n_states, tuned=False,
+    parse_gains=parse_ida_pbc_gains, build=_build_ida_pbc, states=_n_states,
     matrices=GAIN_NAMES))
 CONTROLLERS.add(ControllerEntry(
     name="pid", implementation="marine_pbc.control.pid:PidController",

@@ -25,7 +25,7 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
     controller:  type ida_pbc|pid|backstepping|pd [ida_pbc] (control/registry.py),
                  mode continuous|sampled [continuous], rate_hz (sampled only; 1/rate
                  an integer multiple of dt), singularity_margin_deg in (0, 90) [5],
-                 gains: ida_pbc: S11 S22 S33 K_I K_d, each n numbers (diagonal) or n×n;
+                 gains: ida_pbc: S11 S22 S33 K_I K_d [tuned], each n numbers (diagonal) or n×n;
                  pid: K_p K_d K_i [tuned], feed_forward [false], anti_windup [true];
                  backstepping: Lambda K_d K_p [tuned], integral [false];
                  pd: K_p K_d [tuned], feed_forward [false],

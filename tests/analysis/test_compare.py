@@ -84,16 +84,32 @@ def test_bad_controllers_flag(short_circle, value, capsys):
     assert "--controllers" in err and len(err.strip().splitlines()) == 1
 
 
-def test_ida_pbc_needs_an_ida_pbc_scenario(tmp_path, capsys):
+PID_ONLY_RMS_BOUND_M = 0.1
+"""Bound [m] on IDA-PBC's RMS position error with its tuned default gains on the 30 s
+paper circle (eq. (54) step of 100 N / 200 N at 20 s, noise): measured 0.037 m, the
+paper's hand-picked gains 0.15 m on the same run; an untracked circle (a gain rule gone
+wrong: poles in the right half-plane, or loops ten times too slow) errs by metres."""
+
+
+def test_pid_only_scenario_compares_all_three(tmp_path, capsys):
+    """A scenario with only a ``pid`` block runs under the three default controllers (exit
+    0), IDA-PBC on its tuned defaults (recorded in the meta) and tracking.  Before: exit 2,
+    ``controller.type`` refused (IDA-PBC had no default gains)."""
     data = yaml.safe_load((SCENARIOS / "paper_circle.yaml").read_text())
     data["model"]["file"] = str(MODELS / "open_frame_uuv.xml")
+    data["simulation"]["duration"] = SHORT_S
     data["controller"] = {"type": "pid"}
     path = tmp_path / "pid.yaml"
     path.write_text(yaml.safe_dump(data))
-    assert main(["compare", str(path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "controller.type" in err and len(err.splitlines()) == 1
-    assert "pid.yaml" in err  # names the file
+    assert main(["compare", str(path), "--json"]) == 0
+    rows = {r["controller"]: r for r in json.loads(capsys.readouterr().out)}
+    assert list(rows) == ["ida_pbc", "pid", "backstepping"]
+    assert all(r["status"] == "ok" for r in rows.values())
+    assert rows["ida_pbc"]["rms_position_m"] < PID_ONLY_RMS_BOUND_M
+    (ida,) = [r for r in compare(str(path), ["ida_pbc"])]
+    gains = ida["_record"].meta["controller_gains"]
+    assert set(gains) == {"S11", "S22", "S33", "K_I", "K_d"}
+    assert all(v < 0 for v in gains["S22"]) and all(v > 0 for v in gains["K_d"])
 
 
 def test_several_scenarios(short_circle, tmp_path, capsys):

@@ -58,14 +58,18 @@ def test_run_controller_runs_the_baseline_with_its_tuned_defaults(tmp_path):
     assert meta["overrides"] == {"controller": "pid", "duration": float(SHORT_S)}
 
 
-def test_run_controller_ida_pbc_needs_ida_pbc_gains(tmp_path):
+def test_run_controller_ida_pbc_takes_its_tuned_defaults(tmp_path):
+    """Before: ``run --controller ida_pbc`` on a scenario without IDA-PBC gains was refused
+    (exit 2); now IDA-PBC runs on its tuned defaults, recorded in the meta."""
     path = pid_scenario(tmp_path)
     assert run_cli("validate", path, cwd=tmp_path).returncode == 0  # the copy is valid
-    r = run_cli("run", path, "--controller", "ida_pbc", "--out", tmp_path / "x.rrd",
-                cwd=tmp_path)
-    assert r.returncode == 2
-    assert_one_error_line(r.stderr, "--controller", "'ida_pbc'", "pid")
-    assert not (tmp_path / "x.rrd").exists()
+    csv = tmp_path / "ida.csv"
+    r = run_cli("run", path, "--controller", "ida_pbc", "--no-rrd", "--duration", SHORT_S,
+                "--csv", csv, "-q", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    _, meta = read_csv_with_meta(csv)
+    assert meta["controller_type"] == "ida_pbc"
+    assert set(meta["controller_gains"]) == {"S11", "S22", "S33", "K_I", "K_d"}
     r = run_cli("run", path, "--controller", "lqr", cwd=tmp_path)
     assert r.returncode == 2
     assert_one_error_line(r.stderr, "--controller", "lqr")

@@ -195,5 +195,8 @@ def test_the_gains_a_baseline_ran_with_are_in_the_meta(tmp_path):
     assert g["K_d"] == np.diag(s.controller.gains.K_d).tolist() and g["anti_windup"] is True
     write_csv(res.record, tmp_path / "r.csv")
     assert read_csv_with_meta(tmp_path / "r.csv")[1]["controller_gains"] == g
-    assert "controller_gains" not in run_scenario(load(station("ida_pbc") | {
-        "controller": paper_data()["controller"]})).record.meta
+    # IDA-PBC too (its gains may be tuned defaults now): the scenario's, as written
+    ida = run_scenario(load(station("ida_pbc") | {
+        "controller": paper_data()["controller"]})).record.meta["controller_gains"]
+    assert ida == {k: [float(x) for x in v]
+                   for k, v in paper_data()["controller"]["gains"].items()}

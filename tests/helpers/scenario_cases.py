@@ -109,7 +109,9 @@ BAD_CASES: list[tuple[str, Any, str]] = [
     ("non_string_key", lambda d: {**d, 1: "x"}, "1"),
     ("missing_section", D("simulation"), "simulation"),
     ("missing_required_key", D("simulation.duration"), "simulation.duration"),
-    ("missing_gain", D("controller.gains.K_I"), "controller.gains.K_I"),
+    # Gains are optional (tuned defaults), but a partial set's given matrix is still judged:
+    ("partial_gain_bad", lambda d: {**d, "controller": {**d["controller"], "gains": {
+        "K_I": [0.5, -0.5, 0.5]}}}, "controller.gains.K_I"),
     ("section_not_mapping", S("simulation", [10, 0.01]), "simulation"),
     ("wrong_type_string", S("simulation.duration", "long"), "simulation.duration"),
     ("bool_as_number", S("simulation.dt", True), "simulation.dt"),

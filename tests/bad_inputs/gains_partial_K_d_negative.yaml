@@ -11,11 +11,8 @@ simulation:
   integrator: RK4
 controller:
   mode: continuous
-  gains:
-    S11: [-0.3, -0.3, -1.0]
-    S22: [-30, -40, -40]
-    S33: [-5, -5, -1]
-    K_I: [0.5, 0.5, 0.5]
+  gains:                 # partial: the others tuned, the one given still judged
+    K_d: [0.3, -0.5, 0.1]
 reference:
   type: circle
   radius: 3.5
