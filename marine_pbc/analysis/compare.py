@@ -76,8 +76,8 @@ def variant_data(data: dict, kind: str) -> dict:
         return out
     if not CONTROLLERS.get(kind, "--controllers").tuned:  # its gains cannot be made up
         raise ScenarioError("controller.type", own,
-                            "an ida_pbc scenario (with controller.gains S11 … K_d) to compare "
-                            "ida_pbc against it")
+                            f"a {kind} scenario (with its controller.gains) to compare {kind} "
+                            "against it")
     ctrl["type"] = kind
     ctrl["gains"] = {}
     return out

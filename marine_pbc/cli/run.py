@@ -107,9 +107,8 @@ def _load_with_controller(path: str, controller: str | None) -> Scenario:
         data = variant_data(data, controller)
     except ScenarioError as e:
         raise UsageError(f"--controller: got {controller!r}, but {shown_path(path)} has "
-                          f"controller.type {e.value!r} and no IDA-PBC gains (controller.gains "
-                          f"S11 ... K_d); expected {_tuned_names()}, or no --controller"
-                          ) from None
+                          f"controller.type {e.value!r} and {controller} has no tuned default "
+                          f"gains; expected {_tuned_names()}, or no --controller") from None
     return scenario_from_data(data, path, text)
 
 

@@ -4,7 +4,7 @@ The rule (:func:`tuned_gains`), for axis i with inertia mᵢ = Mᵢᵢ of the de
 chosen bandwidth ωᵢ [1/s] (:data:`TRANSLATION_OMEGA` for surge, sway, heave;
 :data:`ROTATION_OMEGA` for roll, pitch, yaw)::
 
-    S11ᵢ = −1 / (ωᵢ mᵢ)    K_dᵢ = ωᵢ² mᵢ / 4    S22ᵢ = −2 ωᵢ mᵢ    S33ᵢ = −ωᵢ mᵢ    K_Iᵢ = 1 / (2 mᵢ)
+    S11ᵢ = −1 / (ωᵢ mᵢ)   K_dᵢ = ωᵢ² mᵢ / 4   S22ᵢ = −2 ωᵢ mᵢ   S33ᵢ = −ωᵢ mᵢ   K_Iᵢ = 1 / (2 mᵢ)
 
 all diagonal, so S + Sᵀ < 0 and K_I, K_d symmetric positive definite hold by construction
 (every mᵢ > 0, ωᵢ > 0): conditions (36)–(38) of the paper and those after (40).  It is the
@@ -41,10 +41,11 @@ every coefficient), so
 roots λ = −ω and λ = −ω ± jω/√2 (:func:`axis_poles`): every axis settles like a
 well-damped third-order loop of bandwidth ω (relative damping of the complex pair
 ζ = √(2/3) ≈ 0.82), whatever its mass.  The test ``tests/control/test_ida_pbc_tuned.py``
-builds the full 3n linearised loop from these gains and each bundled design model's M and
-checks its eigenvalues against these roots.  Off the linearisation point (J ≠ I, the
-off-diagonal terms of the open-frame vehicle's M) the loop is no longer exactly these
-roots, but Property 2 (Ḣ_d ≤ 0) holds for any gains meeting the conditions.
+builds the full 3n linearised loop from these gains and each bundled design model's
+diagonal M and checks its eigenvalues against these roots.  Off that point (J ≠ I, or the
+open-frame vehicle's sway-yaw coupling M₂₆ = 50 in the full M, which moves its real parts
+to −0.99 … −2.4 1/s) the roots move, but Property 2 (Ḣ_d ≤ 0) holds for any gains
+meeting the conditions, and the test checks they stay in the left half-plane.
 
 ω = 1 1/s for translations is the baselines' natural frequency
 (:data:`marine_pbc.control.pid.DEFAULT_OMEGA_N`: well above the bundled references'
