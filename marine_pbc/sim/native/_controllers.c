@@ -17,18 +17,20 @@
  */
 #include "_internal.h"
 
-static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
-                       const double *ref, double *tau, double *zdot) {
+/* The nonlinear PD core of PID and PD: τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇ [+ Kz]) [+ M J⁻¹ η̈*],
+ * with Kz = K_i z for PID and NULL for PD (the sum is rounded as (K_p η̃ + K_d η̃̇) + Kz, as
+ * numpy's left-to-right sum); et gets η̃. ST_NONFINITE if τ is not finite. */
+static int pd_core(const mpbc_ctx *c, const double *eta, const double *nu, const double *ref,
+                   const double *Kz, double *tau, double *et) {
   const int n = c->n;
   const double *er = ref, *erd = ref + n, *erdd = ref + 2 * n;
-  double J[36], Ji[36], et[6], etd[6], Jnu[6], a[6], b[6], k[6], x[6], g[6], JTx[6];
+  double J[36], Ji[36], etd[6], Jnu[6], a[6], b[6], x[6], g[6], JTx[6];
   kin_J(n, eta, J, Ji);
   mv(n, J, nu, Jnu);
   for (int i = 0; i < n; i++) { et[i] = eta[i] - er[i]; etd[i] = Jnu[i] - erd[i]; }
   mv(n, c->b_Kp, et, a);  /* K_p η̃ */
   mv(n, c->b_Kd, etd, b); /* K_d η̃̇ */
-  mv(n, c->b_Ki, z, k);   /* K_i z */
-  for (int i = 0; i < n; i++) x[i] = a[i] + b[i] + k[i];
+  for (int i = 0; i < n; i++) x[i] = Kz ? a[i] + b[i] + Kz[i] : a[i] + b[i];
   mtv(n, J, x, JTx);
   design_restoring(c, eta, g);
   for (int i = 0; i < n; i++) tau[i] = g[i] - JTx[i];
@@ -38,40 +40,27 @@ static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, c
     mv(n, c->M, y, My);
     for (int i = 0; i < n; i++) tau[i] = tau[i] + My[i];
   }
-  for (int i = 0; i < n; i++) {
-    zdot[i] = et[i];
+  for (int i = 0; i < n; i++)
     if (!isfinite(tau[i])) return ST_NONFINITE;
-  }
   return ST_OK;
+}
+
+/* PID (marine_pbc/control/pid.py): the PD core with K_i z, ż = η̃. */
+static int pid_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
+                       const double *ref, double *tau, double *zdot) {
+  double k[6];
+  mv(c->n, c->b_Ki, z, k); /* K_i z */
+  return pd_core(c, eta, nu, ref, k, tau, zdot); /* zdot ← η̃ */
 }
 
 /* PD: τ = g(η) − Jᵀ(K_p η̃ + K_d η̃̇) [+ M J⁻¹ η̈*], no state (ζ̇ = 0) (marine_pbc/control/pd.py). */
 static int pd_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
                       const double *ref, double *tau, double *zdot) {
   (void)z; /* no integral state */
-  const int n = c->n;
-  const double *er = ref, *erd = ref + n, *erdd = ref + 2 * n;
-  double J[36], Ji[36], et[6], etd[6], Jnu[6], a[6], b[6], x[6], g[6], JTx[6];
-  kin_J(n, eta, J, Ji);
-  mv(n, J, nu, Jnu);
-  for (int i = 0; i < n; i++) { et[i] = eta[i] - er[i]; etd[i] = Jnu[i] - erd[i]; }
-  mv(n, c->b_Kp, et, a);  /* K_p η̃ */
-  mv(n, c->b_Kd, etd, b); /* K_d η̃̇ */
-  for (int i = 0; i < n; i++) x[i] = a[i] + b[i];
-  mtv(n, J, x, JTx);
-  design_restoring(c, eta, g);
-  for (int i = 0; i < n; i++) tau[i] = g[i] - JTx[i];
-  if (c->b_feed_forward) { /* + M J⁻¹ η̈* */
-    double y[6], My[6];
-    mv(n, Ji, erdd, y);
-    mv(n, c->M, y, My);
-    for (int i = 0; i < n; i++) tau[i] = tau[i] + My[i];
-  }
-  for (int i = 0; i < n; i++) {
-    zdot[i] = 0.0;
-    if (!isfinite(tau[i])) return ST_NONFINITE;
-  }
-  return ST_OK;
+  double et[6];
+  int st = pd_core(c, eta, nu, ref, 0, tau, et);
+  for (int i = 0; i < c->n; i++) zdot[i] = 0.0;
+  return st;
 }
 
 static int bs_control(const mpbc_ctx *c, const double *eta, const double *nu, const double *z,
