@@ -246,12 +246,12 @@ class Result:
             together: on an error every existing file is as it was.
         """
         from marine_pbc.io.outputs import write_outputs
-        from marine_pbc.io.safety import check_output_path, run_inputs, same_file
+        from marine_pbc.io.safety import check_output_path, same_file, scenario_inputs
 
         if rrd is None and csv is None:
             raise OutputError("write: give rrd= and/or csv=, the files to write")
         sc = self.scenario
-        inputs = run_inputs(sc.source_path, sc.model.path)
+        inputs = scenario_inputs(sc)
         paths = {}
         for option, value in (("rrd", rrd), ("csv", csv)):
             if value is None:

@@ -37,7 +37,7 @@ from marine_pbc.errors import OutputError
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from marine_pbc.io.safety import run_inputs, same_file
+    from marine_pbc.io.safety import same_file, scenario_inputs
     from marine_pbc.scenario import load_scenario
 
     paths_in, bases = [], []
@@ -49,7 +49,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     args.scenario = None
     inputs = {}
     for p, b in zip(paths_in, bases, strict=True):
-        inputs.update(run_inputs(Path(p), b.model.path))
+        inputs.update(scenario_inputs(b, Path(p)))
     csvs: list[list[Path]] | None = None
     if args.csv_dir is not None:
         csvs = [csv_paths(args.csv_dir, b.name, args.controllers, inputs=inputs, force=args.force)

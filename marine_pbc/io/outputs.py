@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from marine_pbc.errors import OutputError, RecordingError, short_repr
-from marine_pbc.io.safety import PendingOutputs, check_output_path, run_inputs, same_file
+from marine_pbc.io.safety import PendingOutputs, check_output_path, same_file, scenario_inputs
 
 if TYPE_CHECKING:
     from marine_pbc.scenario import Scenario
@@ -51,7 +51,7 @@ def output_paths(scenario: Scenario, *, scenario_path: Path, out: str | None, no
     :func:`default_output_name`; none with ``no_rrd``. The CSV: ``csv`` (``--csv``), else
     ``output.csv``, else none.
     """
-    inputs = run_inputs(scenario.source_path or scenario_path, scenario.model.path)
+    inputs = scenario_inputs(scenario, scenario_path)
     rrd_path = csv_path = None
     if not no_rrd:
         if out is not None:

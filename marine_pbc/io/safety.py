@@ -3,7 +3,8 @@
 Three guarantees for the files ``marine-pbc run`` writes:
 
 - **Inputs are never outputs.** :func:`run_inputs` lists every file the run reads: the
-  scenario, the MJCF model and, recursively, what it pulls in (``<include file=...>``,
+  scenario, the MJCF model, the controller's design model (``controller.model.file``)
+  and, recursively, what they pull in (``<include file=...>``,
   meshes, textures, height fields, skins), found the way MuJoCo looks for them
   (``<compiler meshdir/texturedir/assetdir>``). Files are compared by identity
   (``st_dev``, ``st_ino``), so a symbolic or hard link to an input is an input too.
@@ -119,8 +120,11 @@ def model_files(model: Path) -> list[Path]:
     return list(found.values())
 
 
-def run_inputs(scenario_path: Path | None, model_path: Path) -> dict[FileId, str]:
-    """Every file a run reads, by identity, with a description for messages."""
+def run_inputs(scenario_path: Path | None, model_path: Path,
+               design_model_path: Path | None = None) -> dict[FileId, str]:
+    """Every file a run reads, by identity, with a description for messages: the scenario,
+    the model and its files, and the controller's design model (``controller.model.file``)
+    and its files when it has one."""
     inputs: dict[FileId, str] = {}
     if scenario_path is not None and (fid := file_id(scenario_path)) is not None:
         inputs[fid] = f"the scenario file {scenario_path}"
@@ -129,7 +133,22 @@ def run_inputs(scenario_path: Path | None, model_path: Path) -> dict[FileId, str
         if fid is not None:
             inputs.setdefault(fid, f"the model file {p}" if i == 0
                               else f"{p}, a file of the model {model_path.name}")
+    if design_model_path is not None:
+        for i, p in enumerate(model_files(Path(design_model_path))):
+            fid = file_id(p)
+            if fid is not None:
+                inputs.setdefault(fid, f"the design model file {p}" if i == 0
+                                  else f"{p}, a file of the design model "
+                                       f"{Path(design_model_path).name}")
     return inputs
+
+
+def scenario_inputs(scenario, scenario_path: Path | None = None) -> dict[FileId, str]:
+    """:func:`run_inputs` of a loaded scenario (its file, model and design model)."""
+    design = scenario.controller.model
+    dpath = design.path if design is not None and design.path is not None else None
+    src = getattr(scenario, "source_path", None) or scenario_path
+    return run_inputs(Path(src) if src is not None else None, scenario.model.path, dpath)
 
 
 # ---------------------------------------------------------------------------

@@ -196,11 +196,8 @@ class Study:
             if (model, dpath) in seen:
                 continue
             seen.add((model, dpath))
-            for fid, what in run_inputs(None, Path(model)).items():
+            for fid, what in run_inputs(None, Path(model), dpath).items():
                 inputs.setdefault(fid, what)
-            if dpath is not None:
-                for fid, what in run_inputs(None, dpath).items():
-                    inputs.setdefault(fid, f"{what} (the design model)")
         return inputs
 
     def draws(self) -> list[dict[str, Any]]:

@@ -202,6 +202,26 @@ def test_a_link_to_anything_but_a_regular_file_is_refused(work, capsys, make, fr
     assert_old_outputs_intact(work)
 
 
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_the_design_model_is_an_input_too(work, capsys, command):
+    """``controller.model.file`` is read by the run: before, only ``sweep`` protected it, so
+    ``run ... --out design.xml --force`` replaced the design model with a recording."""
+    shutil.copy(work / "models" / "open_frame_uuv.xml", work / "models" / "design.xml")
+    before = (work / "models" / "design.xml").read_bytes()
+    text = (work / "good.yaml").read_text().replace(
+        "controller:\n", "controller:\n  model: {file: models/design.xml}\n", 1)
+    assert "models/design.xml" in text
+    (work / "design_scenario.yaml").write_text(text)
+    os.symlink("models/design.xml", work / "design.rrd")  # compare writes only *.rrd
+    argv = (["run", "design_scenario.yaml", "--out", "models/design.xml", "--force", "-q"]
+            if command == "run" else
+            ["compare", "design_scenario.yaml", "--out", "design.rrd", "--force", "-q"])
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "design model" in err, err
+    assert (work / "models" / "design.xml").read_bytes() == before
+
+
 def test_a_link_to_an_input_is_refused_by_identity(work, capsys):
     """Through a chain of two links: the identity check follows them."""
     os.symlink("models/open_frame_uuv_hull.xml", work / "b.xml")
