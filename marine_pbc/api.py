@@ -85,8 +85,8 @@ def _with_controller(data: Any, controller: str, source: str) -> Any:
         return variant_data(data, controller)
     except ScenarioError as e:
         raise ScenarioError("controller", controller,
-                            f"a baseline type ({source} has controller.type {e.value!r} and "
-                            "no IDA-PBC gains controller.gains S11 ... K_d)") from None
+                            f"a controller with tuned default gains ({source} has "
+                            f"controller.type {e.value!r} and {controller} has none)") from None
 
 
 def load(name_or_path: str | Path, overrides: Mapping[str, Any] | None = None, *,
