@@ -79,6 +79,12 @@ class AllocationError(MarinePbcError):
     """Thrust allocation cannot be set up (shapes, limits)."""
 
 
+class ControllerError(MarinePbcError):
+    """A user's controller (Python code, or a command given to a step-wise simulation)
+    raised, or returned something that is not a finite command of the expected shape; or
+    a ``controller.type: python`` entry cannot be loaded or is not allowed to run."""
+
+
 class SimulationError(MarinePbcError):
     """The simulation failed while running (message carries the sim time)."""
 

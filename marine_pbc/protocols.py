@@ -7,6 +7,8 @@ satisfy them (``tests/test_public_names.py``):
 - :class:`PlantModel`: :class:`marine_pbc.physics.vehicle.Plant`;
 - :class:`Controller`: ``IdaPbcController``, ``PidController``, ``BacksteppingController``
   (:mod:`marine_pbc.control`);
+- :class:`UserController`: a user's controller in Python (``marine_pbc.control.external``;
+  ``SampledLaw`` puts every built-in controller behind it);
 - :class:`ReferenceTrajectory`: the trajectories of :mod:`marine_pbc.guidance`;
 - :class:`ThrustAllocator`: :class:`marine_pbc.actuation.allocation.Allocator`;
 - :class:`MeasurementModel`: :class:`marine_pbc.navigation.noise.MeasurementNoise`;
@@ -34,6 +36,7 @@ __all__ = [
     "PlantModel",
     "ReferenceTrajectory",
     "ThrustAllocator",
+    "UserController",
 ]
 
 Evaluation = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -79,6 +82,21 @@ class Controller(Protocol):
     def integrator_rate(self, z_dot: np.ndarray, z: np.ndarray, saturated: bool,
                         eta: np.ndarray) -> np.ndarray:
         """ż given the allocator's saturation flag (used only when ``anti_windup``)."""
+        ...
+
+
+class UserController(Protocol):
+    """A controller written by a user: the measured state and the reference in, τ out.
+
+    Called once per sample of a ``sampled`` loop (on the fast path too: C integrates
+    between samples); the returned τ (n,) [N, N m] is held until the next sample.
+    Optional: ``reset()`` (a run starts) and ``energy(t, eta, nu, eta_ref, eta_ref_dot)``
+    (logged as ``Hd``).  See ``marine_pbc.control.external`` and the README's Python API.
+    """
+
+    def compute(self, t: float, eta: np.ndarray, nu: np.ndarray, eta_ref: np.ndarray,
+                eta_ref_dot: np.ndarray, eta_ref_ddot: np.ndarray) -> np.ndarray:
+        """τ (n,) at time ``t`` [s] from the measured η, ν and the reference η*, η̇*, η̈*."""
         ...
 
 

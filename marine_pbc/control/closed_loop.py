@@ -15,6 +15,12 @@ Two modes:
   computed, the thruster command is held (zero-order hold) until the next
   sample, and z advances by forward Euler, z ← z + T ż.
 
+A user's controller in Python (:class:`~marine_pbc.control.external.ExternalController`)
+is called with the sample time, once per sample (sampled mode) or at every integrator
+stage (continuous mode); its command is τ (allocated) or the thruster commands themselves.
+:meth:`ClosedLoop.observe` draws the measurement of the next sample ahead of its step (a
+step-wise simulation shows it to the user, who then gives the command).
+
 The ``Hd`` series of the record holds the controller's energy function
 (:meth:`Controller.energy`): IDA-PBC's H_d (42) with α(d̄) (49), backstepping's Lyapunov
 function V, NaN for PID (none).  The ``zeta`` series holds z, zero-padded to n columns.
@@ -35,6 +41,7 @@ from marine_pbc.protocols import (  # noqa: F401  (Controller re-exported)
     ReferenceTrajectory,
     ThrustAllocator,
 )
+from marine_pbc.control.external import ExternalController
 from marine_pbc.record import RunRecord
 
 MODES = ("continuous", "sampled")
@@ -91,6 +98,7 @@ class ClosedLoop:
         self._every = steps_per_sample
         self.noise = noise
         self.d_bar = d_bar
+        self.external = controller if isinstance(controller, ExternalController) else None
         self._zero = np.zeros(self.n)
         self._last: tuple | None = None
         self.reset()
@@ -133,6 +141,29 @@ class ClosedLoop:
         self._tau = np.zeros(self.n)
         self._zeta_dot = np.zeros(self.nz)
         self._last = None
+        self._observed: tuple | None = None
+        if self.external is not None:
+            self.external.reset()
+
+    def observe(self, t: float, eta: np.ndarray, nu: np.ndarray):
+        """Sampled mode: measure the sample of the next step now (before its step).
+
+        ``(t, η_m, ν_m, (η*, η̇*, η̈*))``; the sample then uses this measurement instead
+        of drawing one (the same draw, taken earlier).
+        """
+        eta_m, nu_m = ((eta.copy(), nu.copy()) if self.noise is None
+                       else self.noise.measure(eta, nu))
+        self._observed = (t, eta_m, nu_m, self.reference.evaluate(t))
+        return self._observed
+
+    def _external_command(self, t, eta_m, nu_m, ref):
+        """τ and u of the external controller's sample (u given, or τ allocated)."""
+        ext = self.external
+        cmd = ext.sample(t, eta_m, nu_m, *ref)
+        if ext.kind == "thrusters":
+            return self.allocator.B @ cmd, cmd
+        u, _ = self.allocator.allocate(cmd)
+        return cmd, u
 
     def begin_step(self, k: int, t: float) -> None:
         self._first = True
@@ -147,6 +178,13 @@ class ClosedLoop:
                 self._noise_eta, self._noise_nu = eta_m - eta, nu_m - nu
             zeta = np.array(z)
             ref = self.reference.evaluate(t)
+            if self.external is not None:
+                tau, u = self._external_command(t, eta + self._noise_eta,
+                                                nu + self._noise_nu, ref)
+                self._tau, self._zeta_dot, self._u = tau, self._zero[:0], u
+                if first:
+                    self._last = (t, eta.copy(), nu.copy(), zeta, ref)
+                return u, self._zeta_dot
             tau, zeta_dot = self.controller.evaluate(
                 eta + self._noise_eta, nu + self._noise_nu, zeta, *ref
             )
@@ -159,7 +197,17 @@ class ClosedLoop:
             return u, zeta_dot
 
         # sampled: compute at the sample instants, hold in between
-        if self._sample_due and first:
+        if self._sample_due and first and self.external is not None:
+            self._sample_due = False
+            if self._observed is not None and self._observed[0] == t:
+                _, eta_m, nu_m, ref = self._observed
+            else:
+                eta_m, nu_m = ((eta.copy(), nu.copy()) if self.noise is None
+                               else self.noise.measure(eta, nu))
+                ref = self.reference.evaluate(t)
+            self._observed = None
+            self._tau, self._u = self._external_command(t, eta_m, nu_m, ref)
+        elif self._sample_due and first:
             self._sample_due = False
             eta_m, nu_m = (eta, nu) if self.noise is None else self.noise.measure(eta, nu)
             ref = self.reference.evaluate(t)

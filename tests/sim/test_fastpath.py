@@ -325,39 +325,60 @@ def test_callback_removed_on_keyboard_interrupt():
     assert sim.record.length == 100  # stopped after the first chunk
 
 
-def test_refuses_foreign_callback():
+def test_foreign_callback_kept_and_not_given_our_data():
+    """A foreign ``mjcb_control`` stays installed; the fast path's C installs its own for its
+    steps only, puts the foreign one back and never hands it our data: the run is the same
+    bit for bit as without it."""
+    veh, hook, dist, eta0 = planar_case()
+    alone = FastSimulator(veh, hook, dist)
+    alone.reset(eta0, np.zeros(3))
+    want = alone.run(0.5)
     veh, hook, dist, eta0 = planar_case()
     sim = FastSimulator(veh, hook, dist)
     sim.reset(eta0, np.zeros(3))
+    seen = []
 
     def foreign(m, d):
-        pass
+        seen.append(d)
 
     mujoco.set_mjcb_control(foreign)
     try:
-        with pytest.raises(SimulationError, match="already installed"):
-            sim.run(1.0)
+        got = sim.run(0.5)
         assert mujoco.get_mjcb_control() is foreign  # left alone
     finally:
         mujoco.set_mjcb_control(None)
+    assert seen == []
+    assert np.array_equal(got.eta[: got.length], want.eta[: want.length])
 
 
-def test_refuses_while_clean_session_open():
+def test_fast_and_clean_side_by_side():
+    """A clean session open while a fast one runs (and the reverse), stepped alternately:
+    each gives the same bits as alone, and no callback is left installed."""
     veh, hook, dist, eta0 = planar_case()
+    clean_alone = Simulator(veh, hook, dist)
+    clean_alone.reset(eta0, np.zeros(3))
+    want_clean = clean_alone.run(0.05)
+    veh, hook, dist, eta0 = planar_case()
+    fast_alone = FastSimulator(veh, hook, dist)
+    fast_alone.reset(eta0, np.zeros(3))
+    want_fast = fast_alone.run(0.05)
+
+    veh, hook, dist, _ = planar_case()
     clean = Simulator(veh, hook, dist)
     veh2, hook2, dist2, _ = planar_case()
     fast = FastSimulator(veh2, hook2, dist2)
     clean.reset(eta0, np.zeros(3))
     fast.reset(eta0, np.zeros(3))
-    with clean.session(10):
-        with pytest.raises(SimulationError, match="already installed"):
-            fast.run(0.05)
-        clean.step()
+    steps = 5
+    with clean.session(steps + 1), fast.session(steps + 1):
+        for _ in range(steps):
+            clean.step()
+            fast.step()
+        got_clean, got_fast = clean.finish(), fast.finish()
     assert mujoco.get_mjcb_control() is None
-    with fast.session(10):  # and the clean path refuses the native one
-        with pytest.raises(SimulationError, match="another mjcb_control"):
-            clean.run(0.05)
-    assert mujoco.get_mjcb_control() is None
+    for got, want in ((got_clean, want_clean), (got_fast, want_fast)):
+        assert np.array_equal(got.eta[: got.length], want.eta[: want.length])
+        assert np.array_equal(got.tau_c[: got.length], want.tau_c[: want.length])
 
 
 def test_step_outside_session_refused():

@@ -5,7 +5,9 @@ errors) and never replaces a foreign one:
 
 * :func:`control_callback`: the clean simulators' Python dispatcher (several may run at
   once; each call goes to the simulator owning the ``MjData``);
-* :func:`native_callback`: the fast path's C callback (one at a time);
+* the fast path's C callback is installed by its own C run entry points, for their steps
+  only, and the callback found there is put back after (``_fastpath.c``); so fast and clean
+  simulations live side by side;
 * :func:`callback_lifted`: no callback while MuJoCo compiles a model (it runs
   ``mjcb_control`` on temporary data);
 * :func:`mujoco_warnings_collected`: ``mju_user_warning`` collecting MuJoCo's warnings.
@@ -20,9 +22,8 @@ from typing import Any
 import mujoco
 
 from marine_pbc.errors import SimulationError
-from marine_pbc.sim.native import FastPathUnavailable
 
-__all__ = ["callback_lifted", "control_callback", "mujoco_warnings_collected", "native_callback"]
+__all__ = ["callback_lifted", "control_callback", "mujoco_warnings_collected"]
 
 # Process-global dispatch: one installed callable serves every running simulator,
 # keyed by the id of its MjData (the callback receives the same Python objects).
@@ -80,30 +81,6 @@ def mujoco_warnings_collected() -> Iterator[list[str]]:
         yield messages
     finally:
         mujoco.set_mju_user_warning(previous)
-
-
-@contextlib.contextmanager
-def native_callback(native: Any, ctx_address: int, data: mujoco.MjData) -> Iterator[None]:
-    """Install the fast path's C callback (``native``: the loaded library, its context at
-    ``ctx_address``) for the block; always remove it and zero ``data.qfrc_applied``."""
-    current = mujoco.get_mjcb_control()
-    if current is not None:
-        raise SimulationError(
-            "an mjcb_control callback is already installed in this process (another simulation "
-            "is running, or other code set one); the fast path will not replace it"
-        )
-    native.lib.mpbc_set_ctx(ctx_address)
-    try:
-        mujoco.set_mjcb_control(native.callback)
-        if native.installed() != native.callback_address:
-            raise FastPathUnavailable("the fast-path library does not share MuJoCo's mjcb_control "
-                                      "(a different libmujoco is loaded)")
-        yield
-    finally:
-        if mujoco.get_mjcb_control() is native.callback:
-            mujoco.set_mjcb_control(None)
-        native.lib.mpbc_set_ctx(None)
-        data.qfrc_applied[:] = 0.0
 
 
 @contextlib.contextmanager

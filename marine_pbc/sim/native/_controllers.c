@@ -160,6 +160,27 @@ static void anti_windup(const mpbc_ctx *c, const double *tau, const double *u, c
     if (sgn(zdot[i]) == sgn(k[i])) zdot[i] = 0.0;
 }
 
+/* CTRL_EXTERNAL: the command Python computed for this sample (a user's controller, or
+ * the command given to a step-wise simulation); its energy is what Python logged with it.
+ * The callback calls the law only in τ mode (ext_thrusters = 0) and only at a sample with
+ * a command (ext_ready). */
+static int external_control(const mpbc_ctx *c, const double *eta, const double *nu,
+                            const double *z, const double *ref, double *tau, double *zdot) {
+  (void)eta; (void)nu; (void)z; (void)ref;
+  for (int i = 0; i < c->n; i++) {
+    tau[i] = c->ext_cmd[i];
+    zdot[i] = 0.0;
+    if (!isfinite(tau[i])) return ST_NONFINITE;
+  }
+  return ST_OK;
+}
+
+static double external_energy(const mpbc_ctx *c, const double *eta, const double *nu,
+                              const double *z, const double *ref, const double *dbar) {
+  (void)eta; (void)nu; (void)z; (void)ref; (void)dbar;
+  return c->ext_Hd;
+}
+
 /* The controller table, indexed by CTRL_* (designated initialisers: a row cannot land on
  * another controller's id). */
 static const mpbc_controller CONTROLLERS[] = {
@@ -167,6 +188,7 @@ static const mpbc_controller CONTROLLERS[] = {
     [CTRL_PID] = {pid_control, pid_energy, anti_windup},
     [CTRL_BACKSTEPPING] = {bs_control, bs_energy, 0},
     [CTRL_PD] = {pd_control, pid_energy, 0},
+    [CTRL_EXTERNAL] = {external_control, external_energy, 0},
 };
 #define N_CONTROLLERS ((int)(sizeof CONTROLLERS / sizeof CONTROLLERS[0]))
 #define MPBC_ONE(cname, value, pyname) +1

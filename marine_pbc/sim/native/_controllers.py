@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from marine_pbc.control.backstepping import BacksteppingController
+from marine_pbc.control.external import ExternalController
 from marine_pbc.control.ida_pbc import IdaPbcController
 from marine_pbc.control.pd import PdController
 from marine_pbc.control.pid import PidController
@@ -84,12 +85,20 @@ def encode_pd(c: _native.Ctx, ctrl: PdController) -> None:
     c.sin_margin = -1.0
 
 
+def encode_external(c: _native.Ctx, ctrl: ExternalController) -> None:
+    """A command from Python at each sample: τ (allocated in C) or the thruster commands."""
+    c.ext_thrusters = int(ctrl.kind == "thrusters")
+    c.ext_ready, c.ext_due, c.ext_Hd, c.obs_row = 0, 0, math.nan, -1
+    c.sin_margin = -1.0
+
+
 NATIVE_CONTROLLERS: dict[type, NativeController] = {
     IdaPbcController: NativeController(_native.ControllerType.IDA_PBC, encode_ida_pbc),
     PidController: NativeController(_native.ControllerType.PID, encode_pid),
     BacksteppingController: NativeController(_native.ControllerType.BACKSTEPPING,
                                              encode_backstepping),
     PdController: NativeController(_native.ControllerType.PD, encode_pd),
+    ExternalController: NativeController(_native.ControllerType.EXTERNAL, encode_external),
 }
 """The controllers the C code runs (exact class: a subclass may change the law)."""
 

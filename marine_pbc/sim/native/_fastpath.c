@@ -40,7 +40,42 @@
 
 /* mpbc_ctx: MPBC_CTX_FIELDS in _mpbc.h */
 
-static mpbc_ctx *G = 0;
+/* The context of the simulation this thread is stepping (set by the run entry points). */
+static _Thread_local mpbc_ctx *G = 0;
+
+/* mjcb_control is MuJoCo's process-global callback: the run entry points install
+ * mpbc_callback for their own steps and put back what was there (SAVED) when the last
+ * running one returns; ACTIVE counts them over threads (LOCK: a spin lock, the critical
+ * sections are a few loads and stores). */
+static volatile char LOCK = 0;
+static long ACTIVE = 0;
+static mjfGeneric SAVED = 0;
+
+static void lock(void) { while (__atomic_test_and_set(&LOCK, __ATOMIC_ACQUIRE)) {} }
+static void unlock(void) { __atomic_clear(&LOCK, __ATOMIC_RELEASE); }
+
+/* Make c this thread's context and mpbc_callback MuJoCo's; returns the previous context. */
+static mpbc_ctx *enter(mpbc_ctx *c) {
+  mpbc_ctx *prev = G;
+  G = c;
+  lock();
+  if (ACTIVE++ == 0) {
+    SAVED = mjcb_control;
+    mjcb_control = mpbc_callback;
+  }
+  unlock();
+  return prev;
+}
+
+static void leave(mpbc_ctx *prev) {
+  lock();
+  if (--ACTIVE == 0) {
+    mjcb_control = SAVED;
+    SAVED = 0;
+  }
+  unlock();
+  G = prev;
+}
 static const int RK4_OFS[4] = {MPBC_RK4_ENTRY_0, MPBC_RK4_ENTRY_1, MPBC_RK4_ENTRY_2,
                                MPBC_RK4_ENTRY_3}; /* stage times t, t + h/2, t + h/2, t + h */
 #define RK4_STRIDE MPBC_RK4_STRIDE                /* table entries per RK4 step */
@@ -123,7 +158,11 @@ static void fail_at(mpbc_ctx *c, int code, double t, double val, const double *e
 
 void mpbc_callback(const mjModel *m, mjData *d) {
   mpbc_ctx *c = G;
-  if (!c || (void *)d != c->data) return; /* data we do not own: leave it alone */
+  if (!c || (void *)d != c->data) { /* data no running context owns: the saved callback's */
+    mjfGeneric saved = SAVED;
+    if (saved && saved != mpbc_callback) saved(m, d);
+    return;
+  }
   const int n = c->n, nv = m->nv, stage = c->stage++;
   c->calls++;
   if (c->status) { mju_zero(d->qfrc_applied, nv); return; }
@@ -161,7 +200,25 @@ void mpbc_callback(const mjModel *m, mjData *d) {
     fault_allocate(c->act, n, c->m, tau, u); /* u = B⁺ τc, or the box least squares */
     control_after_allocation(c, tau, u, zeta, zdot); /* PID anti-windup */
   } else {
-    if (first && c->row % c->every == 0) { /* a sample: measure, compute, hold */
+    if (first && c->row % c->every == 0 && c->ctrl_type == CTRL_EXTERNAL) {
+      /* a sample of a command from Python (given for this row after mpbc_run_steps stopped
+       * here, from what observe() measured) */
+      if (!c->ext_ready || c->obs_row != c->row) { fail(c, ST_NOSAMPLE, t, 0.0); mju_zero(d->qfrc_applied, nv); return; }
+      if (c->ext_thrusters) { /* u given: no allocation; τc = B u (logged) */
+        for (int k = 0; k < c->m; k++) c->u_held[k] = c->ext_cmd[k];
+        for (int i = 0; i < n; i++) {
+          double s = 0.0;
+          for (int k = 0; k < c->m; k++) s += c->act->B[i * c->m + k] * c->ext_cmd[k];
+          tau[i] = s;
+        }
+      } else {
+        int st = control(c, eta, nu, zeta, ref, tau, zdot); /* τ = ext_cmd */
+        if (st) { fail_at(c, st, t, 0.0, eta, nu, 0); mju_zero(d->qfrc_applied, nv); return; }
+        fault_allocate(c->act, n, c->m, tau, c->u_held);
+      }
+      for (int i = 0; i < n; i++) { c->tau_held[i] = tau[i]; c->held_zeta[i] = 0.0; }
+      c->have_u = 1;
+    } else if (first && c->row % c->every == 0) { /* a sample: measure, compute, hold */
       double em[6] = {0.0}, num[6] = {0.0};
       for (int i = 0; i < n; i++) {
         em[i] = c->has_noise ? eta[i] + w[i] : eta[i];
@@ -286,18 +343,53 @@ void mpbc_callback(const mjModel *m, mjData *d) {
 
 /* ------------------------------------------------------------------ entry points */
 
-void mpbc_set_ctx(mpbc_ctx *c) { G = c; }
-
 void *mpbc_installed(void) { return (void *)mjcb_control; }
 void *mpbc_callback_address(void) { return (void *)&mpbc_callback; }
 
+/* What a sample of CTRL_EXTERNAL measures at the current row, into c->obs_*: the true
+ * state, the state plus the row's noise draw (the expressions of the sampled branch of
+ * the callback) and the reference at the row's time. */
+static int observe(mpbc_ctx *c, const mjData *d) {
+  const int n = c->n;
+  long r = c->row - c->tab_row0;
+  long j = c->rk4 ? RK4_STRIDE * r + RK4_OFS[0] : r;
+  const double t = c->time0 + (double)c->row * c->h;
+  if (c->row >= c->rec_rows) { fail(c, ST_ROWS, t, c->row); return c->status; }
+  if (r < 0 || r >= c->tab_rows || j >= c->tab_len) { fail(c, ST_TABLE, t, c->row); return c->status; }
+  double eta[6], nu6[6], E[36], R[9];
+  state_of(c, d, eta, nu6, E, R);
+  const double *w = c->tab_noise + r * 2 * n, *ref = c->tab_ref + j * 3 * n;
+  for (int i = 0; i < n; i++) {
+    const double nu = nu6[c->dofs[i]];
+    c->obs_true_eta[i] = eta[i];
+    c->obs_true_nu[i] = nu;
+    c->obs_eta[i] = c->has_noise ? eta[i] + w[i] : eta[i];
+    c->obs_nu[i] = c->has_noise ? nu + w[n + i] : nu;
+  }
+  for (int i = 0; i < 3 * n; i++) c->obs_ref[i] = ref[i];
+  c->obs_t = t;
+  c->obs_row = c->row;
+  return ST_OK;
+}
+
+/* Whether the current row is a sample of CTRL_EXTERNAL still waiting for its command. */
+static int needs_command(const mpbc_ctx *c) {
+  return c->ctrl_type == CTRL_EXTERNAL && c->sampled && c->row % c->every == 0 &&
+         !(c->ext_ready && c->obs_row == c->row);
+}
+
 /* Step n times (no Python in between); row k is written at the first call of step k.
- * Returns the number of steps done; stops early on any status (c->status). */
-long mpbc_run_steps(const mjModel *m, mjData *d, long n) {
-  mpbc_ctx *c = G;
-  if (!c || (void *)d != c->data) return -1;
+ * Returns the number of steps done; stops early on any status (c->status), and before a
+ * sample of CTRL_EXTERNAL that has no command yet (c->ext_due = 1, c->obs_* filled). */
+static long run_steps(mpbc_ctx *c, const mjModel *m, mjData *d, long n) {
   const int calls = c->rk4 ? 4 : 1;
+  c->ext_due = 0;
   for (long s = 0; s < n; s++) {
+    if (needs_command(c)) {
+      c->ext_ready = 0;
+      if (observe(c, d) == ST_OK) c->ext_due = 1;
+      return s;
+    }
     int bad[4]; /* mjWARN_BADQPOS, BADQVEL, BADQACC, BADCTRL */
     for (int w = 0; w < 4; w++) bad[w] = d->warning[mjWARN_BADQPOS + w].number;
     d->time = c->time0 + (double)c->row * c->h; /* no accumulated rounding in the clock */
@@ -324,16 +416,35 @@ long mpbc_run_steps(const mjModel *m, mjData *d, long n) {
   return n;
 }
 
-/* The final record row: one more callback call through mj_forward. */
-int mpbc_finish(const mjModel *m, mjData *d) {
-  mpbc_ctx *c = G;
+long mpbc_run_steps(mpbc_ctx *c, const mjModel *m, mjData *d, long n) {
   if (!c || (void *)d != c->data) return -1;
+  mpbc_ctx *prev = enter(c);
+  long done = run_steps(c, m, d, n);
+  leave(prev);
+  return done;
+}
+
+void mpbc_run_batch(int k, mpbc_ctx **c, const mjModel **m, mjData **d, long n, long *done) {
+  for (int i = 0; i < k; i++) done[i] = mpbc_run_steps(c[i], m[i], d[i], n);
+}
+
+int mpbc_observe(mpbc_ctx *c, const mjModel *m, mjData *d) {
+  (void)m;
+  if (!c || (void *)d != c->data) return -1;
+  return observe(c, d);
+}
+
+/* The final record row: one more callback call through mj_forward. */
+int mpbc_finish(mpbc_ctx *c, const mjModel *m, mjData *d) {
+  if (!c || (void *)d != c->data) return -1;
+  mpbc_ctx *prev = enter(c);
   d->time = c->time0 + (double)c->row * c->h;
   c->stage = 0;
   c->act->commit = 0; /* the final row does not advance the rate-limit state */
   mj_forward(m, d);
   c->act->commit = 1;
   if (!c->status && c->stage != 1) fail(c, ST_STAGES, d->time, c->stage);
+  leave(prev);
   return c->status;
 }
 

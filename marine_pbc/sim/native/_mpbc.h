@@ -93,7 +93,8 @@
   E(CTRL_IDA_PBC, 0, IDA_PBC)           /* the paper's (39)-(40) */ \
   E(CTRL_PID, 1, PID)                   /* Fossen (2021) ch. 15 */ \
   E(CTRL_BACKSTEPPING, 2, BACKSTEPPING) /* Fossen (2021) ch. 16 */ \
-  E(CTRL_PD, 3, PD)                     /* Fossen (2021) §15.3 without K_i */
+  E(CTRL_PD, 3, PD)                     /* Fossen (2021) §15.3 without K_i */ \
+  E(CTRL_EXTERNAL, 4, EXTERNAL)         /* sampled: the command Python gives at each sample */
 
 #define MPBC_ENUM_MEMBER(cname, value, pyname) cname = value,
 enum { MPBC_STATUS_LIST(MPBC_ENUM_MEMBER) };
@@ -277,7 +278,21 @@ typedef struct mpbc_act_s mpbc_act;
   A(double, b_Kd, 36) \
   A(double, b_Ki, 36) \
   A(double, b_Lambda, 36) \
-  S(double, feasible_rtol) /* allocation.FEASIBLE_RTOL (the anti-windup's feasibility test) */
+  S(double, feasible_rtol) /* allocation.FEASIBLE_RTOL (the anti-windup's feasibility test) */ \
+  /* ---- external command (CTRL_EXTERNAL, sampled mode): mpbc_run_steps stops at a sample \
+   *      without a command (ext_due = 1, obs_* filled); Python sets ext_cmd, ext_ready ---- */ \
+  S(int, ext_thrusters)  /* 1: ext_cmd is the thruster commands u (m, no allocation); 0: τ (n) */ \
+  S(int, ext_ready)      /* a command for the pending sample is in ext_cmd */ \
+  S(int, ext_due)        /* the run stopped at a sample that needs a command */ \
+  A(double, ext_cmd, MPBC_MAXM) \
+  S(double, ext_Hd)      /* energy logged in Hd until the next sample (NaN: none) */ \
+  S(long, obs_row)       /* the sample's row */ \
+  S(double, obs_t)       /* its time */ \
+  A(double, obs_eta, 6)  /* measured η, ν (the state plus the row's noise draw) */ \
+  A(double, obs_nu, 6) \
+  A(double, obs_true_eta, 6) /* true η, ν */ \
+  A(double, obs_true_nu, 6) \
+  A(double, obs_ref, 18) /* η*, η̇*, η̈* (3 × n) */
 
 #define MPBC_DECLARE_S(type, name) type name;
 #define MPBC_DECLARE_A(type, name, count) type name[count];
@@ -331,15 +346,25 @@ long mpbc_ctx_size(void);
 long mpbc_act_size(void);
 long mpbc_faults_size(void);
 
-/* _fastpath.c: the callback and the run. */
-void mpbc_set_ctx(mpbc_ctx *c);
+/* _fastpath.c: the callback and the run.  Each simulation has its own context: the run
+ * entry points take it, make it this thread's current one and install mpbc_callback as
+ * MuJoCo's mjcb_control for their own steps only (counted across threads; the callback
+ * that was installed before is put back after, and gets every call for data no running
+ * context owns).  So any number of simulations live in one process. */
 void mpbc_callback(const struct mjModel_ *m, struct mjData_ *d);
 void *mpbc_installed(void);
 void *mpbc_callback_address(void);
-/* Step n times (no Python in between); returns the steps done (stops on any status). */
-long mpbc_run_steps(const struct mjModel_ *m, struct mjData_ *d, long n);
+/* Step c's data n times (no Python in between); returns the steps done (stops on any
+ * status, and, for CTRL_EXTERNAL, at a sample without a command: c->ext_due = 1). */
+long mpbc_run_steps(mpbc_ctx *c, const struct mjModel_ *m, struct mjData_ *d, long n);
+/* mpbc_run_steps for k simulations in one call (c[i] steps d[i] with m[i]); done[i] as
+ * mpbc_run_steps returns. */
+void mpbc_run_batch(int k, mpbc_ctx **c, const struct mjModel_ **m, struct mjData_ **d,
+                    long n, long *done);
+/* Fill c->obs_* for the current row (what a sample of CTRL_EXTERNAL measures); status. */
+int mpbc_observe(mpbc_ctx *c, const struct mjModel_ *m, struct mjData_ *d);
 /* The final record row (one more callback call through mj_forward); returns the status. */
-int mpbc_finish(const struct mjModel_ *m, struct mjData_ *d);
+int mpbc_finish(mpbc_ctx *c, const struct mjModel_ *m, struct mjData_ *d);
 
 /* _fastpath.c: the callback's stages alone (tests compare them with numpy). */
 /* The controller's law through the controller table: τ (n), ζ̇ (n) at (η, ν, ζ) and

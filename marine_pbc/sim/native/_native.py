@@ -112,6 +112,7 @@ class ControllerType(IntEnum):
     PID = 1
     BACKSTEPPING = 2
     PD = 3
+    EXTERNAL = 4
 
 
 STATUS = {
@@ -131,8 +132,8 @@ STATUS = {
 ENUMS = ((0, Status), (1, ThrusterModelId), (2, FaultKind), (3, ControllerType))
 """``mpbc_enum`` ids (``MPBC_ENUM_*`` in ``_mpbc.h``) and the IntEnum that mirrors each."""
 
-ENTRY_POINTS = ("mpbc_ctx_size", "mpbc_set_ctx", "mpbc_installed", "mpbc_callback_address",
-                "mpbc_run_steps", "mpbc_finish", "mpbc_callback", "mpbc_layout", "mpbc_enum",
+ENTRY_POINTS = ("mpbc_ctx_size", "mpbc_installed", "mpbc_callback_address",
+                "mpbc_run_steps", "mpbc_run_batch", "mpbc_observe", "mpbc_finish", "mpbc_callback", "mpbc_layout", "mpbc_enum",
                 "mpbc_constants", "mpbc_control_law", "mpbc_control_energy",
                 "mpbc_control_after_allocation", "mpbc_water_force", "mpbc_allocate",
                 "mpbc_thrusters_apply")
@@ -179,6 +180,11 @@ class Ctx(ctypes.Structure):
         ("ctrl_type", c_int), ("b_feed_forward", c_int), ("b_anti_windup", c_int),
         ("b_integral", c_int), ("b_Kp", c_double * 36), ("b_Kd", c_double * 36),
         ("b_Ki", c_double * 36), ("b_Lambda", c_double * 36), ("feasible_rtol", c_double),
+        ("ext_thrusters", c_int), ("ext_ready", c_int), ("ext_due", c_int),
+        ("ext_cmd", c_double * MAXM), ("ext_Hd", c_double), ("obs_row", c_long),
+        ("obs_t", c_double), ("obs_eta", c_double * 6), ("obs_nu", c_double * 6),
+        ("obs_true_eta", c_double * 6), ("obs_true_nu", c_double * 6),
+        ("obs_ref", c_double * 18),
     ]
 
 
@@ -355,13 +361,15 @@ class Native:
             raise FastPathUnavailable(
                 f"fast-path library {path} does not match its Python mirror: {problem}; "
                 "rebuild with marine_pbc.sim.native._native.build(force=True)")
-        lib.mpbc_set_ctx.argtypes = [c_void_p]
-        lib.mpbc_set_ctx.restype = None
         lib.mpbc_installed.restype = c_void_p
         lib.mpbc_callback_address.restype = c_void_p
-        lib.mpbc_run_steps.argtypes = [c_void_p, c_void_p, c_long]
+        lib.mpbc_run_steps.argtypes = [c_void_p, c_void_p, c_void_p, c_long]
         lib.mpbc_run_steps.restype = c_long
-        lib.mpbc_finish.argtypes = [c_void_p, c_void_p]
+        lib.mpbc_run_batch.argtypes = [c_int, c_void_p, c_void_p, c_void_p, c_long, c_void_p]
+        lib.mpbc_run_batch.restype = None
+        lib.mpbc_observe.argtypes = [c_void_p, c_void_p, c_void_p]
+        lib.mpbc_observe.restype = c_int
+        lib.mpbc_finish.argtypes = [c_void_p, c_void_p, c_void_p]
         lib.mpbc_finish.restype = c_int
         lib.mpbc_allocate.argtypes = [c_void_p, c_int, c_int, _D, _D]
         lib.mpbc_allocate.restype = None

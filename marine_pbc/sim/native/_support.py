@@ -13,6 +13,7 @@ from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
 from marine_pbc.control.closed_loop import ClosedLoop
+from marine_pbc.control.external import ExternalController
 from marine_pbc.navigation.noise import MeasurementNoise
 from marine_pbc.physics.joints import FreeJoints, PlanarJoints
 from marine_pbc.physics.vehicle import Plant
@@ -44,7 +45,11 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
     if native_controller(ctrl) is None:
         return (f"the controller is {type(ctrl).__name__}, the fast path runs "
                 f"{supported_names()}")
-    if not isinstance(ctrl.plant, Plant) or tuple(ctrl.plant.dofs) != tuple(vehicle.joints.dofs):
+    if type(ctrl) is ExternalController:
+        if hook.mode != "sampled":
+            return ("a Python controller in continuous mode (called at every integrator stage); "
+                    "the fast path calls Python once per sample of a sampled loop")
+    elif not isinstance(ctrl.plant, Plant) or tuple(ctrl.plant.dofs) != tuple(vehicle.joints.dofs):
         return ("the controller's design model is not a marine_pbc.physics.vehicle.Plant of "
                 "the same DOFs")
     if vehicle.joints not in (PlanarJoints, FreeJoints):
@@ -71,7 +76,8 @@ def unsupported_reason(vehicle: CompiledVehicle, hook, disturbance,
         return f"measurement noise {type(noise).__name__} is not supported"
     if vehicle.model.opt.integrator not in _INTEGRATORS:
         return "the fast path supports the RK4 and Euler integrators only"
-    quad = max(len(vehicle.params.D_quad), len(ctrl.plant.params.D_quad))
+    design = vehicle.plant if type(ctrl) is ExternalController else ctrl.plant
+    quad = max(len(vehicle.params.D_quad), len(design.params.D_quad))
     if quad > _native.MAXQ:
         return f"{quad} quadratic damping terms (the fast path holds {_native.MAXQ})"
     try:

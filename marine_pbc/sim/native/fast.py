@@ -39,10 +39,10 @@ import numpy as np
 from marine_pbc.actuation.allocation import FEASIBLE_RTOL
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
+from marine_pbc.control.external import ExternalController
 from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
 from marine_pbc.physics.joints import FreeJoints
 from marine_pbc.record import RunRecord
-from marine_pbc.sim.mujoco.callbacks import native_callback
 from marine_pbc.sim.mujoco.model import CompiledVehicle
 from marine_pbc.sim.mujoco.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
 from marine_pbc.sim.native import _native, _tables
@@ -102,6 +102,28 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     return Simulator(vehicle, hook, disturbance, thrusters, current=current, faults=faults), reason
 
 
+_SHARED: dict[str, bool] = {}
+"""Library path -> whether it uses the same libmujoco as the Python bindings."""
+
+
+def _check_shared(native: _native.Native) -> None:
+    """:class:`FastPathUnavailable` unless the library steps with the bindings' libmujoco
+    (the same ``mjcb_control``): it steps the bindings' ``MjData`` itself.  Once per library."""
+    key = str(native.path)
+    if key not in _SHARED:
+        from marine_pbc.sim.mujoco.callbacks import callback_lifted
+
+        with callback_lifted():  # whatever is installed is put back
+            mujoco.set_mjcb_control(native.callback)
+            try:
+                _SHARED[key] = native.installed() == native.callback_address
+            finally:
+                mujoco.set_mjcb_control(None)
+    if not _SHARED[key]:
+        raise FastPathUnavailable("the fast-path library does not share MuJoCo's mjcb_control "
+                                  "(a different libmujoco is loaded)")
+
+
 def _fill(arr: ctypes.Array, values) -> None:
     flat = np.ascontiguousarray(values, dtype=float).ravel()
     arr[: flat.size] = flat.tolist()
@@ -122,10 +144,12 @@ def _quad(ctx, prefix: str, terms: np.ndarray) -> None:
 class FastSimulator(Simulator):
     """:class:`Simulator` with the closed loop in native code (same results, same API).
 
-    Only one fast session runs at a time in a process (the callback is global);
-    :meth:`step` fills its tables one step at a time (use :meth:`run` for speed).
+    Any number of fast simulations live in one process (each has its own C context; the
+    C run entry points install the callback for their own steps only), next to clean ones.
     Sampled mode writes its ζ back to the hook after each session, as the clean
-    hook keeps it.
+    hook keeps it.  With an :class:`~marine_pbc.control.external.ExternalController` (a
+    user's controller, sampled mode) the C code stops at each sample, Python calls the
+    controller once with the measured state, and C goes on.
     """
 
     def __init__(self, vehicle: CompiledVehicle, hook, disturbance=None,
@@ -137,10 +161,13 @@ class FastSimulator(Simulator):
         if reason is not None:
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
+        _check_shared(self._native)
         self._terms = _tables.disturbance_terms(disturbance, self.n)
         self._d_bar_terms = _tables.time_only_terms(hook.d_bar) if hook.d_bar is not None else None
         self._rk4 = _INTEGRATORS[self.model.opt.integrator]
         self._every = int(hook.steps_per_sample)
+        self._external = hook.controller if type(hook.controller) is ExternalController else None
+        self._window = (0, 0, -1)  # tables cover rows [k0, k0 + rows) of a window of `steps`
         self._ctx = _native.Ctx()
         self._active = False
         self._steps_done = 0
@@ -158,7 +185,11 @@ class FastSimulator(Simulator):
         c.tab_body, c.tab_ned = _ptr(self._tab["body"]), _ptr(self._tab["ned"])
         c.tab_noise, c.tab_dbar = _ptr(self._tab["noise"]), _ptr(self._tab["dbar"])
         c.has_current, c.tab_cur = int(current is not None), _ptr(self._tab["cur"])
-
+        self._obs = {name: np.ctypeslib.as_array(getattr(c, name))
+                     for name in ("obs_eta", "obs_nu", "obs_true_eta", "obs_true_nu",
+                                  "obs_ref", "ext_cmd")}
+        self._lib = self._native.lib
+        self._addr = (ctypes.addressof(c), self.model._address, self.data._address)
     def _configure(self) -> None:
         """Copy the constants of the vehicle, controller and allocation into the C context."""
         c, v, hook = self._ctx, self.vehicle, self.hook
@@ -178,7 +209,9 @@ class FastSimulator(Simulator):
         _quad(c, "", p.D_quad)
         c.buoyancy = p.B
         _fill(c.r_b, p.r_b)
-        q = ctrl.plant.params  # the controller's design model (may differ from the vehicle)
+        # the controller's design model (may differ from the vehicle; a Python controller's
+        # C row reads none of it)
+        q = (v.plant if self._external is not None or ctrl.plant is None else ctrl.plant).params
         _fill(c.c_M6, q.M)
         _fill(c.c_D_lin, q.D_lin)
         _quad(c, "c_", q.D_quad)
@@ -222,6 +255,30 @@ class FastSimulator(Simulator):
             due = (np.arange(k0, k0 + rows) % self._every) == 0
         _tables.noise_table(hook.noise, due, tab["noise"][:rows])
         c.tab_len, c.tab_row0, c.tab_rows = L, k0, rows
+        self._window = (k0, rows, steps)
+
+    def _cover(self, k: int) -> int:
+        """Tables covering row ``k``; returns the end of the rows they cover.
+
+        Windows follow each other (the next starts where the last ended, so every row's
+        noise is drawn once, in order, however the steps are grouped); their length is a
+        multiple of the control period, so a sample and its period share one window.  The
+        session's final row gets a window of its own (its stage time only).
+        """
+        k0, rows, _ = self._window
+        if k0 <= k < k0 + rows:
+            return k0 + rows
+        last = len(self.record.t) - 1  # the final row
+        if k > last:
+            raise SimulationError(f"record full: the session was opened for {last + 1} rows")
+        if k == last:
+            self._tables_for(k, 0, 1)
+            return k + 1
+        every = self._every
+        size = max(every, TABLE_STEPS // every * every)
+        steps = min(size, last - k)
+        self._tables_for(k, steps, steps)
+        return k + steps
 
     def _time0(self) -> float:
         """Start of the session's clock: step k starts at t = time0 + k·dt.
@@ -234,7 +291,7 @@ class FastSimulator(Simulator):
     # -- running -------------------------------------------------------------------------
     @contextlib.contextmanager
     def session(self, rows: int, meta: dict | None = None) -> Iterator[RunRecord]:
-        """Install the native callback and a fresh record of ``rows`` rows."""
+        """A fresh record of ``rows`` rows and the C context ready to step this data."""
         rec = RunRecord.allocate(rows, self.n, self.vehicle.m, meta,
                                  current=self.current is not None)
         self.record, self._steps_done = rec, 0
@@ -250,6 +307,8 @@ class FastSimulator(Simulator):
         c.n_cur = 0 if rec.current is None else rec.current.shape[1]
         c.rec_rows, c.row, c.stage, c.status, c.calls, c.written = rows, 0, 0, 0, 0, 0
         c.time0, c.h = self._time0(), self.dt
+        c.tab_rows, self._window = 0, (0, 0, -1)
+        c.ext_ready, c.ext_due, c.obs_row = 0, 0, -1
         prev = self._eta_prev if self._eta_prev is not None else self.joints.pose(self.data.qpos)
         _fill(c.eta_prev, prev)
         _fill(c.noise_eta, np.zeros(n))
@@ -257,32 +316,60 @@ class FastSimulator(Simulator):
         if hook.mode == "sampled":
             _fill(c.zeta, hook.zeta)
             c.have_u = 0
-        with native_callback(self._native, ctypes.addressof(self._ctx), self.data):
-            self._active = True
-            try:
-                yield rec
-            finally:
-                self._active = False
-                self._eta_prev = np.array(c.eta_prev[:n])
-                if self.thrusters is not None:  # the clean model keeps its rate-limit state
-                    self.thrusters.state[:] = self._act.rate_state[: self.vehicle.m]
-                if self.faults is not None:  # and its fault state
-                    faults_from_c(self._faults_c, self.faults)
-                if hook.mode == "sampled" and c.have_u:  # the clean hook keeps its ζ
-                    hook.restore_sample_hold(c.zeta[:n], c.held_zeta[:n], c.tau_held[:n],
-                                             c.u_held[: self.vehicle.m])
+        self._active = True
+        try:
+            yield rec
+        finally:
+            self._active = False
+            self.data.qfrc_applied[:] = 0.0
+            self._eta_prev = np.array(c.eta_prev[:n])
+            if self.thrusters is not None:  # the clean model keeps its rate-limit state
+                self.thrusters.state[:] = self._act.rate_state[: self.vehicle.m]
+            if self.faults is not None:  # and its fault state
+                faults_from_c(self._faults_c, self.faults)
+            if hook.mode == "sampled" and c.have_u and self._external is None:
+                hook.restore_sample_hold(c.zeta[:n], c.held_zeta[:n], c.tau_held[:n],
+                                         c.u_held[: self.vehicle.m])
 
-    def _advance(self, steps: int) -> None:
-        rec, k0 = self.record, self._steps_done
-        if rec is None or not self._active:
+    def _check_active(self) -> None:
+        if self.record is None or not self._active:
             raise SimulationError(
                 "FastSimulator.step() must be called inside FastSimulator.session()")
+
+    def _advance(self, steps: int) -> None:
+        """``steps`` steps; at each sample of a Python controller, its command."""
+        self._check_active()
+        rec, k0 = self.record, self._steps_done
         if k0 + steps >= len(rec.t):
             raise SimulationError(f"record full: the session was opened for {len(rec.t)} rows")
-        self._tables_for(k0, steps, steps)
-        done = self._native.lib.mpbc_run_steps(self.model._address, self.data._address, steps)
-        self._steps_done = k0 + max(done, 0)
+        c, lib, (ctx, m, d) = self._ctx, self._lib, self._addr
+        k, end = k0, k0 + steps
+        try:
+            while k < end and not c.status:
+                stop = min(end, self._cover(k))
+                done = lib.mpbc_run_steps(ctx, m, d, stop - k)
+                if done < 0:
+                    raise SimulationError("fast path failed: the C context does not serve this "
+                                          "simulation's data (an internal error)")
+                k += done
+                if c.ext_due:
+                    self._command(self._external)
+                elif done < stop - k + done and not c.status:
+                    raise SimulationError("fast path failed: the run stopped early without a "
+                                          "reason (an internal error)")
+        finally:
+            self._steps_done = k
         self._after(k0)
+
+    def _command(self, ext: ExternalController) -> None:
+        """The command of the sample C stopped at (``obs_*``), from the Python controller."""
+        c, o, n = self._ctx, self._obs, self.n
+        ref = o["obs_ref"]
+        cmd = ext.sample(c.obs_t, o["obs_eta"][:n].copy(), o["obs_nu"][:n].copy(),
+                         ref[:n].copy(), ref[n : 2 * n].copy(), ref[2 * n : 3 * n].copy())
+        o["ext_cmd"][: cmd.size] = cmd
+        c.ext_Hd = ext.held_energy
+        c.ext_ready, c.ext_due = 1, 0
 
     def step(self) -> None:
         """Advance one time step, recording the state at its start (inside :meth:`session`)."""
@@ -290,13 +377,29 @@ class FastSimulator(Simulator):
 
     def finish(self) -> RunRecord:
         """Record the final state (one more callback call via ``mj_forward``); return the record."""
+        self._check_active()
         k = self._steps_done
-        self._tables_for(k, 0, 1)
+        self._cover(k)
         self._ctx.row = k
-        self._native.lib.mpbc_finish(self.model._address, self.data._address)
+        if self._external is not None and self._sample_needed():
+            self._observe()
+            self._command(self._external)
+        self._lib.mpbc_finish(*self._addr)
         self._after(k)
         assert self.record is not None
         return self.record
+
+    # -- step-wise use (a command given from outside at each sample) ---------------------------
+    def _sample_needed(self) -> bool:
+        c = self._ctx
+        return (c.row % self._every == 0) and not (c.ext_ready and c.obs_row == c.row)
+
+    def _observe(self) -> None:
+        """The sample at the current row measured into ``obs_*`` (tables covering it)."""
+        self._cover(self._ctx.row)
+        self._lib.mpbc_observe(*self._addr)
+        if self._ctx.status:
+            self._after(self._steps_done)
 
     def _after(self, k0: int) -> None:
         """Saturation flags of the new rows, record length, and any error the C code reported."""
