@@ -20,6 +20,7 @@ from marine_pbc.actuation.allocation import Allocator
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import THRUSTER_MODELS, ThrusterModel
 from marine_pbc.control.closed_loop import ClosedLoop, Controller
+from marine_pbc.control.external import ExternalController
 from marine_pbc.control.ida_pbc import IdaPbcController
 from marine_pbc.control.registry import CONTROLLERS
 from marine_pbc.errors import (
@@ -160,24 +161,30 @@ def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
 
 
 def build(scenario: Scenario, *, fast: bool | None = None,
-          notify: Notify | None = None) -> Setup:
+          notify: Notify | None = None, controller=None,
+          command: str = "tau") -> Setup:
     """Compile the model and build the closed loop of ``scenario`` (no stepping).
 
     ``fast`` selects the simulator: ``None`` uses the native fast path when it
     supports the configuration, ``False`` forces the clean numpy path, ``True``
     requires the fast path.  ``notify`` receives one-line notes while the fast
-    path is obtained (see :func:`run_scenario`).
+    path is obtained (see :func:`run_scenario`).  ``controller``: a user's controller
+    (:class:`marine_pbc.protocols.UserController`) instead of the scenario's
+    ``controller.type`` (its mode and rate stay the scenario's); ``command`` what it
+    returns, ``"tau"`` or ``"thrusters"`` (see :mod:`marine_pbc.control.external`).
     """
     n = scenario.n
     ctrl_cfg = scenario.controller
     continuous = ctrl_cfg.mode == "continuous"
+    user = controller
     try:
         vehicle = load_vehicle(
             scenario.model.path,
             scenario.model.joints,
             thruster_limits=thruster_limits(scenario),
             thruster_time_constant=scenario.thrusters.time_constant,
-            n_integrators=controller_states(ctrl_cfg, n) if continuous else 0,
+            n_integrators=(controller_states(ctrl_cfg, n) if continuous and user is None
+                           else 0),
             integrator=scenario.simulation.integrator,
             timestep=scenario.simulation.dt,
         )
@@ -193,7 +200,11 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     except ModelError as exc:
         raise ModelError(f"model.file: {exc}") from exc
     try:
-        controller = make_controller(ctrl_cfg, design_plant(scenario, vehicle))
+        plant = design_plant(scenario, vehicle)
+        if user is None:
+            controller = make_controller(ctrl_cfg, plant)
+        else:
+            controller = ExternalController(user, n, kind=command, m=vehicle.m, plant=plant)
     except ModelError as exc:
         raise ModelError(f"controller.model: {exc}") from exc
     try:
@@ -362,6 +373,7 @@ def run_scenario(
     fast: bool | None = None,
     notify: Notify | None = None,
     started: Callable[[], None] | None = None,
+    controller=None,
 ) -> RunResult:
     """Run ``scenario`` headless and return its record and timings.
 
@@ -371,6 +383,7 @@ def run_scenario(
     when the clean path runs (for any reason).  ``started`` is called once when
     set-up is done, just before stepping (a progress display starts its clock
     there).  The record's meta holds :func:`run_meta` and :func:`simulator_meta`.
+    ``controller``: a user's controller instead of the scenario's (see :func:`build`).
 
     Raises
     ------
@@ -381,7 +394,7 @@ def run_scenario(
     """
     t0 = time.perf_counter()
     with mujoco_warnings_collected():  # no MuJoCo lines on stderr, no MUJOCO_LOG.TXT
-        setup = build(scenario, fast=fast, notify=notify)
+        setup = build(scenario, fast=fast, notify=notify, controller=controller)
         if setup.reason is not None and notify is not None:
             notify(clean_path_warning(setup.reason))
         meta = {**run_meta(scenario), **gains_meta(setup.controller),

@@ -35,13 +35,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from marine_pbc.control.external import ExternalController
 from marine_pbc.protocols import (  # noqa: F401  (Controller re-exported)
     Controller,
     MeasurementModel,
     ReferenceTrajectory,
     ThrustAllocator,
 )
-from marine_pbc.control.external import ExternalController
 from marine_pbc.record import RunRecord
 
 MODES = ("continuous", "sampled")

@@ -27,16 +27,34 @@ Pure numpy; imports nothing of MuJoCo.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from marine_pbc.errors import ControllerError
 
-__all__ = ["COMMAND_KINDS", "CommandInput", "ExternalController", "SampledLaw"]
+__all__ = ["COMMAND_KINDS", "CommandInput", "ExternalController", "Sample", "SampledLaw"]
 
 COMMAND_KINDS = ("tau", "thrusters")
 """What an external command is: the body-frame force/moment τ (n,), allocated to the
 thrusters; or the thruster commands u (m,) themselves (no allocation)."""
+
+
+class Sample(NamedTuple):
+    """What a sample of an external controller sees (the simulators' ``observe_sample``)."""
+
+    t: float
+    """The sample time [s]."""
+    eta: np.ndarray
+    """Measured η (n,): the true pose plus the scenario's noise draw of this sample."""
+    nu: np.ndarray
+    """Measured ν (n,)."""
+    eta_ref: np.ndarray
+    eta_ref_dot: np.ndarray
+    eta_ref_ddot: np.ndarray
+    eta_true: np.ndarray
+    """The true η (n,) (not for a controller that should see only measurements)."""
+    nu_true: np.ndarray
 
 
 def _describe(obj) -> str:

@@ -33,6 +33,7 @@ import numpy as np
 
 from marine_pbc.actuation.faults import FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
+from marine_pbc.control.external import Sample
 from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.physics import hydrodynamics as hd
 from marine_pbc.physics.joints import E_dot_qdot
@@ -40,6 +41,7 @@ from marine_pbc.protocols import ControlHook, CurrentModel, DisturbanceModel
 from marine_pbc.record import RunRecord
 from marine_pbc.sim.mujoco.callbacks import control_callback, owner
 from marine_pbc.sim.mujoco.model import CompiledVehicle
+from marine_pbc.sim.mujoco.open_loop import OpenLoop  # noqa: F401  (re-exported)
 
 DIVERGENCE_SPEED = 1e3
 """|q̇| above this [m/s or rad/s] counts as divergence (the vehicle moves at ~1 m/s)."""
@@ -59,28 +61,6 @@ _BAD_STATE_WARNINGS = (
 _WARNING_WHAT = {mujoco.mjtWarning.mjWARN_BADQPOS: "qpos", mujoco.mjtWarning.mjWARN_BADQVEL: "qvel",
                  mujoco.mjtWarning.mjWARN_BADQACC: "qacc", mujoco.mjtWarning.mjWARN_BADCTRL: "ctrl"}
 """What each of the warnings names in a divergence message (as the fast path says)."""
-
-
-class OpenLoop:
-    """Open-loop thrust: ``thrust(t) -> (m,)`` commands, no controller states."""
-
-    n_states = 0
-
-    def __init__(self, thrust: Callable[[float], np.ndarray]) -> None:
-        self.thrust = thrust
-        self._empty = np.zeros(0)
-
-    def reset(self, z0: np.ndarray | None) -> None:
-        return None
-
-    def begin_step(self, k: int, t: float) -> None:
-        return None
-
-    def __call__(self, t, eta, nu, z):
-        return np.asarray(self.thrust(t), dtype=float), self._empty
-
-    def write_row(self, record: RunRecord, row: int) -> None:
-        return None
 
 
 class Simulator:
@@ -322,6 +302,20 @@ class Simulator:
                 f"eta = {np.array2string(eta, precision=4)}, "
                 f"nu = {np.array2string(nu, precision=4)}"
             )
+
+    def observe_sample(self) -> Sample:
+        """The sample due at the current step, measured now (inside :meth:`session`).
+
+        For a hook with an external controller in sampled mode at a sample step (a
+        step-wise simulation): the noise of the sample is drawn here and the sample then
+        uses it, so what this returns is what the controller is given.
+        """
+        rec, k = self.record, self._steps_done
+        if rec is None or owner(self.data) is not self:
+            raise SimulationError("observe_sample() must be called inside session()")
+        eta, nu = self.state()
+        t, eta_m, nu_m, ref = self.hook.observe(self._t0 + k * self.dt, eta, nu)
+        return Sample(t, eta_m.copy(), nu_m.copy(), *(np.array(r) for r in ref), eta, nu)
 
     def finish(self) -> RunRecord:
         """Record the final state (one more callback via ``mj_forward``); return the record."""

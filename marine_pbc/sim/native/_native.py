@@ -133,7 +133,8 @@ ENUMS = ((0, Status), (1, ThrusterModelId), (2, FaultKind), (3, ControllerType))
 """``mpbc_enum`` ids (``MPBC_ENUM_*`` in ``_mpbc.h``) and the IntEnum that mirrors each."""
 
 ENTRY_POINTS = ("mpbc_ctx_size", "mpbc_installed", "mpbc_callback_address",
-                "mpbc_run_steps", "mpbc_run_batch", "mpbc_observe", "mpbc_finish", "mpbc_callback", "mpbc_layout", "mpbc_enum",
+                "mpbc_run_steps", "mpbc_run_batch", "mpbc_observe", "mpbc_finish",
+                "mpbc_callback", "mpbc_layout", "mpbc_enum",
                 "mpbc_constants", "mpbc_control_law", "mpbc_control_energy",
                 "mpbc_control_after_allocation", "mpbc_water_force", "mpbc_allocate",
                 "mpbc_thrusters_apply")

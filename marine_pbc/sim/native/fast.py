@@ -39,28 +39,25 @@ import numpy as np
 from marine_pbc.actuation.allocation import FEASIBLE_RTOL
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
-from marine_pbc.control.external import ExternalController
-from marine_pbc.errors import SimulationDiverged, SimulationError, SingularityError
+from marine_pbc.control.external import ExternalController, Sample
+from marine_pbc.errors import SimulationError
 from marine_pbc.physics.joints import FreeJoints
 from marine_pbc.record import RunRecord
 from marine_pbc.sim.mujoco.model import CompiledVehicle
-from marine_pbc.sim.mujoco.simulator import DIVERGENCE_COMMAND, DIVERGENCE_SPEED, Simulator
-from marine_pbc.sim.native import _native, _tables
+from marine_pbc.sim.mujoco.simulator import DIVERGENCE_SPEED, Simulator
+from marine_pbc.sim.native import _native
 from marine_pbc.sim.native._actuation import faults_from_c, faults_to_c, make_act, make_faults
 from marine_pbc.sim.native._controllers import native_controller
 from marine_pbc.sim.native._native import FastPathUnavailable
+from marine_pbc.sim.native._status import raise_status
 from marine_pbc.sim.native._support import _INTEGRATORS, SATURATE_MAXM, unsupported_reason
+from marine_pbc.sim.native._windows import TableWindows
 
 __all__ = ["FastSimulator", "FastPathUnavailable", "SATURATE_MAXM", "make_simulator",
            "unsupported_reason"]
 
 TABLE_STEPS = 2000
 """Steps per chunk of time tables (bounds their memory; Python runs once per chunk)."""
-
-_W = mujoco.mjtWarning
-_MJ_WARNING_STATE = {int(_W.mjWARN_BADQPOS): "qpos", int(_W.mjWARN_BADQVEL): "qvel",
-                     int(_W.mjWARN_BADQACC): "qacc", int(_W.mjWARN_BADCTRL): "ctrl"}
-"""MuJoCo's warning (the C code reports which) -> the state it found bad and reset."""
 
 _C_SERIES = ("t", "eta", "nu", "eta_ref", "error", "tau_c", "thrust", "zeta", "Hd", "tau_d")
 """Record series the C code writes (``saturated`` is set in Python after each chunk)."""
@@ -162,29 +159,16 @@ class FastSimulator(Simulator):
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
         _check_shared(self._native)
-        self._terms = _tables.disturbance_terms(disturbance, self.n)
-        self._d_bar_terms = _tables.time_only_terms(hook.d_bar) if hook.d_bar is not None else None
         self._rk4 = _INTEGRATORS[self.model.opt.integrator]
         self._every = int(hook.steps_per_sample)
         self._external = hook.controller if type(hook.controller) is ExternalController else None
-        self._window = (0, 0, -1)  # tables cover rows [k0, k0 + rows) of a window of `steps`
         self._ctx = _native.Ctx()
         self._active = False
         self._steps_done = 0
         self._configure()
-        n, S = self.n, TABLE_STEPS
-        entries = (3 if self._rk4 else 1) * S
-        self._tab = {
-            "t": np.zeros(entries), "ref": np.zeros((entries, 3, n)),
-            "body": np.zeros((entries, n)),
-            "ned": np.zeros((entries, 6)), "noise": np.zeros((S + 1, 2 * n)),
-            "dbar": np.zeros((S + 1, n)), "cur": np.zeros((entries, 6)),
-        }
         c = self._ctx
-        c.tab_t, c.tab_ref = _ptr(self._tab["t"]), _ptr(self._tab["ref"])
-        c.tab_body, c.tab_ned = _ptr(self._tab["body"]), _ptr(self._tab["ned"])
-        c.tab_noise, c.tab_dbar = _ptr(self._tab["noise"]), _ptr(self._tab["dbar"])
-        c.has_current, c.tab_cur = int(current is not None), _ptr(self._tab["cur"])
+        self._windows = TableWindows(c, hook, disturbance, current, self.n, self.dt,
+                                     rk4=self._rk4, every=self._every, size=TABLE_STEPS)
         self._obs = {name: np.ctypeslib.as_array(getattr(c, name))
                      for name in ("obs_eta", "obs_nu", "obs_true_eta", "obs_true_nu",
                                   "obs_ref", "ext_cmd")}
@@ -236,49 +220,9 @@ class FastSimulator(Simulator):
             self._faults_keep = make_faults(self._act, self.faults, aware, n, v.m)
             self._faults_c = self._faults_keep[0]
 
-    # -- tables --------------------------------------------------------------------------
-    def _tables_for(self, k0: int, steps: int, rows: int) -> None:
-        """Tables for ``steps`` steps from row ``k0`` (or its final row if 0) and ``rows`` rows."""
-        tab, c, hook = self._tab, self._ctx, self.hook
-        times = _tables.stage_times(self._ctx.time0, self.dt, k0, steps, self._rk4)
-        L = len(times)
-        tab["t"][:L] = times
-        _tables.reference_table(hook.reference, times, tab["ref"][:L])
-        t_window = _tables.window_times(times, self._rk4 and steps > 0)
-        _tables.disturbance_tables(self._terms, times, tab["body"][:L], tab["ned"][:L], t_window)
-        if self.current is not None:
-            _tables.current_table(self.current, times, t_window, tab["cur"][:L])
-        row_t = times[:: 3 if self._rk4 and steps else 1][:rows]
-        _tables.d_bar_table(hook.d_bar, row_t, tab["dbar"][:rows], self._d_bar_terms)
-        due = np.ones(rows, dtype=bool)
-        if hook.mode == "sampled":
-            due = (np.arange(k0, k0 + rows) % self._every) == 0
-        _tables.noise_table(hook.noise, due, tab["noise"][:rows])
-        c.tab_len, c.tab_row0, c.tab_rows = L, k0, rows
-        self._window = (k0, rows, steps)
-
     def _cover(self, k: int) -> int:
-        """Tables covering row ``k``; returns the end of the rows they cover.
-
-        Windows follow each other (the next starts where the last ended, so every row's
-        noise is drawn once, in order, however the steps are grouped); their length is a
-        multiple of the control period, so a sample and its period share one window.  The
-        session's final row gets a window of its own (its stage time only).
-        """
-        k0, rows, _ = self._window
-        if k0 <= k < k0 + rows:
-            return k0 + rows
-        last = len(self.record.t) - 1  # the final row
-        if k > last:
-            raise SimulationError(f"record full: the session was opened for {last + 1} rows")
-        if k == last:
-            self._tables_for(k, 0, 1)
-            return k + 1
-        every = self._every
-        size = max(every, TABLE_STEPS // every * every)
-        steps = min(size, last - k)
-        self._tables_for(k, steps, steps)
-        return k + steps
+        """Tables covering row ``k`` of this session (:meth:`.TableWindows.cover`)."""
+        return self._windows.cover(k, len(self.record.t) - 1)
 
     def _time0(self) -> float:
         """Start of the session's clock: step k starts at t = time0 + k·dt.
@@ -307,7 +251,7 @@ class FastSimulator(Simulator):
         c.n_cur = 0 if rec.current is None else rec.current.shape[1]
         c.rec_rows, c.row, c.stage, c.status, c.calls, c.written = rows, 0, 0, 0, 0, 0
         c.time0, c.h = self._time0(), self.dt
-        c.tab_rows, self._window = 0, (0, 0, -1)
+        self._windows.start(c.time0)
         c.ext_ready, c.ext_due, c.obs_row = 0, 0, -1
         prev = self._eta_prev if self._eta_prev is not None else self.joints.pose(self.data.qpos)
         _fill(c.eta_prev, prev)
@@ -390,6 +334,19 @@ class FastSimulator(Simulator):
         return self.record
 
     # -- step-wise use (a command given from outside at each sample) ---------------------------
+    def observe_sample(self) -> Sample:
+        """The sample due at the current step, measured now (as :meth:`Simulator.observe_sample`;
+        the same C expressions as the sample the run then takes)."""
+        self._check_active()
+        c, o, n = self._ctx, self._obs, self.n
+        c.row = self._steps_done
+        self._observe()
+        c.ext_ready = 0
+        ref = o["obs_ref"]
+        return Sample(c.obs_t, o["obs_eta"][:n].copy(), o["obs_nu"][:n].copy(),
+                      ref[:n].copy(), ref[n : 2 * n].copy(), ref[2 * n : 3 * n].copy(),
+                      o["obs_true_eta"][:n].copy(), o["obs_true_nu"][:n].copy())
+
     def _sample_needed(self) -> bool:
         c = self._ctx
         return (c.row % self._every == 0) and not (c.ext_ready and c.obs_row == c.row)
@@ -411,55 +368,10 @@ class FastSimulator(Simulator):
             self._raise(int(c.status), float(c.status_t), float(c.status_val))
 
     def _raise(self, code: int, t: float, val: float) -> None:
-        """Raise the error the C code reported, worded as the clean path's (time and state)."""
+        """Raise the error the C code reported (:func:`._status.raise_status`)."""
         self._eta_prev = np.array(self._ctx.eta_prev[: self.n])
-        c, n = self._ctx, self.n
-        at = (f"eta = {np.array2string(np.array(c.status_eta[:n]), precision=4)}, "
-              f"nu = {np.array2string(np.array(c.status_nu[:n]), precision=4)}")
-        if code == _native.Status.DIVERGED:
-            eta, nu = self.state()
-            raise SimulationDiverged(
-                f"simulation diverged at t = {self.data.time:.4f} s: "
-                f"eta = {np.array2string(eta, precision=4)}, "
-                f"nu = {np.array2string(nu, precision=4)}"
-            )
-        if code == _native.Status.MJRESET:  # MuJoCo reset the data: the last row is the last state
-            what = _MJ_WARNING_STATE.get(int(val), "state")
-            raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: MuJoCo found a "
-                                     f"non-finite or huge {what} and reset the state; "
-                                     f"{self._last_recorded()}")
-        if code == _native.Status.COMMAND:
-            u = np.array(c.status_u[: self.vehicle.m])
-            raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: controller output "
-                                     f"u = {np.array2string(u, precision=4)} (thruster commands "
-                                     f"must stay below {DIVERGENCE_COMMAND:g} N, ζ̇ finite); {at}")
-        if code == _native.Status.CHOLESKY:
-            raise SimulationDiverged(f"simulation diverged at t = {t:.4f} s: the mass matrix "
-                                     f"M_mj + Eᵀ M_A E is not positive definite; {at}")
-        if code == _native.Status.SINGULAR:  # the controller's own message for the measured pitch
-            try:
-                self.hook.controller.check_singularity(np.array([0, 0, 0, 0, val, 0], dtype=float))
-            except SingularityError as exc:
-                raise SimulationError(f"at t = {t:.4f} s: {exc}") from exc
-        if code == _native.Status.NONFINITE:
-            raise SimulationError(f"at t = {t:.4f} s: tau has non-finite entries; {at}")
-        if code == _native.Status.NOSAMPLE:
-            raise SimulationError(f"control callback failed at t = {t:.4f} s: RuntimeError: "
-                                  "sampled controller called before its first sample")
-        what = _native.STATUS.get(code, code)
-        raise SimulationError(f"fast path failed at t = {t:.4f} s: {what} ({val!r}), an internal "
-                              "error of the fast path (MARINE_PBC_FAST=0 runs the clean path); "
-                              f"{self._last_recorded()}")
-
-    def _last_recorded(self) -> str:
-        """The state in the last written record row, for messages."""
-        rec = self.record
-        if rec is None or rec.length == 0:
-            return "no state recorded yet"
-        k = rec.length - 1
-        return (f"last recorded state at t = {rec.t[k]:.4f} s: "
-                f"eta = {np.array2string(rec.eta[k], precision=4)}, "
-                f"nu = {np.array2string(rec.nu[k], precision=4)}")
+        raise_status(self._ctx, code, t, val, m=self.vehicle.m, record=self.record,
+                     state=self.state, time=float(self.data.time), controller=self.hook.controller)
 
     def run(self, duration: float, *, progress: Callable[[float], None] | None = None,
             progress_every: int = 1000, meta: dict | None = None) -> RunRecord:
