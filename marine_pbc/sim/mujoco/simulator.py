@@ -34,7 +34,7 @@ import numpy as np
 from marine_pbc.actuation.faults import FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
 from marine_pbc.control.external import Sample
-from marine_pbc.errors import MarinePbcError, SimulationDiverged, SimulationError
+from marine_pbc.errors import ControllerError, MarinePbcError, SimulationDiverged, SimulationError
 from marine_pbc.physics import hydrodynamics as hd
 from marine_pbc.physics.joints import E_dot_qdot
 from marine_pbc.protocols import ControlHook, CurrentModel, DisturbanceModel
@@ -303,6 +303,11 @@ class Simulator:
                 f"nu = {np.array2string(nu, precision=4)}"
             )
 
+    def advance(self, steps: int) -> None:
+        """:meth:`step` ``steps`` times (the fast path does them in one call into C)."""
+        for _ in range(steps):
+            self.step()
+
     def observe_sample(self) -> Sample:
         """The sample due at the current step, measured now (inside :meth:`session`).
 
@@ -366,7 +371,7 @@ class Simulator:
     def _reraise(self, exc: Exception) -> None:
         """Raise ``exc`` (from the callback) as a SimulationError naming the time."""
         t = self.data.time
-        if isinstance(exc, SimulationError):
+        if isinstance(exc, (SimulationError, ControllerError)):  # the user's code: as it is
             raise exc
         if isinstance(exc, MarinePbcError):
             raise SimulationError(f"at t = {t:.4f} s: {exc}") from exc

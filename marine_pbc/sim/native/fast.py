@@ -319,6 +319,10 @@ class FastSimulator(Simulator):
         """Advance one time step, recording the state at its start (inside :meth:`session`)."""
         self._advance(1)
 
+    def advance(self, steps: int) -> None:
+        """``steps`` time steps in C (a Python controller called at its samples)."""
+        self._advance(steps)
+
     def finish(self) -> RunRecord:
         """Record the final state (one more callback call via ``mj_forward``); return the record."""
         self._check_active()
