@@ -40,6 +40,7 @@ from marine_pbc.io.recording import VehicleGeometry
 from marine_pbc.runner import RunResult, Setup, build, gains_meta, run_meta, simulator_meta
 from marine_pbc.scenario import Scenario
 from marine_pbc.sim.mujoco.callbacks import mujoco_warnings_collected
+from marine_pbc.sim.native.fast import FastSimulator
 
 __all__ = ["Observation", "Simulation"]
 
@@ -202,6 +203,32 @@ class Simulation:
         self._k += steps
         self._obs = self._observe()
         return self._obs
+
+    @staticmethod
+    def step_many(sims: list[Simulation], commands) -> list[Observation]:
+        """:meth:`step` each simulation with its command; on the fast path, all of them in
+        one call into C (the same results as stepping each alone)."""
+        if len(sims) != len(commands):
+            raise ControllerError(f"step_many: {len(commands)} commands for {len(sims)} "
+                                  "simulations")
+        for sim, cmd in zip(sims, commands, strict=True):
+            sim._need()
+            if sim.done:
+                raise SimulationError("Simulation: the episode is over; call reset()")
+            sim._give(cmd)
+        steps = [min(s.steps_per_sample, s.total_steps - s._k) for s in sims]
+        simulators = [s.setup.simulator for s in sims]
+        if len(set(steps)) == 1 and all(isinstance(x, FastSimulator) for x in simulators):
+            FastSimulator.advance_many(simulators, steps[0])
+        else:
+            for x, n in zip(simulators, steps, strict=True):
+                x.advance(n)
+        out = []
+        for sim, n in zip(sims, steps, strict=True):
+            sim._k += n
+            sim._obs = sim._observe()
+            out.append(sim._obs)
+        return out
 
     def _give(self, command) -> None:
         """Check ``command`` and make it the current sample's."""

@@ -33,7 +33,6 @@ import ctypes
 import os
 from collections.abc import Callable, Iterator
 
-import mujoco
 import numpy as np
 
 from marine_pbc.actuation.allocation import FEASIBLE_RTOL
@@ -49,6 +48,7 @@ from marine_pbc.sim.native import _native
 from marine_pbc.sim.native._actuation import faults_from_c, faults_to_c, make_act, make_faults
 from marine_pbc.sim.native._controllers import native_controller
 from marine_pbc.sim.native._native import FastPathUnavailable
+from marine_pbc.sim.native._shared import check_shared
 from marine_pbc.sim.native._status import raise_status
 from marine_pbc.sim.native._support import _INTEGRATORS, SATURATE_MAXM, unsupported_reason
 from marine_pbc.sim.native._windows import TableWindows
@@ -99,28 +99,6 @@ def make_simulator(vehicle: CompiledVehicle, hook=None, disturbance=None, *,
     return Simulator(vehicle, hook, disturbance, thrusters, current=current, faults=faults), reason
 
 
-_SHARED: dict[str, bool] = {}
-"""Library path -> whether it uses the same libmujoco as the Python bindings."""
-
-
-def _check_shared(native: _native.Native) -> None:
-    """:class:`FastPathUnavailable` unless the library steps with the bindings' libmujoco
-    (the same ``mjcb_control``): it steps the bindings' ``MjData`` itself.  Once per library."""
-    key = str(native.path)
-    if key not in _SHARED:
-        from marine_pbc.sim.mujoco.callbacks import callback_lifted
-
-        with callback_lifted():  # whatever is installed is put back
-            mujoco.set_mjcb_control(native.callback)
-            try:
-                _SHARED[key] = native.installed() == native.callback_address
-            finally:
-                mujoco.set_mjcb_control(None)
-    if not _SHARED[key]:
-        raise FastPathUnavailable("the fast-path library does not share MuJoCo's mjcb_control "
-                                  "(a different libmujoco is loaded)")
-
-
 def _fill(arr: ctypes.Array, values) -> None:
     flat = np.ascontiguousarray(values, dtype=float).ravel()
     arr[: flat.size] = flat.tolist()
@@ -158,7 +136,8 @@ class FastSimulator(Simulator):
         if reason is not None:
             raise FastPathUnavailable(f"fast path unavailable: {reason}")
         self._native = native or _native.load()
-        _check_shared(self._native)
+        check_shared(self._native)
+        self._batch_k0 = 0
         self._rk4 = _INTEGRATORS[self.model.opt.integrator]
         self._every = int(hook.steps_per_sample)
         self._external = hook.controller if type(hook.controller) is ExternalController else None
@@ -173,6 +152,7 @@ class FastSimulator(Simulator):
                      for name in ("obs_eta", "obs_nu", "obs_true_eta", "obs_true_nu",
                                   "obs_ref", "ext_cmd")}
         self._lib = self._native.lib
+        self.native = self._native
         self._addr = (ctypes.addressof(c), self.model._address, self.data._address)
     def _configure(self) -> None:
         """Copy the constants of the vehicle, controller and allocation into the C context."""
@@ -314,6 +294,41 @@ class FastSimulator(Simulator):
         o["ext_cmd"][: cmd.size] = cmd
         c.ext_Hd = ext.held_energy
         c.ext_ready, c.ext_due = 1, 0
+
+    @staticmethod
+    def advance_many(sims: list[FastSimulator], steps: int) -> None:
+        """:meth:`advance` ``steps`` steps of several simulations in one call into C.
+
+        Each must be in a session, driven by an external controller at a sample whose
+        observation was taken (:meth:`observe_sample`) and whose window of tables covers
+        the period (true when ``steps`` is the control period); the command of each comes
+        from its controller first (in Python, one call each), then C steps them all.
+        """
+        k = len(sims)
+        ctx, mod, dat = (ctypes.c_void_p * k)(), (ctypes.c_void_p * k)(), (ctypes.c_void_p * k)()
+        done = (ctypes.c_long * k)()
+        for i, sim in enumerate(sims):
+            ctx[i], mod[i], dat[i] = sim.batch_ready(steps)
+        sims[0].native.lib.mpbc_run_batch(k, ctx, mod, dat, steps, done)
+        for sim, d in zip(sims, done, strict=True):
+            sim.batch_done(int(d))
+
+    def batch_ready(self, steps: int) -> tuple[int, int, int]:
+        """:meth:`advance_many`: the command of this sample, the C addresses to step."""
+        self._check_active()
+        k0 = self._steps_done
+        if self._external is None or k0 % self._every or self._cover(k0) < k0 + steps:
+            raise SimulationError("advance_many: every simulation must be at a sample of an "
+                                  "external controller with its period in one window")
+        self._command(self._external)
+        self._batch_k0 = k0
+        return self._addr
+
+    def batch_done(self, done: int) -> None:
+        """:meth:`advance_many`: ``done`` steps were taken in C (errors raised here)."""
+        k0 = self._batch_k0
+        self._steps_done = k0 + max(done, 0)
+        self._after(k0)
 
     def step(self) -> None:
         """Advance one time step, recording the state at its start (inside :meth:`session`)."""

@@ -1,0 +1,124 @@
+"""What the environments share: the observation vector, the action scaling and the reward.
+
+Pure numpy, one definition used by :class:`~marine_pbc.envs.env.MarinePbcEnv` and the
+batched :class:`~marine_pbc.envs.vector.MarinePbcVectorEnv` (README "Gymnasium
+environments" lists the same).
+
+Observation (float32, finite bounds; values beyond a bound are clipped to it), for n DOF
+(3 planar, 6) and m thrusters, from the *measured* state of the sample:
+
+============  ====  =====================================================  ===========
+block         size  content                                                bound
+============  ====  =====================================================  ===========
+error         n     position error η̃_p rotated into the body frame (Rᵀ,    ±POSITION_BOUND_M
+                    measured attitude); attitude errors wrapped to (−π, π]   (±π angles)
+velocity      n     body velocity ν                                        ±VELOCITY_BOUND
+ref_velocity  n     reference velocity η̇* (position part rotated into the  ±VELOCITY_BOUND
+                    body frame)
+ref_accel     n     reference acceleration η̈* (idem)                      ±ACCEL_BOUND
+prev_action   k     the previous action (only with ``previous_action``)    ±1
+============  ====  =====================================================  ===========
+
+Action in [−1, 1]^k: thruster commands u = a · u_max (k = m; u_max the thrusters' force
+limit, per thruster) or τ = a · τ_max (k = n; τ_max per axis, the largest |τ_i| the
+thrusters can give: Σ_j |B_ij| u_max,j, or given).
+
+Reward of a step (period T), from the true state at the step's end:
+``r = −T (‖e_p‖² / (1 m)² + w_att ‖e_att‖² + w_u ‖a‖² / k)`` — the squared position and
+attitude errors whose RMS the run metrics report, and the effort as the normalised
+command (defaults ``w_att = 1 rad⁻²``, ``w_u = 0.01``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["ACCEL_BOUND", "POSITION_BOUND_M", "VELOCITY_BOUND", "EnvLayout"]
+
+POSITION_BOUND_M = 20.0
+"""Bound of the body-frame position error in the observation [m] (the default safety
+radius, 10 m, terminates the episode well inside it)."""
+VELOCITY_BOUND = 5.0
+"""Bound of the velocities [m/s, rad/s] (the vehicles move at ~1 m/s)."""
+ACCEL_BOUND = 5.0
+"""Bound of the reference accelerations [m/s², rad/s²]."""
+
+
+def _rot_T(eta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rᵀ(η) v for the position part v (2 planar, 3): body-frame components."""
+    if eta.size == 3:
+        c, s = math.cos(eta[2]), math.sin(eta[2])
+        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
+    phi, theta, psi = eta[3], eta[4], eta[5]
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                              math.cos(psi), math.sin(psi))
+    R = np.array([[cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+                  [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+                  [-st, ct * sf, ct * cf]])
+    return R.T @ v
+
+
+def wrap(a):
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class EnvLayout:
+    """The spaces' shapes and bounds of one vehicle, and the three maps (module docstring).
+
+    Parameters
+    ----------
+    n, m : DOF and thrusters.
+    action : ``"thrusters"`` or ``"tau"``.
+    scale : (k,) the command of action 1 per entry (u_max or τ_max).
+    previous_action : append the previous action to the observation.
+    w_att, w_u : reward weights.
+    """
+
+    def __init__(self, n: int, m: int, action: str, scale: np.ndarray, *,
+                 previous_action: bool = False, w_att: float = 1.0, w_u: float = 0.01) -> None:
+        self.n, self.m, self.action = n, m, action
+        self.k = m if action == "thrusters" else n
+        self.scale = np.asarray(scale, dtype=float)
+        self.previous_action = previous_action
+        self.w_att, self.w_u = w_att, w_u
+        self.npos = 2 if n == 3 else 3
+        ang = np.full(n - self.npos, math.pi)
+        err = np.concatenate([np.full(self.npos, POSITION_BOUND_M), ang])
+        hi = np.concatenate([err, np.full(n, VELOCITY_BOUND), np.full(n, VELOCITY_BOUND),
+                             np.full(n, ACCEL_BOUND)])
+        if previous_action:
+            hi = np.concatenate([hi, np.ones(self.k)])
+        self.obs_high = hi.astype(np.float32)
+
+    def observation(self, obs, prev_action: np.ndarray | None) -> np.ndarray:
+        """The observation vector of a :class:`marine_pbc.stepping.Observation`."""
+        p, eta = self.npos, obs.eta
+        e = obs.error
+        err = np.concatenate([_rot_T(eta, e[:p]), e[p:]])
+        rv = np.concatenate([_rot_T(eta, obs.eta_ref_dot[:p]), obs.eta_ref_dot[p:]])
+        ra = np.concatenate([_rot_T(eta, obs.eta_ref_ddot[:p]), obs.eta_ref_ddot[p:]])
+        parts = [err, obs.nu, rv, ra]
+        if self.previous_action:
+            parts.append(np.zeros(self.k) if prev_action is None else prev_action)
+        v = np.concatenate(parts).astype(np.float32)
+        return np.clip(v, -self.obs_high, self.obs_high)
+
+    def command(self, action: np.ndarray) -> np.ndarray:
+        """The command of an action in [−1, 1]^k (τ or u)."""
+        return np.asarray(action, dtype=float) * self.scale
+
+    def reward(self, obs, action: np.ndarray, period: float) -> float:
+        """The step's reward from the true state of ``obs`` (module docstring)."""
+        p = self.npos
+        e = obs.eta_true - obs.eta_ref
+        ep2 = float(e[:p] @ e[:p])
+        ea = wrap(e[p:])
+        a = np.asarray(action, dtype=float)
+        return -period * (ep2 + self.w_att * float(ea @ ea) + self.w_u * float(a @ a) / self.k)
+
+    def position_error(self, obs) -> float:
+        """‖η_p − η*_p‖ of the true state [m] (the safety test)."""
+        e = obs.eta_true[: self.npos] - obs.eta_ref[: self.npos]
+        return float(math.sqrt(e @ e))
