@@ -4,9 +4,10 @@
 its tuned gains) as the scenario's sampled loop would:
 :class:`~marine_pbc.control.external.SampledLaw` on the float64 measured state of
 ``info`` (the float32 observation is for learning; an expert computed on it would not
-reproduce the scenario's run to round-off), turned into the environment's action (τ / τ_max, or the allocation's u / u_max), clipped to [−1, 1].
-Use it for imitation, residual RL (``action = expert(obs, info) + policy(obs)``) and as the
-baseline row of a learning curve.
+reproduce the scenario's run to round-off), turned into the environment's action
+(τ / τ_max, or the allocation's u / u_max), clipped to [−1, 1].  Use it for imitation,
+residual RL (``action = expert(obs, info) + policy(obs)``) and as the baseline row of a
+learning curve.
 """
 
 from __future__ import annotations

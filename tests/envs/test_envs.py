@@ -10,9 +10,9 @@ import pytest
 
 gym = pytest.importorskip("gymnasium")
 
-import marine_pbc.envs  # noqa: E402, F401  (registers the ids)
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
+import marine_pbc.envs  # noqa: E402, F401  (registers the ids)
 from marine_pbc.analysis.compare import run_metrics  # noqa: E402
 from marine_pbc.envs.expert import ExpertPolicy  # noqa: E402
 from marine_pbc.envs.record import RecordEpisode  # noqa: E402
