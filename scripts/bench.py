@@ -22,6 +22,9 @@ against the size of its preallocated record), and the peak resident set size of 
 run without outputs and with the ``.rrd`` and the CSV written, each in its own
 subprocess, with their ratio (target: with outputs ≤ 1.5× without).
 
+A user's Python controller at every step and the Gymnasium environments (one ``env.step``,
+the native vector env with N = 64): ``scripts/bench_api.py``, run here unless ``--skip-api``.
+
 Study throughput (:func:`bench_study`): 64 paper-scenario runs on the local
 pool and on a Dask LocalCluster against the ideal (workers × the rate of one warm
 in-process run); ``--json`` keys ``study.local.efficiency``, ``study.dask.efficiency``.
@@ -434,6 +437,10 @@ def report(results: dict) -> str:
                 f"set-up {s['timings']['setup']:.2f} s, "
                 f"stepping {s['timings']['stepping']:.2f} s, logging {s['logging']:.2f} s "
                 f"(path: {s['path'] or 'fast'})")
+    if results.get("api"):
+        from bench_api import report_api
+
+        lines += report_api(results["api"])
     if results.get("study"):
         lines += report_study(results["study"])
     return "\n".join(lines)
@@ -451,6 +458,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="only the memory runs (no timings)")
     ap.add_argument("--config", choices=list(CONFIGS), action="append", help="default: all")
     ap.add_argument("--skip-study", action="store_true", help="skip the study throughput")
+    ap.add_argument("--skip-api", action="store_true",
+                    help="skip the Python-controller and Gymnasium configurations")
     ap.add_argument("--study-runs", type=int, default=64, help="runs of the study section")
     args = ap.parse_args(argv)
     results: dict = {"python": sys.version.split()[0], "machine": os.uname().machine,
@@ -458,6 +467,10 @@ def main(argv: list[str] | None = None) -> int:
     results["configs"] = [] if args.only_memory else [
         bench_config(c, args.reps, args.steps, args.clean_steps)
         for c in (args.config or list(CONFIGS))]
+    if not args.skip_api and not args.only_memory:
+        from bench_api import bench_api
+
+        results["api"] = bench_api(args.reps)
     if not args.skip_memory:
         results["memory"] = bench_memory()
         results["output_memory"] = bench_output_memory()

@@ -60,6 +60,20 @@ def _rot_T(eta: np.ndarray, v: np.ndarray) -> np.ndarray:
     return R.T @ v
 
 
+def _rot_T_many(eta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`_rot_T` row by row: eta (N, n), v (N, 2 or 3).  Planar: cos/sin by ``math``
+    per row (numpy's vectorised ones may round differently by array length), the rest
+    elementwise, so a row's result does not depend on the other rows."""
+    if eta.shape[1] == 3:
+        c = np.array([math.cos(x) for x in eta[:, 2]])
+        s = np.array([math.sin(x) for x in eta[:, 2]])
+        out = np.empty_like(v)
+        out[:, 0] = c * v[:, 0] + s * v[:, 1]
+        out[:, 1] = -s * v[:, 0] + c * v[:, 1]
+        return out
+    return np.array([_rot_T(e, x) for e, x in zip(eta, v, strict=True)])
+
+
 def wrap(a):
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -93,17 +107,40 @@ class EnvLayout:
         self.obs_high = hi.astype(np.float32)
 
     def observation(self, obs, prev_action: np.ndarray | None) -> np.ndarray:
-        """The observation vector of a :class:`marine_pbc.stepping.Observation`."""
-        p, eta = self.npos, obs.eta
-        e = obs.error
-        err = np.concatenate([_rot_T(eta, e[:p]), e[p:]])
-        rv = np.concatenate([_rot_T(eta, obs.eta_ref_dot[:p]), obs.eta_ref_dot[p:]])
-        ra = np.concatenate([_rot_T(eta, obs.eta_ref_ddot[:p]), obs.eta_ref_ddot[p:]])
-        parts = [err, obs.nu, rv, ra]
+        """The observation vector of a :class:`marine_pbc.stepping.Observation` (the one-row
+        case of :meth:`observations`, so single and vector envs agree bit for bit)."""
+        prev = None if prev_action is None else np.asarray(prev_action)[None, :]
+        return self.observations([obs], prev)[0]
+
+    def observations(self, obs: list, prev_actions: np.ndarray | None) -> np.ndarray:
+        """:meth:`observation` of several samples at once (the vector env), (N, size)."""
+        p = self.npos
+        eta = np.array([o.eta for o in obs])
+        err = np.array([o.error for o in obs])
+        rv = np.array([o.eta_ref_dot for o in obs])
+        ra = np.array([o.eta_ref_ddot for o in obs])
+        parts = [_rot_T_many(eta, err[:, :p]), err[:, p:], np.array([o.nu for o in obs]),
+                 _rot_T_many(eta, rv[:, :p]), rv[:, p:], _rot_T_many(eta, ra[:, :p]), ra[:, p:]]
         if self.previous_action:
-            parts.append(np.zeros(self.k) if prev_action is None else prev_action)
-        v = np.concatenate(parts).astype(np.float32)
+            parts.append(np.zeros((len(obs), self.k)) if prev_actions is None else prev_actions)
+        v = np.concatenate(parts, axis=1).astype(np.float32)
         return np.clip(v, -self.obs_high, self.obs_high)
+
+    def rewards(self, obs: list, actions: np.ndarray, period: float) -> np.ndarray:
+        """:meth:`reward` of several samples at once, (N,)."""
+        p = self.npos
+        e = np.array([o.eta_true - o.eta_ref for o in obs])
+        ea = wrap(e[:, p:])
+        a = np.asarray(actions, dtype=float)
+        return -period * (np.einsum("ij,ij->i", e[:, :p], e[:, :p])
+                          + self.w_att * np.einsum("ij,ij->i", ea, ea)
+                          + self.w_u * np.einsum("ij,ij->i", a, a) / self.k)
+
+    def position_errors(self, obs: list) -> np.ndarray:
+        """:meth:`position_error` of several samples, (N,)."""
+        p = self.npos
+        e = np.array([o.eta_true[:p] - o.eta_ref[:p] for o in obs])
+        return np.sqrt(np.einsum("ij,ij->i", e, e))
 
     def command(self, action: np.ndarray) -> np.ndarray:
         """The command of an action in [−1, 1]^k (τ or u)."""
@@ -111,14 +148,9 @@ class EnvLayout:
 
     def reward(self, obs, action: np.ndarray, period: float) -> float:
         """The step's reward from the true state of ``obs`` (module docstring)."""
-        p = self.npos
-        e = obs.eta_true - obs.eta_ref
-        ep2 = float(e[:p] @ e[:p])
-        ea = wrap(e[p:])
-        a = np.asarray(action, dtype=float)
-        return -period * (ep2 + self.w_att * float(ea @ ea) + self.w_u * float(a @ a) / self.k)
+        return float(self.rewards([obs], np.asarray(action)[None, :], period)[0])
 
     def position_error(self, obs) -> float:
         """‖η_p − η*_p‖ of the true state [m] (the safety test)."""
-        e = obs.eta_true[: self.npos] - obs.eta_ref[: self.npos]
-        return float(math.sqrt(e @ e))
+        return float(self.position_errors([obs])[0])
+

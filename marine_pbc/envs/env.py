@@ -175,6 +175,14 @@ class MarinePbcEnv(gym.Env):
         return (self.layout.observation(obs, a), float(reward), bool(terminated),
                 bool(truncated), self._info(obs))
 
+    def set_last(self, obs: Observation, action: np.ndarray) -> None:
+        """The vector env stepped this env to ``obs`` with ``action``."""
+        self._obs, self._prev = obs, action
+
+    def previous_action(self) -> np.ndarray:
+        """The last action (zeros after a reset)."""
+        return np.zeros(self.layout.k) if self._prev is None else self._prev
+
     def _info(self, obs: Observation) -> dict:
         info = {"t": obs.t, "eta": obs.eta, "nu": obs.nu, "eta_ref": obs.eta_ref,
                 "eta_ref_dot": obs.eta_ref_dot, "eta_ref_ddot": obs.eta_ref_ddot,

@@ -48,13 +48,11 @@ class MarinePbcVectorEnv(VectorEnv):
             seeds = [seed + i for i in range(self.num_envs)]
         else:
             seeds = list(seed)
-        obs, infos = [], {}
-        for i, (env, s) in enumerate(zip(self.envs, seeds, strict=True)):
-            o, info = env.reset(seed=s, options=options)
-            obs.append(o)
-            infos = self._add_info(infos, info, i)
+        obs = []
+        for env, s in zip(self.envs, seeds, strict=True):
+            obs.append(env.reset(seed=s, options=options)[0])
         self._done[:] = False
-        return np.stack(obs), infos
+        return np.stack(obs), self._infos([env.sim.observation for env in self.envs])
 
     def step(self, actions):
         a = np.asarray(actions, dtype=np.float64)
@@ -64,40 +62,49 @@ class MarinePbcVectorEnv(VectorEnv):
         if not np.isfinite(a).all():
             raise ControllerError("actions: got non-finite values")
         a = np.clip(a, -1.0, 1.0)
-        n = self.num_envs
-        obs = [None] * n
+        n, envs = self.num_envs, self.envs
         rew = np.zeros(n)
         term = np.zeros(n, dtype=bool)
         trunc = np.zeros(n, dtype=bool)
-        infos: dict = {}
         live = [i for i in range(n) if not self._done[i]]
         for i in range(n):
-            if self._done[i]:  # NEXT_STEP autoreset
-                obs[i], info = self.envs[i].reset()
-                infos = self._add_info(infos, info, i)
+            if self._done[i]:  # NEXT_STEP autoreset: the first observation, reward 0
+                envs[i].reset()
+        diverged = {}
         if live:
-            envs = [self.envs[i] for i in live]
-            cmds = [env.layout.command(a[i]) for env, i in zip(envs, live, strict=True)]
+            lenvs = [envs[i] for i in live]
+            cmds = [env.layout.command(a[i]) for env, i in zip(lenvs, live, strict=True)]
             try:
-                got = Simulation.step_many([env.sim for env in envs], cmds)
-            except SimulationDiverged:
-                got = None
-            for j, i in enumerate(live):
-                env = self.envs[i]
-                if got is None:  # one diverged: step each alone to know which
-                    o, r, te, tr, info = env.step(a[i])
-                else:
-                    env._obs, env._prev = got[j], a[i]
-                    o = env.layout.observation(got[j], a[i])
-                    r = env.layout.reward(got[j], a[i], env.sim.period)
-                    te = env.layout.position_error(got[j]) > env.safety_radius
-                    tr = env.sim.done and not te
-                    info = env._info(got[j])
-                obs[i], rew[i], term[i], trunc[i] = o, r, te, tr
-                infos = self._add_info(infos, info, i)
+                got = Simulation.step_many([env.sim for env in lenvs], cmds)
+            except SimulationDiverged:  # step each alone (the same arithmetic) to know which
+                got = []
+                for env, i in zip(lenvs, live, strict=True):
+                    _, r, te, _, info = env.step(a[i])
+                    if "diverged" in info:
+                        diverged[i] = (r, info["diverged"])
+                    got.append(env.sim.observation)
+            for env, i, o in zip(lenvs, live, got, strict=True):
+                env.set_last(o, a[i])
+            layout, period = envs[0].layout, envs[0].sim.period
+            rew[live] = layout.rewards(got, a[live], period)
+            term[live] = layout.position_errors(got) > np.array(
+                [env.safety_radius for env in lenvs])
+            trunc[live] = np.array([env.sim.done for env in lenvs]) & ~term[live]
+            for i, (r, _) in diverged.items():
+                rew[i], term[i], trunc[i] = r, True, False
+        observations = [env.sim.observation for env in envs]
+        prev = np.stack([env.previous_action() for env in envs])
+        obs = envs[0].layout.observations(observations, prev)
         self._done[:] = False
         self._done[live] = term[live] | trunc[live]
-        return np.stack(obs), rew, term, trunc, infos
+        return obs, rew, term, trunc, self._infos(observations)
+
+    @staticmethod
+    def _infos(observations) -> dict:
+        """The single envs' info keys as (N, ...) arrays."""
+        keys = ("t", "eta", "nu", "eta_ref", "eta_ref_dot", "eta_ref_ddot", "eta_true",
+                "nu_true", "thrust")
+        return {key: np.array([getattr(o, key) for o in observations]) for key in keys}
 
     def close_extras(self, **kwargs) -> None:
         for env in self.envs:

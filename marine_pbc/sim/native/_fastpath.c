@@ -369,6 +369,7 @@ static int observe(mpbc_ctx *c, const mjData *d) {
   for (int i = 0; i < 3 * n; i++) c->obs_ref[i] = ref[i];
   c->obs_t = t;
   c->obs_row = c->row;
+  c->ext_ready = 0; /* a fresh sample: its command is still to come */
   return ST_OK;
 }
 
@@ -425,7 +426,13 @@ long mpbc_run_steps(mpbc_ctx *c, const mjModel *m, mjData *d, long n) {
 }
 
 void mpbc_run_batch(int k, mpbc_ctx **c, const mjModel **m, mjData **d, long n, long *done) {
-  for (int i = 0; i < k; i++) done[i] = mpbc_run_steps(c[i], m[i], d[i], n);
+  for (int i = 0; i < k; i++) {
+    done[i] = mpbc_run_steps(c[i], m[i], d[i], n);
+    /* the next sample measured now when its tables are at hand (Python asks otherwise) */
+    mpbc_ctx *x = c[i];
+    if (done[i] == n && !x->status && needs_command(x) && x->row - x->tab_row0 < x->tab_rows)
+      observe(x, d[i]);
+  }
 }
 
 int mpbc_observe(mpbc_ctx *c, const mjModel *m, mjData *d) {

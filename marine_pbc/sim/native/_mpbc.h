@@ -358,7 +358,8 @@ void *mpbc_callback_address(void);
  * status, and, for CTRL_EXTERNAL, at a sample without a command: c->ext_due = 1). */
 long mpbc_run_steps(mpbc_ctx *c, const struct mjModel_ *m, struct mjData_ *d, long n);
 /* mpbc_run_steps for k simulations in one call (c[i] steps d[i] with m[i]); done[i] as
- * mpbc_run_steps returns. */
+ * mpbc_run_steps returns; then each one's next sample of CTRL_EXTERNAL is observed
+ * (mpbc_observe) if its tables cover it. */
 void mpbc_run_batch(int k, mpbc_ctx **c, const struct mjModel_ **m, struct mjData_ **d,
                     long n, long *done);
 /* Fill c->obs_* for the current row (what a sample of CTRL_EXTERNAL measures); status. */

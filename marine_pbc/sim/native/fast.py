@@ -38,7 +38,7 @@ import numpy as np
 from marine_pbc.actuation.allocation import FEASIBLE_RTOL
 from marine_pbc.actuation.faults import FaultAwareAllocator, FaultSet
 from marine_pbc.actuation.thrusters import ThrusterModel
-from marine_pbc.control.external import ExternalController, Sample
+from marine_pbc.control.external import CommandInput, ExternalController, Sample
 from marine_pbc.errors import SimulationError
 from marine_pbc.physics.joints import FreeJoints
 from marine_pbc.record import RunRecord
@@ -289,6 +289,12 @@ class FastSimulator(Simulator):
         """The command of the sample C stopped at (``obs_*``), from the Python controller."""
         c, o, n = self._ctx, self._obs, self.n
         ref = o["obs_ref"]
+        if type(ext.user) is CommandInput:  # a step-wise command, checked when it was given
+            cmd = ext.user.command
+            o["ext_cmd"][: cmd.size] = cmd
+            c.ext_Hd = ext.held_energy
+            c.ext_ready, c.ext_due = 1, 0
+            return
         cmd = ext.sample(c.obs_t, o["obs_eta"][:n].copy(), o["obs_nu"][:n].copy(),
                          ref[:n].copy(), ref[n : 2 * n].copy(), ref[2 * n : 3 * n].copy())
         o["ext_cmd"][: cmd.size] = cmd
@@ -358,8 +364,9 @@ class FastSimulator(Simulator):
         the same C expressions as the sample the run then takes)."""
         self._check_active()
         c, o, n = self._ctx, self._obs, self.n
-        c.row = self._steps_done
-        self._observe()
+        if not (c.obs_row == self._steps_done and c.row == c.obs_row):  # C did not yet
+            c.row = self._steps_done
+            self._observe()
         c.ext_ready = 0
         ref = o["obs_ref"]
         return Sample(c.obs_t, o["obs_eta"][:n].copy(), o["obs_nu"][:n].copy(),
