@@ -10,9 +10,9 @@ callback (docs/added-mass.md) and a native C fast path.
 
 __version__ = "0.1.0"
 
-__all__ = ["Result", "__version__", "load", "run"]
+__all__ = ["Observation", "Result", "Simulation", "__version__", "controller_of", "load", "run"]
 
-_API_NAMES = frozenset({"Result", "load", "run"})
+_API_NAMES = frozenset({"Observation", "Result", "Simulation", "controller_of", "load", "run"})
 """The Python API (:mod:`marine_pbc.api`), imported on first use so that importing the
 package (the command line's start-up) stays light."""
 

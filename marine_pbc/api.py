@@ -42,7 +42,15 @@ if TYPE_CHECKING:
     from marine_pbc.record import RunRecord
     from marine_pbc.scenario import Scenario
 
-__all__ = ["Result", "load", "run"]
+__all__ = ["Observation", "Result", "Simulation", "controller_of", "load", "run"]
+
+
+def __getattr__(name: str):
+    if name in ("Simulation", "Observation"):  # the step-wise simulation (marine_pbc.stepping)
+        from marine_pbc import stepping
+
+        return getattr(stepping, name)
+    raise AttributeError(f"module 'marine_pbc.api' has no attribute {name!r}")
 
 
 def _plain(value: Any) -> Any:
@@ -326,3 +334,26 @@ def run(scenario: Scenario | str | Path, *, fast: bool | None = None,
     return Result(scenario=scenario, record=res.record,
                   simulator="fast" if res.reason is None else "clean", reason=res.reason,
                   wall_time_s=res.wall_time_s, geometry=res.geometry)
+
+
+def controller_of(scenario: Scenario | str | Path):
+    """The scenario's built-in controller behind the user-controller protocol.
+
+    A :class:`marine_pbc.control.external.SampledLaw`: ``compute(t, eta, nu, eta_ref,
+    eta_ref_dot, eta_ref_ddot) -> tau`` of the scenario's ``controller.type`` with its gains
+    (tuned defaults included) on its design model, its ζ advanced by forward Euler over the
+    control period (the scenario's sampled period, or ``simulation.dt`` for a continuous
+    scenario: the period :class:`Simulation` steps).  Wrap it to build your own controller
+    (a residual, a filter); ``reset()`` starts ζ again.
+    """
+    from marine_pbc.control.external import SampledLaw
+    from marine_pbc.runner import build
+    from marine_pbc.scenario import Scenario
+
+    if not isinstance(scenario, Scenario):
+        scenario = load(scenario)
+    setup = build(scenario, fast=False)
+    cfg = scenario.controller
+    period = scenario.simulation.dt * (cfg.sample_steps if cfg.mode == "sampled" else 1)
+    return SampledLaw(setup.controller, period, allocator=setup.hook.allocator,
+                      zeta0=scenario.initial.zeta)

@@ -118,17 +118,22 @@ class Simulation:
         self._k = 0
         self._obs: Observation | None = None
         self._result: RunResult | None = None
+        self._built: tuple[int, str] | None = None  # (thrusters, simulator path)
 
     # -- properties -------------------------------------------------------------------------
     @property
     def m(self) -> int:
-        """Number of thrusters (after :meth:`reset`)."""
-        return self._need().vehicle.m
+        """Number of thrusters (after the first :meth:`reset`)."""
+        if self._built is None:
+            raise SimulationError("Simulation: call reset() first")
+        return self._built[0]
 
     @property
     def simulator_path(self) -> str:
-        """``"fast"`` or ``"clean (<why>)"`` (after :meth:`reset`)."""
-        return self._need().path
+        """``"fast"`` or ``"clean (<why>)"`` (after the first :meth:`reset`)."""
+        if self._built is None:
+            raise SimulationError("Simulation: call reset() first")
+        return self._built[1]
 
     @property
     def time(self) -> float:
@@ -185,6 +190,7 @@ class Simulation:
             stack.close()
             raise
         self._stack, self._setup, self._input = stack, setup, user
+        self._built = (setup.vehicle.m, setup.path)
         self._episode_scenario = sc
         self._k = 0
         self._obs = self._observe()

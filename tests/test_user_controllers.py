@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from marine_pbc.api import load
+from marine_pbc.api import controller_of, load
 from marine_pbc.control.external import ExternalController, SampledLaw
 from marine_pbc.errors import ControllerError
 from marine_pbc.runner import build, run_scenario
@@ -85,7 +85,8 @@ def test_sampled_law_wraps_a_builtin_with_its_energy(scenario, builtin):
 
 
 def test_stepwise_simulation_reproduces_the_builtin_run(scenario, builtin):
-    law = SampledLaw(build(scenario).controller, 1.0 / RATE_HZ)
+    law = controller_of(scenario)  # the README's way: the scenario's IDA-PBC as a user object
+    assert isinstance(law, SampledLaw) and law.period == pytest.approx(1.0 / RATE_HZ)
     sim = Simulation(scenario)
     obs = sim.reset()
     steps = 0
