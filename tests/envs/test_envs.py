@@ -130,3 +130,28 @@ def test_record_episode_writes_a_single_run_recording(tmp_path):
     rec = read_recording(path)
     assert len(rec.t) == 101 and rec.t[-1] == pytest.approx(1.0)
     assert "paper_circle" in rec.scenario_text
+
+
+def test_expert_of_another_controller_type_is_its_cli_run():
+    """ExpertPolicy(env, controller="pid") on the BlueROV2 in its current (6 DOF, T200s,
+    saturate allocation) reproduces ``marine-pbc run --controller pid`` of the same sampled
+    scenario (τ actions with a bound no command reaches, so nothing is clipped)."""
+    from marine_pbc.envs.env import load_env_scenario
+
+    env = gym.make("marine_pbc/BlueROV2StationKeeping-v0", action="tau", tau_bound=1e4,
+                   duration=15.0)
+    base = env.unwrapped
+    expert = ExpertPolicy(env, controller="pid")
+    assert expert.name == "pid"
+    obs, info = env.reset(seed=base.scenario.seed)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(expert.tau_action(info))
+        done = terminated or truncated
+    got = base.finish(expert.tau_action(info)).record
+    sc = load_env_scenario("bluerov2_station_keeping_current", None, None, 15.0,
+                           controller="pid")
+    want = run_scenario(sc).record
+    m_got, m_want = run_metrics(got, sc), run_metrics(want, sc)
+    for key in ("rms_position_m", "max_position_m", "rms_heading_deg", "effort_N2s"):
+        assert m_got[key] == pytest.approx(m_want[key], rel=METRICS_RTOL, abs=1e-15), key
