@@ -42,7 +42,7 @@ if TYPE_CHECKING:
     from marine_pbc.record import RunRecord
     from marine_pbc.scenario import Scenario
 
-__all__ = ["Observation", "Result", "Simulation", "controller_of", "load", "run"]
+__all__ = ["Observation", "Result", "Simulation", "controller_of", "load", "run"]  # noqa: F822
 
 
 def __getattr__(name: str):
