@@ -41,9 +41,21 @@ TRUNCATED_FRACTION = 3
 unverified dlopen would map it and die with SIGBUS when touching the missing part)."""
 
 
+QUICK_CFLAGS = tuple("-O0" if f == "-O2" else f for f in _build.CFLAGS)
+"""The compiler flags of the in-process cache tests: they check the cache, not the code it
+caches, and an unoptimised build takes ~2.5× less time (the flags are part of the
+library's name, so these libraries never mix with the real ones)."""
+
+OTHER_PROCESS_TESTS = ("test_truncated_library_in_a_fresh_process",
+                       "test_concurrent_first_runs_build_once")
+"""Tests whose library is (also) built by a child process, which uses the real flags."""
+
+
 @pytest.fixture
-def cache(monkeypatch, tmp_path) -> Path:
+def cache(monkeypatch, tmp_path, request) -> Path:
     """An empty cache directory, a private temporary directory, no library loaded yet."""
+    if request.node.originalname not in OTHER_PROCESS_TESTS:
+        monkeypatch.setattr(_build, "CFLAGS", QUICK_CFLAGS)
     d = tmp_path / "cache"
     monkeypatch.setenv("MARINE_PBC_CACHE", str(d))
     tmp = tmp_path / "tmp"
@@ -309,7 +321,7 @@ def test_cc_wrapper_like_ccache_with_a_space_in_its_path(cache, monkeypatch, tmp
     monkeypatch.setenv("CC", f"'{wrapper}' {cc}")
     obtain()
     assert _native.BUILD_INFO["compiled"] is True
-    assert log.read_text().startswith(f"{cc} -O2")  # the wrapper ran the real compiler
+    assert log.read_text().startswith(f"{cc} {_build.CFLAGS[0]}")  # the wrapper ran the real compiler
     assert_clean_cache(cache)
 
 
