@@ -321,7 +321,7 @@ def test_cc_wrapper_like_ccache_with_a_space_in_its_path(cache, monkeypatch, tmp
     monkeypatch.setenv("CC", f"'{wrapper}' {cc}")
     obtain()
     assert _native.BUILD_INFO["compiled"] is True
-    assert log.read_text().startswith(f"{cc} {_build.CFLAGS[0]}")  # the wrapper ran the real compiler
+    assert log.read_text().startswith(f"{cc} {_build.CFLAGS[0]}")  # the real compiler ran
     assert_clean_cache(cache)
 
 
