@@ -176,8 +176,9 @@ def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
         truth["p"] = truth["p"] + truth["v"] * DT + 0.5 * acc * DT * DT
         truth["v"] = truth["v"] + acc * DT
         truth["q"] = quat_multiply(truth["q"], rotvec_to_quat(w_true * DT))
-        truth["a_b"] = truth["a_b"] + scale * IMU.accel_walk * math.sqrt(DT) * rng.standard_normal(3)
-        truth["w_b"] = truth["w_b"] + scale * IMU.gyro_walk * math.sqrt(DT) * rng.standard_normal(3)
+        walk = scale * math.sqrt(DT)
+        truth["a_b"] = truth["a_b"] + walk * IMU.accel_walk * rng.standard_normal(3)
+        truth["w_b"] = truth["w_b"] + walk * IMU.gyro_walk * rng.standard_normal(3)
         f.propagate(a_m, w_m, DT)
         t1 = (k + 1) * DT
         if (k + 1) % (STEPS_PER_S // 5) == 0:  # 5 Hz aiding
