@@ -36,9 +36,9 @@ then injection x ← x ⊕ δx̂ (eq. 282-283) and the reset P ← G P Gᵀ,
 G = blockdiag(I, I, I − [½ δθ̂]×, I, I) (eq. 287).  χ² gating: an update whose normalised
 innovation squared yᵀ S⁻¹ y exceeds the χ² quantile ``gate`` of its dimension is refused
 (an outlier).  A USBL fix measured at t_m but arriving later is applied at t_m: the filter
-keeps its states and IMU readings of the last ``history_s`` seconds, goes back to the
-state at t_m, updates there and re-propagates the stored readings (an exact
-re-filtering, the "retrodiction" of a delayed measurement).
+keeps every event (IMU reading, update) of the last ``history_s`` seconds with the state
+before it, goes back to the state at t_m, applies the fix there and then every later
+event again in order (an exact re-filtering of a delayed measurement).
 
 Pure numpy (no MuJoCo); every number in SI units (m, s, rad).
 """
@@ -170,7 +170,7 @@ class ESKF:
         self.gate = dict(CHI2_9973) if gate is None else gate
         self.t = float(t0)
         self.history_s = float(history_s)
-        self._history: deque = deque()  # (t, state before the reading, reading, dt)
+        self._history: deque = deque()  # (t, state before, (method, args)) of every event
         self.g = np.array([0.0, 0.0, GRAVITY])
 
     # -- the state ---------------------------------------------------------------------------
@@ -229,13 +229,17 @@ class ESKF:
         self.P = F @ self.P @ F.T + Q
         self.t += dt
 
+    def _log(self, method: str, *args) -> None:
+        """Keep the event (``method(*args)``) with the state before it, for re-filtering."""
+        self._history.append((self.t, self._state(), method, args))
+        while self._history and self._history[0][0] < self.t - self.history_s:
+            self._history.popleft()
+
     def propagate(self, a_m, w_m, dt: float) -> None:
         """One IMU reading (specific force a_m [m/s²], rate ω_m [rad/s], body frame) over
         ``dt`` [s]."""
         a_m, w_m = np.asarray(a_m, dtype=float), np.asarray(w_m, dtype=float)
-        self._history.append((self.t, self._state(), a_m, w_m, dt))
-        while self._history and self._history[0][0] < self.t - self.history_s:
-            self._history.popleft()
+        self._log("propagate", a_m, w_m, dt)
         self._propagate(a_m, w_m, dt)
 
     # -- updates (Solà §6) ---------------------------------------------------------------------
@@ -263,12 +267,14 @@ class ESKF:
 
     def update_depth(self, z: float, sigma: float) -> Update:
         """A depth (NED z) reading [m] with σ [m]."""
+        self._log("update_depth", z, sigma)
         H = np.zeros((1, DX))
         H[0, 2] = 1.0
         return self._update("depth", np.array([z - self.p[2]]), H, np.array([[sigma ** 2]]))
 
     def update_position(self, z, sigma, kind: str = "usbl") -> Update:
         """A NED position fix (3,) [m] with σ per axis (scalar or (3,)) [m]."""
+        self._log("update_position", z, sigma, kind)
         H = np.zeros((3, DX))
         H[:, _P] = np.eye(3)
         V = np.diag(np.broadcast_to(np.asarray(sigma, dtype=float) ** 2, (3,)))
@@ -280,6 +286,7 @@ class ESKF:
 
         h = Rᵀ v + ω × r, ω = ω_m − ω_b: H_v = Rᵀ, H_θ = [Rᵀ v]×, H_ω_b = [r]×.
         """
+        self._log("update_velocity_body", z, sigma, w_m, lever)
         R = self.R
         vb = R.T @ self.v
         h = vb.copy()
@@ -299,6 +306,7 @@ class ESKF:
         ψ = atan2(R₁₀, R₀₀), R_t = R (I + [δθ]×): ∂R[:, 0]/∂δθ = −R [e₁]×, so
         ∂ψ/∂δθ = (R₀₀ ∂R₁₀ − R₁₀ ∂R₀₀) / (R₀₀² + R₁₀²).
         """
+        self._log("update_heading", z, sigma)
         R = self.R
         dcol = -R @ skew(np.array([1.0, 0.0, 0.0]))
         den = R[0, 0] ** 2 + R[1, 0] ** 2
@@ -318,7 +326,9 @@ class ESKF:
             return self.update_position(z, sigma)
         times = [h[0] for h in hist]
         i = bisect.bisect_left(times, t_meas - TIME_TOL_S)
-        if i == len(times) or abs(times[i] - t_meas) > TIME_TOL_S:
+        while i < len(hist) and hist[i][2] != "propagate":  # after the updates at t_meas
+            i += 1
+        if i == len(hist) or abs(times[i] - t_meas) > TIME_TOL_S:
             raise ValueError(f"fix at t = {t_meas} is older than the filter's history or falls "
                              "between IMU samples")
         replay = [hist[j] for j in range(i, len(hist))]
@@ -326,6 +336,6 @@ class ESKF:
         for _ in replay:
             hist.pop()
         out = self.update_position(z, sigma)
-        for _t, _s, a_m, w_m, dt in replay:
-            self.propagate(a_m, w_m, dt)
+        for _t, _s, method, args in replay:  # every later event again, in order
+            getattr(self, method)(*args)
         return out

@@ -146,8 +146,11 @@ def truth_inputs(t: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return R.T @ (a_w - np.array([0.0, 0.0, GRAVITY])), w
 
 
+ALL_AIDS = ("depth", "dvl", "heading", "usbl")
+
+
 def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
-             perfect_start: bool = False):
+             perfect_start: bool = False, aids=ALL_AIDS, track=None):
     """A run of RUN_S s: truth by the filter's own discrete kinematics, IMU readings with
     noise and bias walks, depth/DVL/heading at 5 Hz, USBL at 1 Hz arriving USBL_LATENCY_S
     late.  Returns the NEES per second and the NIS of the USBL fixes."""
@@ -161,7 +164,7 @@ def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
              truth["a_b"] - e0[9:12], truth["w_b"] - e0[12:15], P0, IMU, history_s=3.0)
     scale = 1.0 if noise else 0.0
     steps = int(round(RUN_S / DT))
-    nees, nis, pending = [], [], []
+    nees, nis, pending, tracked = [], [], [], []
     for k in range(steps):
         t = k * DT
         R = quat_to_rotation(truth["q"])
@@ -183,21 +186,29 @@ def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
         t1 = (k + 1) * DT
         if (k + 1) % (STEPS_PER_S // 5) == 0:  # 5 Hz aiding
             Rt = quat_to_rotation(truth["q"])
-            f.update_depth(truth["p"][2] + scale * SIGMA["depth"] * rng.standard_normal(),
-                           SIGMA["depth"])
-            f.update_velocity_body(Rt.T @ truth["v"] + scale * SIGMA["dvl"]
-                                   * rng.standard_normal(3), SIGMA["dvl"])
-            yaw = math.atan2(Rt[1, 0], Rt[0, 0])
-            f.update_heading(yaw + scale * SIGMA["heading"] * rng.standard_normal(),
-                             SIGMA["heading"])
+            z_depth = truth["p"][2] + scale * SIGMA["depth"] * rng.standard_normal()
+            z_dvl = Rt.T @ truth["v"] + scale * SIGMA["dvl"] * rng.standard_normal(3)
+            z_yaw = math.atan2(Rt[1, 0], Rt[0, 0]) + scale * SIGMA["heading"] * rng.standard_normal()
+            if "depth" in aids:
+                f.update_depth(z_depth, SIGMA["depth"])
+            if "dvl" in aids:
+                f.update_velocity_body(z_dvl, SIGMA["dvl"])
+            if "heading" in aids:
+                f.update_heading(z_yaw, SIGMA["heading"])
         while pending and pending[0][0] <= t1 + 1e-9:
             _, t_meas, z = pending.pop(0)
+            if "usbl" not in aids:
+                continue
             u = (f.update_delayed_position(t_meas, z, SIGMA["usbl"]) if latency_aware
                  else f.update_position(z, SIGMA["usbl"]))
             nis.append(u.nis)
         if (k + 1) % STEPS_PER_S == 0:
             e = error_state(f, truth)
             nees.append(float(e @ np.linalg.solve(f.P, e)))
+            if track is not None:
+                tracked.append(track(e, f))
+    if track is not None:
+        return np.array(tracked)
     return np.array(nees), np.array(nis), f, truth
 
 
@@ -247,3 +258,44 @@ def test_a_fix_older_than_the_history_or_in_the_future_is_refused():
         f.update_delayed_position(f.t + 1.0, np.zeros(3), 1.0)
     with pytest.raises(ValueError, match="older"):
         f.update_delayed_position(f.t - 100.0, np.zeros(3), 1.0)
+
+
+OBSERVABILITY_SEEDS = 30
+RMS_RTOL = 0.35
+"""Monte Carlo RMS against its prediction: the RMS of N = 30 normal samples has a relative
+standard error 1/√(2N) ≈ 0.13; 0.35 is ~2.7 of them (the prediction is first-order)."""
+
+
+def test_without_heading_aiding_the_heading_drifts_as_the_gyro_bias_predicts():
+    """No compass and no USBL: yaw is unobservable (DVL and depth do not see a rotation
+    about the vertical), so its error grows from the initial σ by the z-gyro bias'
+    uncertainty and the gyro's white noise: σ_ψ(t)² = σ_ψ0² + (σ_bz0 t)² + σ_g² Δt t
+    + σ_gw² t³/3 (the filter knows it: its own σ follows the same law)."""
+    aids = ("depth", "dvl")
+    err = np.array([simulate(seed, aids=aids, track=lambda e, f: (e[8], math.sqrt(f.P[8, 8])))
+                    for seed in range(OBSERVABILITY_SEEDS)])  # (seeds, seconds, 2)
+    t = np.arange(1, err.shape[1] + 1, dtype=float)
+    predicted = np.sqrt(P0[8, 8] + P0[14, 14] * t ** 2 + IMU.gyro ** 2 * DT * t
+                        + IMU.gyro_walk ** 2 * t ** 3 / 3)
+    rms = np.sqrt(np.mean(err[:, :, 0] ** 2, axis=0))
+    assert np.allclose(rms, predicted, rtol=RMS_RTOL), (rms, predicted)
+    assert np.allclose(err[0, :, 1], predicted, rtol=0.05)  # the filter's σ: the same law
+    assert predicted[-1] > 1.2 * predicted[0]  # it grows
+
+
+def test_without_usbl_the_horizontal_position_drifts_and_usbl_bounds_it():
+    """No USBL: the horizontal position is dead reckoning on the DVL, so its error grows
+    (random walk of the DVL noise integrated, plus the heading error over the distance);
+    the filter's σ follows it; the USBL fixes keep it bounded."""
+    def horizontal(e, f):
+        return (math.hypot(e[0], e[1]), math.sqrt(f.P[0, 0] + f.P[1, 1]))
+
+    free = np.array([simulate(seed, aids=("depth", "dvl", "heading"), track=horizontal)
+                     for seed in range(OBSERVABILITY_SEEDS)])
+    fixed = np.array([simulate(seed, track=horizontal) for seed in range(OBSERVABILITY_SEEDS)])
+    rms_free = np.sqrt(np.mean(free[:, :, 0] ** 2, axis=0))
+    sigma_free = free[0, :, 1]
+    assert np.allclose(rms_free, sigma_free, rtol=RMS_RTOL), (rms_free, sigma_free)
+    assert sigma_free[-1] > sigma_free[1]  # it grows without USBL
+    rms_fixed = np.sqrt(np.mean(fixed[:, :, 0] ** 2, axis=0))
+    assert rms_fixed[-1] < 0.8 * rms_free[-1]
