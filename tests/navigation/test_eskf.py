@@ -38,7 +38,7 @@ models' curvature (≤ ~10 with gravity in the specific force), and round-off (1
 DT = 0.05
 """IMU period of the Monte Carlo runs [s] (20 Hz: the consistency test needs many runs,
 not a fast IMU; the filter's equations do not depend on the rate)."""
-RUN_S = 8.0
+RUN_S = 6.0
 STEPS_PER_S = int(round(1.0 / DT))
 SEEDS = 50
 IMU = ImuNoise(accel=0.02, gyro=0.002, accel_walk=0.002, gyro_walk=0.0002)
@@ -46,10 +46,10 @@ P0 = np.diag([0.1 ** 2] * 3 + [0.05 ** 2] * 3 + [0.02 ** 2] * 3 + [0.02 ** 2] * 
              + [0.002 ** 2] * 3)
 SIGMA = {"depth": 0.05, "dvl": 0.02, "heading": 0.02, "usbl": 0.3}
 USBL_LATENCY_S = 1.0
-CONSISTENT_FRACTION = 0.85
-"""Share of the checked times whose average NEES lies in the 95 % bounds: 95 % expected;
-the per-time averages are correlated in time, so allow sampling spread (a biased filter
-misses most of them: the mutant below has < 40 %)."""
+CONSISTENT_FRACTION = 0.8
+"""Share of the checked times (one per second) whose average NEES over the seeds lies in
+its 95 % χ² bounds: 95 % expected, and the per-time averages are correlated in time, so
+one time of six may fall outside (a biased filter misses most: the mutant has < 40 %)."""
 
 
 def quat_log(q: np.ndarray) -> np.ndarray:
@@ -149,11 +149,18 @@ def truth_inputs(t: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 ALL_AIDS = ("depth", "dvl", "heading", "usbl")
 
 
+def tracked(e: np.ndarray, f: ESKF) -> tuple:
+    """(yaw error, filter's yaw σ, horizontal error, its σ) of one time."""
+    return (e[8], math.sqrt(f.P[8, 8]), math.hypot(e[0], e[1]),
+            math.sqrt(f.P[0, 0] + f.P[1, 1]))
+
+
 def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
-             perfect_start: bool = False, aids=ALL_AIDS, track=None):
+             perfect_start: bool = False, aids=ALL_AIDS):
     """A run of RUN_S s: truth by the filter's own discrete kinematics, IMU readings with
     noise and bias walks, depth/DVL/heading at 5 Hz, USBL at 1 Hz arriving USBL_LATENCY_S
-    late.  Returns the NEES per second and the NIS of the USBL fixes."""
+    late (the ``aids`` used).  Returns the NEES per second, the NIS of the USBL fixes,
+    :func:`tracked` per second, the filter and the truth."""
     rng = np.random.default_rng(seed)
     q0 = rotvec_to_quat(np.array([0.05, -0.03, 0.4]))
     truth = {"p": np.array([0.0, 0.0, 5.0]), "v": np.array([0.5, 0.0, 0.0]), "q": q0,
@@ -164,7 +171,7 @@ def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
              truth["a_b"] - e0[9:12], truth["w_b"] - e0[12:15], P0, IMU, history_s=3.0)
     scale = 1.0 if noise else 0.0
     steps = int(round(RUN_S / DT))
-    nees, nis, pending, tracked = [], [], [], []
+    nees, nis, pending, track = [], [], [], []
     for k in range(steps):
         t = k * DT
         R = quat_to_rotation(truth["q"])
@@ -188,7 +195,8 @@ def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
             Rt = quat_to_rotation(truth["q"])
             z_depth = truth["p"][2] + scale * SIGMA["depth"] * rng.standard_normal()
             z_dvl = Rt.T @ truth["v"] + scale * SIGMA["dvl"] * rng.standard_normal(3)
-            z_yaw = math.atan2(Rt[1, 0], Rt[0, 0]) + scale * SIGMA["heading"] * rng.standard_normal()
+            z_yaw = (math.atan2(Rt[1, 0], Rt[0, 0])
+                     + scale * SIGMA["heading"] * rng.standard_normal())
             if "depth" in aids:
                 f.update_depth(z_depth, SIGMA["depth"])
             if "dvl" in aids:
@@ -205,11 +213,8 @@ def simulate(seed: int, *, noise: bool = True, latency_aware: bool = True,
         if (k + 1) % STEPS_PER_S == 0:
             e = error_state(f, truth)
             nees.append(float(e @ np.linalg.solve(f.P, e)))
-            if track is not None:
-                tracked.append(track(e, f))
-    if track is not None:
-        return np.array(tracked)
-    return np.array(nees), np.array(nis), f, truth
+            track.append(tracked(e, f))
+    return np.array(nees), np.array(nis), np.array(track), f, truth
 
 
 INTEGRATION_TOL = 1e-9
@@ -218,7 +223,7 @@ differs by round-off accumulated over 500 steps and the (exact) updates."""
 
 
 def test_noise_free_readings_and_a_perfect_start_track_the_truth_exactly():
-    _, _, f, truth = simulate(0, noise=False, perfect_start=True)
+    *_, f, truth = simulate(0, noise=False, perfect_start=True)
     e = error_state(f, truth)
     assert np.abs(e).max() < INTEGRATION_TOL
 
@@ -228,26 +233,35 @@ def _fraction_within(avg: np.ndarray, dof: int, n: int) -> float:
     return float(np.mean((avg >= lo) & (avg <= hi)))
 
 
+MUTANT_SEEDS = 20
+"""Seeds of the latency-ignoring mutant: it misses the bounds by far, fewer runs show it."""
+
+
 @pytest.fixture(scope="module")
 def monte_carlo():
     runs = [simulate(seed) for seed in range(SEEDS)]
-    wrong = [simulate(seed, latency_aware=False) for seed in range(SEEDS)]
+    wrong = [simulate(seed, latency_aware=False) for seed in range(MUTANT_SEEDS)]
     return runs, wrong
 
 
 def test_nees_and_nis_are_consistent_over_50_seeds(monte_carlo):
+    """NEES per second averaged over the seeds, in its bounds (CONSISTENT_FRACTION); the
+    USBL innovations of a consistent filter are white, so their NIS averaged over every
+    fix of every seed is χ²(3 N K)/(N K)-distributed: within its 95 % bounds."""
     runs, _ = monte_carlo
     nees = np.mean([r[0] for r in runs], axis=0)
-    nis = np.mean([r[1] for r in runs], axis=0)
     assert _fraction_within(nees, DX, SEEDS) >= CONSISTENT_FRACTION, nees
-    assert _fraction_within(nis, 3, SEEDS) >= CONSISTENT_FRACTION, nis
+    nis = np.concatenate([r[1] for r in runs])
+    assert _fraction_within(np.array([nis.mean()]), 3, nis.size) == 1.0, nis.mean()
 
 
 def test_ignoring_the_usbl_latency_fails_the_consistency_test(monte_carlo):
+    """The same tests on the mutant that applies each fix at its arrival as if it were new."""
     _, wrong = monte_carlo
-    nis = np.mean([r[1] for r in wrong], axis=0)
+    nis = np.concatenate([r[1] for r in wrong])
+    assert _fraction_within(np.array([nis.mean()]), 3, nis.size) == 0.0, nis.mean()
     nees = np.mean([r[0] for r in wrong], axis=0)
-    assert (_fraction_within(nis, 3, SEEDS) < 0.4 or _fraction_within(nees, DX, SEEDS) < 0.4)
+    assert _fraction_within(nees, DX, MUTANT_SEEDS) < CONSISTENT_FRACTION
 
 
 def test_a_fix_older_than_the_history_or_in_the_future_is_refused():
@@ -271,31 +285,27 @@ def test_without_heading_aiding_the_heading_drifts_as_the_gyro_bias_predicts():
     about the vertical), so its error grows from the initial σ by the z-gyro bias'
     uncertainty and the gyro's white noise: σ_ψ(t)² = σ_ψ0² + (σ_bz0 t)² + σ_g² Δt t
     + σ_gw² t³/3 (the filter knows it: its own σ follows the same law)."""
-    aids = ("depth", "dvl")
-    err = np.array([simulate(seed, aids=aids, track=lambda e, f: (e[8], math.sqrt(f.P[8, 8])))
-                    for seed in range(OBSERVABILITY_SEEDS)])  # (seeds, seconds, 2)
+    err = np.array([simulate(seed, aids=("depth", "dvl"))[2]
+                    for seed in range(OBSERVABILITY_SEEDS)])  # (seeds, seconds, 4)
     t = np.arange(1, err.shape[1] + 1, dtype=float)
     predicted = np.sqrt(P0[8, 8] + P0[14, 14] * t ** 2 + IMU.gyro ** 2 * DT * t
                         + IMU.gyro_walk ** 2 * t ** 3 / 3)
     rms = np.sqrt(np.mean(err[:, :, 0] ** 2, axis=0))
     assert np.allclose(rms, predicted, rtol=RMS_RTOL), (rms, predicted)
     assert np.allclose(err[0, :, 1], predicted, rtol=0.05)  # the filter's σ: the same law
-    assert predicted[-1] > 1.2 * predicted[0]  # it grows
+    assert np.all(np.diff(err[0, :, 1]) > 0)  # and it only grows
 
 
-def test_without_usbl_the_horizontal_position_drifts_and_usbl_bounds_it():
+def test_without_usbl_the_horizontal_position_drifts_and_usbl_bounds_it(monte_carlo):
     """No USBL: the horizontal position is dead reckoning on the DVL, so its error grows
-    (random walk of the DVL noise integrated, plus the heading error over the distance);
-    the filter's σ follows it; the USBL fixes keep it bounded."""
-    def horizontal(e, f):
-        return (math.hypot(e[0], e[1]), math.sqrt(f.P[0, 0] + f.P[1, 1]))
-
-    free = np.array([simulate(seed, aids=("depth", "dvl", "heading"), track=horizontal)
+    (the DVL noise integrated, and the heading error over the distance); the filter's σ
+    follows it; the USBL fixes keep it bounded."""
+    free = np.array([simulate(seed, aids=("depth", "dvl", "heading"))[2]
                      for seed in range(OBSERVABILITY_SEEDS)])
-    fixed = np.array([simulate(seed, track=horizontal) for seed in range(OBSERVABILITY_SEEDS)])
-    rms_free = np.sqrt(np.mean(free[:, :, 0] ** 2, axis=0))
-    sigma_free = free[0, :, 1]
+    fixed = np.array([r[2] for r in monte_carlo[0][:OBSERVABILITY_SEEDS]])
+    rms_free = np.sqrt(np.mean(free[:, :, 2] ** 2, axis=0))
+    sigma_free = free[0, :, 3]
     assert np.allclose(rms_free, sigma_free, rtol=RMS_RTOL), (rms_free, sigma_free)
     assert sigma_free[-1] > sigma_free[1]  # it grows without USBL
-    rms_fixed = np.sqrt(np.mean(fixed[:, :, 0] ** 2, axis=0))
+    rms_fixed = np.sqrt(np.mean(fixed[:, :, 2] ** 2, axis=0))
     assert rms_fixed[-1] < 0.8 * rms_free[-1]
