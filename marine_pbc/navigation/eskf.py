@@ -52,7 +52,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ESKF", "ImuNoise", "Update", "quat_multiply", "quat_to_rotation", "rotvec_to_quat"]
+__all__ = ["ESKF", "ErrorStateFilter", "ImuNoise", "Update", "quat_multiply",
+           "quat_to_rotation", "rotvec_to_quat"]
 
 GRAVITY = 9.80665
 """Standard gravity [m/s²] (NED: g = [0, 0, GRAVITY])."""
@@ -143,7 +144,82 @@ class Update:
     applied: bool
 
 
-class ESKF:
+class ErrorStateFilter:
+    """What the 6-DOF and the planar filters share: the covariance, the χ² gate, the
+    Joseph-form update (the subclass injects δx̂ and resets P) and the event history that
+    re-filters a delayed position fix (module docstring).
+
+    Subclasses set ``DX`` and define ``_state``/``_restore`` (a copy of the nominal state
+    and P), ``_inject(dx)`` and ``_reset_jacobian(dx)`` (G of the reset; identity for an
+    additive error state), and ``update_position``.
+    """
+
+    DX = 0
+
+    def __init__(self, P0, imu: ImuNoise, gate: dict | None, history_s: float,
+                 t0: float) -> None:
+        self.P = np.array(P0, dtype=float)
+        if self.P.shape != (self.DX, self.DX):
+            raise ValueError(f"P0 must be ({self.DX}, {self.DX}), got {self.P.shape}")
+        self.imu = imu
+        self.gate = dict(CHI2_9973) if gate is None else gate
+        self.t = float(t0)
+        self.history_s = float(history_s)
+        self._history: deque = deque()  # (t, state before, method, args) of every event
+
+    def _log(self, method: str, *args) -> None:
+        """Keep the event (``method(*args)``) with the state before it, for re-filtering."""
+        self._history.append((self.t, self._state(), method, args))
+        while self._history and self._history[0][0] < self.t - self.history_s:
+            self._history.popleft()
+
+    def _update(self, kind: str, y: np.ndarray, H: np.ndarray, V: np.ndarray) -> Update:
+        S = H @ self.P @ H.T + V
+        S_inv = np.linalg.inv(S)
+        nis = float(y @ S_inv @ y)
+        limit = None if self.gate is None else self.gate.get(len(y))
+        if limit is not None and nis > limit:
+            return Update(kind, self.t, y, S, nis, False)
+        K = self.P @ H.T @ S_inv
+        dx = K @ y
+        IKH = np.eye(self.DX) - K @ H
+        self.P = IKH @ self.P @ IKH.T + K @ V @ K.T
+        self._inject(dx)
+        G = self._reset_jacobian(dx)
+        if G is not None:
+            self.P = G @ self.P @ G.T
+        return Update(kind, self.t, y, S, nis, True)
+
+    def _reset_jacobian(self, dx: np.ndarray) -> np.ndarray | None:
+        return None
+
+    def update_delayed_position(self, t_meas: float, z, sigma) -> Update:
+        """A position fix measured at ``t_meas`` (earlier than now): applied at ``t_meas``,
+        then every later event again (module docstring).  A fix in the future, older than
+        ``history_s`` or between IMU samples raises ValueError."""
+        hist = self._history
+        if t_meas > self.t + TIME_TOL_S:
+            raise ValueError(f"fix at t = {t_meas} is in the future (now {self.t})")
+        if abs(self.t - t_meas) <= TIME_TOL_S:
+            return self.update_position(z, sigma)
+        times = [h[0] for h in hist]
+        i = bisect.bisect_left(times, t_meas - TIME_TOL_S)
+        while i < len(hist) and hist[i][2] != "propagate":  # after the updates at t_meas
+            i += 1
+        if i == len(hist) or abs(times[i] - t_meas) > TIME_TOL_S:
+            raise ValueError(f"fix at t = {t_meas} is older than the filter's history or falls "
+                             "between IMU samples")
+        replay = [hist[j] for j in range(i, len(hist))]
+        self._restore(replay[0][1])
+        for _ in replay:
+            hist.pop()
+        out = self.update_position(z, sigma)
+        for _t, _s, method, args in replay:  # every later event again, in order
+            getattr(self, method)(*args)
+        return out
+
+
+class ESKF(ErrorStateFilter):
     """The 6-DOF error-state Kalman filter (module docstring).
 
     Parameters
@@ -156,6 +232,8 @@ class ESKF:
     history_s : how far back a delayed measurement may go [s].
     """
 
+    DX = DX
+
     def __init__(self, p, v, q, a_b, w_b, P0, imu: ImuNoise, *, gate: dict | None = None,
                  history_s: float = 5.0, t0: float = 0.0) -> None:
         self.p = np.array(p, dtype=float)
@@ -163,14 +241,7 @@ class ESKF:
         self.q = np.array(q, dtype=float) / np.linalg.norm(q)
         self.a_b = np.array(a_b, dtype=float)
         self.w_b = np.array(w_b, dtype=float)
-        self.P = np.array(P0, dtype=float)
-        if self.P.shape != (DX, DX):
-            raise ValueError(f"P0 must be ({DX}, {DX}), got {self.P.shape}")
-        self.imu = imu
-        self.gate = dict(CHI2_9973) if gate is None else gate
-        self.t = float(t0)
-        self.history_s = float(history_s)
-        self._history: deque = deque()  # (t, state before, (method, args)) of every event
+        super().__init__(P0, imu, gate, history_s, t0)
         self.g = np.array([0.0, 0.0, GRAVITY])
 
     # -- the state ---------------------------------------------------------------------------
@@ -229,12 +300,6 @@ class ESKF:
         self.P = F @ self.P @ F.T + Q
         self.t += dt
 
-    def _log(self, method: str, *args) -> None:
-        """Keep the event (``method(*args)``) with the state before it, for re-filtering."""
-        self._history.append((self.t, self._state(), method, args))
-        while self._history and self._history[0][0] < self.t - self.history_s:
-            self._history.popleft()
-
     def propagate(self, a_m, w_m, dt: float) -> None:
         """One IMU reading (specific force a_m [m/s²], rate ω_m [rad/s], body frame) over
         ``dt`` [s]."""
@@ -243,27 +308,20 @@ class ESKF:
         self._propagate(a_m, w_m, dt)
 
     # -- updates (Solà §6) ---------------------------------------------------------------------
-    def _update(self, kind: str, y: np.ndarray, H: np.ndarray, V: np.ndarray) -> Update:
-        S = H @ self.P @ H.T + V
-        S_inv = np.linalg.inv(S)
-        nis = float(y @ S_inv @ y)
-        limit = None if self.gate is None else self.gate.get(len(y))
-        if limit is not None and nis > limit:
-            return Update(kind, self.t, y, S, nis, False)
-        K = self.P @ H.T @ S_inv
-        dx = K @ y
-        IKH = np.eye(DX) - K @ H
-        self.P = IKH @ self.P @ IKH.T + K @ V @ K.T
+    def _inject(self, dx: np.ndarray) -> None:
+        """x ← x ⊕ δx̂ (Solà eq. 282-283)."""
         self.p = self.p + dx[_P]
         self.v = self.v + dx[_V]
         self.q = quat_multiply(self.q, rotvec_to_quat(dx[_TH]))
         self.q /= np.linalg.norm(self.q)
         self.a_b = self.a_b + dx[_BA]
         self.w_b = self.w_b + dx[_BW]
+
+    def _reset_jacobian(self, dx: np.ndarray) -> np.ndarray:
+        """G = blockdiag(I, I, I − [½ δθ̂]×, I, I) (Solà eq. 287)."""
         G = np.eye(DX)
         G[_TH, _TH] = np.eye(3) - skew(0.5 * dx[_TH])
-        self.P = G @ self.P @ G.T
-        return Update(kind, self.t, y, S, nis, True)
+        return G
 
     def update_depth(self, z: float, sigma: float) -> Update:
         """A depth (NED z) reading [m] with σ [m]."""
@@ -314,28 +372,3 @@ class ESKF:
         H[0, _TH] = (R[0, 0] * dcol[1] - R[1, 0] * dcol[0]) / den
         y = (z - self.yaw + math.pi) % (2.0 * math.pi) - math.pi
         return self._update("heading", np.array([y]), H, np.array([[sigma ** 2]]))
-
-    def update_delayed_position(self, t_meas: float, z, sigma) -> Update:
-        """A position fix measured at ``t_meas`` (earlier than now): applied at ``t_meas``,
-        then the stored IMU readings are re-propagated (module docstring).  A fix older
-        than ``history_s`` raises ValueError."""
-        hist = self._history
-        if t_meas > self.t + TIME_TOL_S:
-            raise ValueError(f"fix at t = {t_meas} is in the future (now {self.t})")
-        if abs(self.t - t_meas) <= TIME_TOL_S:
-            return self.update_position(z, sigma)
-        times = [h[0] for h in hist]
-        i = bisect.bisect_left(times, t_meas - TIME_TOL_S)
-        while i < len(hist) and hist[i][2] != "propagate":  # after the updates at t_meas
-            i += 1
-        if i == len(hist) or abs(times[i] - t_meas) > TIME_TOL_S:
-            raise ValueError(f"fix at t = {t_meas} is older than the filter's history or falls "
-                             "between IMU samples")
-        replay = [hist[j] for j in range(i, len(hist))]
-        self._restore(replay[0][1])
-        for _ in replay:
-            hist.pop()
-        out = self.update_position(z, sigma)
-        for _t, _s, method, args in replay:  # every later event again, in order
-            getattr(self, method)(*args)
-        return out
