@@ -211,3 +211,24 @@ def test_continuous_python_controller_runs_on_the_clean_path_and_says_why():
     res = run_scenario(sc, controller=law, notify=notes.append)
     assert res.reason is not None and "continuous mode" in res.reason
     assert any("continuous mode" in n for n in notes)
+
+
+def test_fast_simulations_in_two_threads_give_each_ones_bits():
+    """The C run entry points release the GIL (ctypes) and keep their context per thread,
+    counting who installed the callback: two runs at once give the bits of each alone."""
+    import threading
+
+    scs = [load("paper_circle", {"seed": s}, duration=20.0) for s in (1, 2)]
+    alone = [run_scenario(sc).record for sc in scs]
+    got: dict = {}
+
+    def work(i):
+        got[i] = run_scenario(scs[i]).record
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i in range(2):
+        assert np.array_equal(got[i].eta, alone[i].eta)
