@@ -285,7 +285,8 @@ class _quiet:
 
 def run(scenario: Scenario | str | Path, *, fast: bool | None = None,
         progress: Callable[[float], None] | None = None,
-        notify: Callable[[str], None] | None = None) -> Result:
+        notify: Callable[[str], None] | None = None, controller: Any = None,
+        allow_code: bool = False) -> Result:
     """Run a scenario headless.
 
     Parameters
@@ -303,6 +304,16 @@ def run(scenario: Scenario | str | Path, *, fast: bool | None = None,
     notify : callable, optional
         Receives the one-line notes ``marine-pbc run`` prints before stepping (the
         compile announcement, the clean-path warning).
+    controller : object, optional
+        Your own controller instead of the scenario's ``controller.type``: any object
+        with ``compute(t, eta, nu, eta_ref, eta_ref_dot, eta_ref_ddot) -> tau`` (optional
+        ``reset()`` and ``energy(...)``, :class:`marine_pbc.protocols.UserController`), run
+        in the scenario's mode and rate (``sampled``: once per sample, on the fast path).
+    allow_code : bool
+        Run a ``controller.type: python`` scenario: import its ``controller.entry`` and
+        call the factory (``marine-pbc run --allow-code``). Without it such a scenario
+        raises :class:`~marine_pbc.errors.ControllerError` before anything runs (not
+        needed with ``controller=``: no code of the scenario's runs).
 
     Returns
     -------
@@ -313,6 +324,9 @@ def run(scenario: Scenario | str | Path, *, fast: bool | None = None,
     ------
     ModelError, ScenarioError
         The model or a value cannot be used (before any stepping).
+    ControllerError
+        A user's controller: not allowed, cannot be built, or raised or returned a bad
+        command while running (one line naming it).
     SimulationError
         The run failed (divergence, a callback error), with the simulation time.
     """
@@ -322,7 +336,8 @@ def run(scenario: Scenario | str | Path, *, fast: bool | None = None,
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     with _quiet():
-        res = run_scenario(scenario, progress=progress, fast=fast, notify=notify)
+        res = run_scenario(scenario, progress=progress, fast=fast, notify=notify,
+                           controller=controller, allow_code=allow_code)
     return Result(scenario=scenario, record=res.record,
                   simulator="fast" if res.reason is None else "clean", reason=res.reason,
                   wall_time_s=res.wall_time_s, geometry=res.geometry)

@@ -80,6 +80,8 @@ def variant_data(data: dict, kind: str) -> dict:
                             "against it")
     ctrl["type"] = kind
     ctrl["gains"] = {}
+    ctrl.pop("entry", None)  # a python scenario's own keys (controller.type: python)
+    ctrl.pop("params", None)
     return out
 
 
@@ -161,16 +163,17 @@ def run_metrics(record, scenario) -> dict[str, Any]:
 
 
 def compare(scenario_path: str, controllers: list[str], *, notify=None, adjust=None,
-            overrides: dict[str, Any] | None = None) -> list[dict]:
+            overrides: dict[str, Any] | None = None, allow_code: bool = False) -> list[dict]:
     """Run the scenario once per controller; returns the rows (dicts) and keeps each run's
     record and geometry under the private keys ``_record``, ``_geometry``, ``_text``.
 
     ``adjust(scenario) -> scenario`` is applied to every variant before any run (``--seed``,
     ``--duration``); ``overrides``, when given, is stored as the records' ``overrides`` meta
-    (as ``run`` does)."""
+    (as ``run`` does); ``allow_code``: run ``controller.type: python`` (its code), else
+    refused before any run (:func:`marine_pbc.runner.check_code`)."""
     import dataclasses
 
-    from marine_pbc.runner import run_scenario
+    from marine_pbc.runner import check_code, run_scenario
     from marine_pbc.scenario.loader import read_scenario_data, scenario_from_data
 
     data, text = read_scenario_data(scenario_path)
@@ -178,10 +181,12 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None, adjust=N
                  for k in controllers]  # all validated before any run
     if adjust is not None:
         scenarios = [adjust(sc) for sc in scenarios]
+    for sc in scenarios:
+        check_code(sc, allow_code=allow_code)
     rows = []
     for kind, sc in zip(controllers, scenarios, strict=True):
         try:
-            res = run_scenario(sc, notify=notify)
+            res = run_scenario(sc, notify=notify, allow_code=allow_code)
         except RUN_FAILURES as e:
             rows.append(failed_row(kind, sc, e))
             continue

@@ -32,7 +32,7 @@ from marine_pbc.cli.common import (
     positive_float,
     scenario_path,
 )
-from marine_pbc.cli.run import with_flag_overrides
+from marine_pbc.cli.run import add_allow_code_flag, with_flag_overrides
 from marine_pbc.errors import OutputError
 
 
@@ -68,7 +68,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         args.scenario = p  # a variant's ScenarioError names its file
         tables.append(compare(p, args.controllers,
                               adjust=lambda sc: with_flag_overrides(args, sc),
-                              overrides=overrides or None))
+                              overrides=overrides or None, allow_code=args.allow_code))
     args.scenario = None
     every = [r for rows in tables for r in rows]
     done = [r for r in every if r["status"] == "ok"]  # failed runs write nothing
@@ -146,4 +146,5 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                          "(not written if every run failed)")
     cp.add_argument("--force", action="store_true",
                     help="replace existing output files (CSV, recording)")
+    add_allow_code_flag(cp, "the runs of controller python (list it in --controllers)")
     cp.set_defaults(func=cmd_compare)

@@ -8,7 +8,8 @@ lines on stderr, so that stdout holds the CSV alone. Before stepping, ``run`` ma
 one-line notes (``marine-pbc: compiling the fast path once, ~1 s``, ``marine-pbc:
 warning: ...`` when the clean numpy path runs or the cache falls back); ``-q`` drops them.
 An interrupted or failed run leaves every existing file as it was and no temporary file
-(:mod:`marine_pbc.io.safety`).
+(:mod:`marine_pbc.io.safety`). A scenario with ``controller.type: python`` runs its
+``controller.entry`` only with ``--allow-code`` (exit 2 without it).
 """
 
 from __future__ import annotations
@@ -173,7 +174,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         with quiet_numerics():
             result = run_scenario(scenario, progress=progress or (lambda _t: None),
                                   notify=None if args.quiet else notice,
-                                  started=progress.start if progress is not None else None)
+                                  started=progress.start if progress is not None else None,
+                                  allow_code=args.allow_code)
     finally:
         if progress is not None:
             progress.close()
@@ -222,6 +224,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def add_allow_code_flag(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--allow-code`` (``run``, ``compare``, ``sweep``): a scenario file never runs code
+    unless the user says so."""
+    parser.add_argument("--allow-code", action="store_true",
+                        help="let a scenario with controller.type: python import its "
+                             "controller.entry (package.module:factory, looked up on "
+                             "sys.path, then in the scenario's directory) and run that "
+                             f"Python code in {what}; without it such a scenario is "
+                             "refused (exit 2)")
+
+
 def add_run_command(sub: argparse._SubParsersAction) -> None:
     """Register ``run`` on the subparsers of ``marine-pbc``."""
     run = sub.add_parser(
@@ -259,6 +272,7 @@ def add_run_command(sub: argparse._SubParsersAction) -> None:
                      help="controller.type to run instead of the scenario's: "
                           f"{', '.join(CONTROLLER_TYPES)} (as in `compare`: a baseline the "
                           "scenario does not configure gets its tuned default gains)")
+    add_allow_code_flag(run, "the run")
     run.add_argument("--spawn", action="store_true",
                      help="open the rerun viewer on the written recording (if the `rerun` "
                           "executable is available)")

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from marine_pbc.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED
+from marine_pbc.cli.run import add_allow_code_flag
 from marine_pbc.errors import StudyError
 from marine_pbc.studies.summary import DEFAULT_METRIC
 
@@ -165,6 +166,27 @@ def _check_run_files(d: Path, indices: list[int], out: Path, inputs: dict, *,
                                  f"{hint}; remove it or use --force")
 
 
+def _check_code(study, runs, *, allow_code: bool) -> None:
+    """Runs of ``controller.type: python`` only with ``--allow-code``, their factories
+    imported here once (:func:`marine_pbc.runner.check_code`), before any run or output:
+    a :class:`StudyError` naming the study file and the first run refused."""
+    from marine_pbc.control.registry import CONTROLLERS
+    from marine_pbc.errors import ControllerError
+
+    seen = set()
+    for r in runs:
+        cfg = r.scenario.controller
+        if not CONTROLLERS.get(cfg.type).runs_code or (cfg.entry, cfg.entry_dir) in seen:
+            continue
+        seen.add((cfg.entry, cfg.entry_dir))
+        from marine_pbc.runner import check_code
+
+        try:
+            check_code(r.scenario, allow_code=allow_code)
+        except ControllerError as e:
+            raise StudyError(f"{study.path}: run {r.index}: {e}") from None
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from marine_pbc.studies.engines import check_scheduler
     from marine_pbc.studies.results import ResultsLock, ResultsWriter
@@ -178,6 +200,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     engine = "dask" if args.scheduler is not None else (args.engine or "local")
     study = load_study(args.study)
     runs = study.runs()  # every run validated before any starts
+    _check_code(study, runs, allow_code=args.allow_code)
     inputs = study.input_ids()
     out = _sweep_out(args, study, inputs)
     runs_dir = _runs_dir(args.runs_dir, inputs)
@@ -195,8 +218,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                  f"({e.strerror})") from None
         writer.start()
         rd = None if runs_dir is None else str(runs_dir.resolve())
-        todo = [Task(r.index, r.seed, r.values, r.data, str(study.base_path), rd)
-                for r in todo_runs]
+        todo = [Task(r.index, r.seed, r.values, r.data, str(study.base_path), rd,
+                     allow_code=args.allow_code) for r in todo_runs]
         return _sweep(args, study, engine, out, writer, todo)
     finally:
         lock.release()
@@ -325,6 +348,8 @@ def add_study_commands(sub: argparse._SubParsersAction) -> None:
                          "(none of them may exist unless --force; with --resume those of the "
                          "runs already done are kept); a run whose files cannot be written "
                          "keeps its metrics, the reason in the files_error column")
+    add_allow_code_flag(sw, "every run (each worker imports it; on a Dask cluster it must "
+                            "be importable there)")
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser(

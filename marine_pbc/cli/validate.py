@@ -21,17 +21,23 @@ if TYPE_CHECKING:
 
 
 def _describe(s: Scenario) -> str:
+    code = (f", Python controller {s.controller.entry} (not imported)"
+            if s.controller.entry is not None else "")
     return (f"{s.name}: {s.n} DOF, {s.simulation.duration:g} s, "
-            f"{s.reference.kind} reference")
+            f"{s.reference.kind} reference{code}")
 
 
 def _build_checked(s: Scenario) -> None:
-    """Compile the scenario's model and build its controller (no stepping)."""
+    """Compile the scenario's model and build its controller (no stepping); a
+    ``controller.type: python`` entry is checked in form only, never imported (a stand-in
+    controller takes its place)."""
+    from marine_pbc.control.external import CommandInput
     from marine_pbc.runner import build
     from marine_pbc.sim.mujoco.callbacks import mujoco_warnings_collected
 
+    stand_in = CommandInput(s.n) if s.controller.entry is not None else None
     with quiet_numerics(), mujoco_warnings_collected():  # no MuJoCo lines on stderr
-        build(s, fast=False)
+        build(s, fast=False, controller=stand_in)
 
 
 def _validate_study(arg: str) -> str:
@@ -99,7 +105,8 @@ def add_validate_commands(sub: argparse._SubParsersAction) -> None:
     val = sub.add_parser(
         "validate", help="check scenario and study files without running them",
         description="Load and validate each FILE (compiling the scenario's model) and print "
-                    "`ok PATH (...)` or one error line per file. A YAML file with a "
+                    "`ok PATH (...)` or one error line per file; a controller.type: python "
+                    "entry is checked in form, never imported. A YAML file with a "
                     "top-level `base:` key is a study: every one of its runs is resolved and "
                     "validated, and the first run's model compiled. Exit status 2 if any "
                     "file is invalid.")

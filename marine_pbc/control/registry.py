@@ -73,6 +73,10 @@ class ControllerEntry:
     """Boolean options under ``controller.gains`` and their defaults."""
     semi_definite: tuple[str, ...] = ()
     """Matrices that may be positive semi-definite (the others must be definite)."""
+    runs_code: bool = False
+    """Built by the user's Python code that ``controller.entry`` names (``python``): it
+    takes ``controller.entry`` and ``controller.params`` instead of gains, and the runner
+    builds it only when the caller allows code (``--allow-code``, ``allow_code=True``)."""
 
     @property
     def gains_what(self) -> str:
@@ -205,6 +209,20 @@ def _tuned_builder(gains_path: str) -> Callable[[Any, Any], Any]:
     return build
 
 
+def _build_python(cfg, plant):
+    """The user's controller of ``controller.entry`` (its factory called with
+    ``controller.params``), adapted to the loop
+    (:func:`marine_pbc.control.python_entry.build_user_controller`)."""
+    from marine_pbc.control.python_entry import build_user_controller
+
+    return build_user_controller(cfg, plant)
+
+
+def _no_gains(entry: ControllerEntry, g: dict, n: int, reader: GainReader) -> dict:
+    """``python`` has no gains (the scenario parser refuses ``controller.gains``)."""
+    return {}
+
+
 def _n_states(cfg, n: int) -> int:
     return n
 
@@ -219,7 +237,7 @@ def _backstepping_states(cfg, n: int) -> int:
 
 CONTROLLERS: Registry[ControllerEntry] = Registry("controller", "controller.type")
 """Every ``controller.type``, in the order the command line and README list them
-(``ida_pbc`` is the default)."""
+(``ida_pbc`` is the default; ``python``, a user's code, last)."""
 
 CONTROLLERS.add(ControllerEntry(
     name="ida_pbc", implementation="marine_pbc.control.ida_pbc:IdaPbcController",
@@ -247,6 +265,13 @@ CONTROLLERS.add(ControllerEntry(
     parse_gains=parse_baseline_gains, build=_tuned_builder("marine_pbc.control.pd:PdGains"),
     states=_no_states, matrices=("K_p", "K_d"),
     flags=MappingProxyType({"feed_forward": False})))
+
+CONTROLLERS.add(ControllerEntry(
+    name="python", implementation="marine_pbc.control.external:ExternalController",
+    summary="a user's controller in Python: controller.entry names its factory, "
+            "controller.params its keyword arguments (runs only with --allow-code)",
+    parse_gains=_no_gains, build=_build_python, states=_no_states, tuned=False,
+    runs_code=True))
 
 CONTROLLER_TYPES = CONTROLLERS.names
 """The values of ``controller.type``."""

@@ -161,6 +161,18 @@ class ControllerConfig:
     baseline: dict | None = None
     """Baseline gains (:func:`marine_pbc.control.registry.parse_baseline_gains`): the
     matrices given (others tuned on the design model at build time) and the flags."""
+    period: float | None = None
+    """Sampled mode: the control period T = ``sample_steps`` × ``simulation.dt`` [s] (the
+    loop's period); None in continuous mode."""
+    entry: str | None = None
+    """``controller.type: python``: ``controller.entry``, ``"package.module:factory"`` (the
+    module is not imported when the scenario is read)."""
+    params: Mapping[str, Any] | None = None
+    """``controller.type: python``: ``controller.params``, read-only (the factory's keyword
+    arguments; a fresh copy of each value is passed at every build)."""
+    entry_dir: Path | None = None
+    """``controller.type: python``: the scenario file's directory, where the module of
+    ``entry`` is looked for after ``sys.path``."""
 
     def gains(self) -> Any:
         """A :class:`marine_pbc.control.ida_pbc.Gains` built from the matrices."""

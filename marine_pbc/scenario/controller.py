@@ -1,16 +1,23 @@
 """``controller:``: its type (read from the controller registry), mode, rate, singularity
 margin, design model and gains (each controller's own gain parser,
-:data:`marine_pbc.control.registry.CONTROLLERS`); and the MJCF file lookup it shares with
-``model:``."""
+:data:`marine_pbc.control.registry.CONTROLLERS`), or for ``type: python`` the ``entry``
+naming a user's factory and its ``params`` (checked in form only: reading a scenario never
+imports the entry, :mod:`marine_pbc.control.python_entry`); and the MJCF file lookup it
+shares with ``model:``."""
 
 from __future__ import annotations
 
+import copy
+import keyword
 import math
+import os
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
+from marine_pbc.control.python_entry import CONTEXT_KEYWORDS, ENTRY_FORM, split_entry
 from marine_pbc.control.registry import CONTROLLER_TYPES, CONTROLLERS
 from marine_pbc.errors import ScenarioError, short_repr
 from marine_pbc.physics.vehicle import SCALE_FACTORS
@@ -96,11 +103,49 @@ def _gain(v: Any, path: str) -> float:
     return x
 
 
+CODE_KEYS = ("entry", "params")
+"""The keys of ``controller.type: python`` (refused with the other types)."""
+
+
+def _parse_code(d: dict, kind: str, base_dir: Path) -> dict:
+    """``entry`` and ``params`` of a controller built by a user's code (checked in form,
+    nothing imported): the ``ControllerConfig`` fields."""
+    if "gains" in d:
+        raise ScenarioError("controller.gains", d["gains"],
+                            f"no gains with controller.type: {kind} (its factory takes its "
+                            "own parameters from controller.params)")
+    entry = _required(d, "entry", "controller", f"{ENTRY_FORM} for controller.type: {kind}")
+    if split_entry(entry) is None:
+        raise ScenarioError("controller.entry", entry, ENTRY_FORM)
+    ppath = "controller.params"
+    params = _mapping(d.get("params", {}), ppath,
+                      "a mapping of the factory's keyword arguments")
+    for k, value in params.items():
+        if k in CONTEXT_KEYWORDS:
+            raise ScenarioError(f"{ppath}.{k}", value,
+                                f"a keyword other than {', '.join(CONTEXT_KEYWORDS)} (the "
+                                "factory is given those by the run)")
+        if not k.isidentifier() or keyword.iskeyword(k):
+            raise ScenarioError(f"{ppath}.{k}", value,
+                                "a key that is a Python identifier (a keyword argument of "
+                                "the factory)")
+    return {"entry": entry, "params": MappingProxyType(copy.deepcopy(params)),
+            "entry_dir": Path(os.path.abspath(base_dir))}
+
+
 def parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> ControllerConfig:
     path = "controller"
     d = _mapping(v, path, "a mapping with mode and gains")
-    _check_keys(d, path, ("type", "mode", "rate_hz", "singularity_margin_deg", "gains", "model"))
+    _check_keys(d, path, ("type", "mode", "rate_hz", "singularity_margin_deg", "gains", "model",
+                          *CODE_KEYS))
     kind = _choice(d.get("type", "ida_pbc"), "controller.type", CONTROLLER_TYPES)
+    entry = CONTROLLERS.get(kind)
+    if not entry.runs_code:
+        for key in CODE_KEYS:
+            if key in d:
+                raise ScenarioError(f"controller.{key}", d[key],
+                                    f"no {key} with controller.type: {kind} (entry and params "
+                                    "name a Python controller, controller.type: python)")
     design = _parse_design_model(d.get("model"), base_dir)
     mode = _choice(d.get("mode", "continuous"), "controller.mode", CONTROLLER_MODES)
     rate_hz: float | None = None
@@ -125,15 +170,17 @@ def parse_controller(v: Any, n: int, dt: float, base_dir: Path = Path(".")) -> C
     if margin >= MAX_SINGULARITY_MARGIN_DEG:
         raise ScenarioError("controller.singularity_margin_deg", margin_v,
                             f"an angle in (0, {MAX_SINGULARITY_MARGIN_DEG:g}) degrees")
-    entry = CONTROLLERS.get(kind)
+    common = {"mode": mode, "rate_hz": rate_hz, "sample_steps": sample_steps,
+              "period": dt * sample_steps if mode == "sampled" else None,
+              "singularity_margin": math.radians(margin), "model": design, "type": kind}
+    if entry.runs_code:
+        return ControllerConfig(**common, **_parse_code(d, kind, base_dir))
     gpath = "controller.gains"
     if entry.tuned:  # gains all optional: tuned defaults
         g = _mapping(d.get("gains", {}), gpath, entry.gains_what)
     else:
         g = _mapping(_required(d, "gains", path, entry.gains_what), gpath, entry.gains_what)
-    return ControllerConfig(mode=mode, rate_hz=rate_hz, sample_steps=sample_steps,
-                            singularity_margin=math.radians(margin), model=design, type=kind,
-                            **entry.parse_gains(entry, g, n, _READER))
+    return ControllerConfig(**common, **entry.parse_gains(entry, g, n, _READER))
 
 
 class _Reader:

@@ -40,6 +40,8 @@ class Task:
     read-only mappings that do not pickle; the data are small and plain)."""
     base_path: str
     runs_dir: str | None = None
+    allow_code: bool = False
+    """Run a ``controller.type: python`` scenario's code (``sweep --allow-code``)."""
 
     def scenario(self) -> Scenario:
         """The validated scenario (its text, a YAML dump of ``data``, only with a
@@ -124,7 +126,7 @@ def execute(task: Task) -> dict[str, Any]:
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         scenario = task.scenario()
-        result = run_scenario(scenario)
+        result = run_scenario(scenario, allow_code=task.allow_code)
         metrics = run_metrics(result.record, scenario)
     except SimulationDiverged as e:
         return failed_row(task, "diverged", str(e), time.perf_counter() - t0)

@@ -1,0 +1,165 @@
+"""``controller.type: python``: a user's controller named in a scenario by its factory.
+
+A scenario names the factory like an entry point, ``controller.entry:
+"package.module:factory"`` (a module path, a colon, an attribute path), and gives it
+keyword arguments under ``controller.params``.  Building the run (never reading the
+scenario) imports the module and calls::
+
+    factory(**controller.params, n=..., period=..., plant=...)
+
+with, of the three context keywords, those the factory's signature names (all three if it
+takes ``**kwargs``): ``n`` the degrees of freedom (3 planar, 6), ``period`` the control
+period T [s] in ``sampled`` mode (None in ``continuous`` mode), ``plant`` the design model
+(:class:`marine_pbc.physics.vehicle.Plant`: ``controller.model``, else the vehicle's own).
+A class is a factory too.  The factory returns the controller: an object with
+``compute(t, eta, nu, eta_ref, eta_ref_dot, eta_ref_ddot) -> tau`` (and optionally
+``reset()`` and ``energy(...)``, :mod:`marine_pbc.control.external`), which the loop calls
+through :class:`~marine_pbc.control.external.ExternalController`.  Each build calls the
+factory again with fresh copies of the parameters.
+
+The module is looked up on ``sys.path`` (installed packages, ``PYTHONPATH``) and then in
+the scenario file's directory (added to the end of ``sys.path`` for the import only).
+
+Every failure is one :class:`~marine_pbc.errors.ControllerError` line naming
+``controller.entry``: a module that does not import (with the error it raised), a missing
+or non-callable attribute, a factory that raises, an object without ``compute``.  The
+runner, not this module, decides whether the code may run (``allow_code``).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import inspect
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from marine_pbc.errors import ControllerError, short_repr
+
+__all__ = ["CONTEXT_KEYWORDS", "ENTRY_FORM", "build_user_controller", "load_factory",
+           "make_user_controller", "split_entry"]
+
+ENTRY_KEY = "controller.entry"
+
+CONTEXT_KEYWORDS = ("n", "period", "plant")
+"""The keywords the factory may take besides ``controller.params`` (reserved there)."""
+
+ENTRY_FORM = "a string 'package.module:factory' (a module path, a colon, the factory's name)"
+"""What ``controller.entry`` must be, for error messages."""
+
+MAX_ERROR_CHARS = 300
+"""Longest text of a user's exception put into an error line (its message may be long)."""
+
+COMPUTE_SIGNATURE = "compute(t, eta, nu, eta_ref, eta_ref_dot, eta_ref_ddot)"
+
+
+def split_entry(entry: object) -> tuple[str, str] | None:
+    """``(module, attribute)`` of a well-formed entry (dotted identifiers either side of
+    one colon), else None.  Imports nothing."""
+    if not isinstance(entry, str) or entry.count(":") != 1:
+        return None
+    module, attr = entry.split(":")
+    parts = [*module.split("."), *attr.split(".")]
+    if not all(p.isidentifier() for p in parts):
+        return None
+    return module, attr
+
+
+def _error(entry: str, expected: str) -> ControllerError:
+    return ControllerError(f"{ENTRY_KEY}: got {short_repr(entry)}, expected {expected}")
+
+
+def _exception_text(exc: BaseException) -> str:
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= MAX_ERROR_CHARS else text[: MAX_ERROR_CHARS - 3] + "..."
+
+
+def _import(module: str, search_dir: Path | None):
+    """Import ``module``, with ``search_dir`` at the end of ``sys.path`` meanwhile."""
+    extra = None if search_dir is None else str(search_dir)
+    added = extra is not None and extra not in sys.path
+    if added:
+        sys.path.append(extra)
+    try:
+        importlib.invalidate_caches()  # a module written since the interpreter started
+        return importlib.import_module(module)
+    finally:
+        if added:
+            try:
+                sys.path.remove(extra)
+            except ValueError:  # the module's own code removed it
+                pass
+
+
+def load_factory(entry: str, search_dir: Path | None = None) -> Callable[..., Any]:
+    """The callable ``entry`` names, its module imported (:class:`ControllerError` naming
+    ``controller.entry`` if it is malformed, does not import, or names nothing callable)."""
+    parts = split_entry(entry)
+    if parts is None:
+        raise _error(entry, ENTRY_FORM)
+    module_name, attr = parts
+    try:
+        obj: Any = _import(module_name, search_dir)
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a user's module: name it, one line
+        raise _error(entry, f"a module that imports (importing {module_name} raised "
+                            f"{_exception_text(exc)})") from None
+    where = module_name
+    for name in attr.split("."):
+        if not hasattr(obj, name):
+            raise _error(entry, f"a factory in module {module_name} ({where} has no "
+                                f"attribute {name!r})")
+        obj = getattr(obj, name)
+        where = f"{where}.{name}"
+    if not callable(obj):
+        raise _error(entry, f"a callable factory ({where} is {type(obj).__name__} "
+                            f"{short_repr(obj)})")
+    return obj
+
+
+def _context_for(factory: Callable[..., Any], context: dict[str, Any]) -> dict[str, Any]:
+    """The context keywords ``factory`` takes: those its signature names, all with
+    ``**kwargs`` (or when it has no signature to read)."""
+    try:
+        sig = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return dict(context)
+    params = sig.parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        return dict(context)
+    names = {p.name for p in params if p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                                                  inspect.Parameter.KEYWORD_ONLY)}
+    return {k: v for k, v in context.items() if k in names}
+
+
+def make_user_controller(entry: str, params: Mapping[str, Any] | None = None, *, n: int,
+                         period: float | None, plant: Any,
+                         search_dir: Path | None = None) -> Any:
+    """Import ``entry``'s factory and call it (see the module docstring); the object it
+    returns, checked to have ``compute``."""
+    factory = load_factory(entry, search_dir)
+    kwargs = copy.deepcopy(dict(params or {}))
+    kwargs.update(_context_for(factory, {"n": n, "period": period, "plant": plant}))
+    try:
+        user = factory(**kwargs)
+    except Exception as exc:  # noqa: BLE001 - a user's code: name it, one line
+        given = ", ".join(kwargs) or "no arguments"
+        raise ControllerError(f"{ENTRY_KEY}: the factory {entry} raised "
+                              f"{_exception_text(exc)} (called with {given})") from None
+    if not callable(getattr(user, "compute", None)):
+        raise ControllerError(f"{ENTRY_KEY}: the factory {entry} returned "
+                              f"{type(user).__name__} {short_repr(user)}, expected an object "
+                              f"with a {COMPUTE_SIGNATURE} method")
+    return user
+
+
+def build_user_controller(cfg, plant):
+    """The loop's controller of a ``controller.type: python`` config: the factory's object
+    behind :class:`~marine_pbc.control.external.ExternalController`, named by its entry in
+    error messages."""
+    from marine_pbc.control.external import ExternalController
+
+    user = make_user_controller(cfg.entry, cfg.params, n=plant.n, period=cfg.period,
+                                plant=plant, search_dir=cfg.entry_dir)
+    return ExternalController(user, plant.n, plant=plant, name=cfg.entry)
