@@ -22,13 +22,16 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
     name: str [file stem]          description: str [""]        seed: int >= 0 [0]
     model:       file (relative to the scenario file, else models/), joints [planar]
     simulation:  duration > 0, dt in (0, duration], integrator RK4|Euler [RK4]
-    controller:  type ida_pbc|pid|backstepping|pd [ida_pbc] (control/registry.py),
+    controller:  type ida_pbc|pid|backstepping|pd|python [ida_pbc] (control/registry.py),
                  mode continuous|sampled [continuous], rate_hz (sampled only; 1/rate
                  an integer multiple of dt), singularity_margin_deg in (0, 90) [5],
                  gains: ida_pbc: S11 S22 S33 K_I K_d [tuned], each n numbers (diagonal) or n×n;
                  pid: K_p K_d K_i [tuned], feed_forward [false], anti_windup [true];
                  backstepping: Lambda K_d K_p [tuned], integral [false];
-                 pd: K_p K_d [tuned], feed_forward [false],
+                 pd: K_p K_d [tuned], feed_forward [false];
+                 python (no gains): entry "package.module:factory" (not imported when
+                 read; built only if code is allowed), params {keyword: value} [{}]
+                 (control/python_entry.py),
                  model (omit: the plant's own coefficients): file (another MJCF, same
                  joints; relative to the scenario, else models/) and/or scale: {mass,
                  added_mass, damping_linear, damping_quadratic, buoyancy,

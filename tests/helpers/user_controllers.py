@@ -68,7 +68,7 @@ def make_pd_kwargs(**kwargs):
 
 class RaisingPd(PlanarPd):
     def compute(self, t, eta, nu, eta_ref, eta_ref_dot, eta_ref_ddot):
-        if t >= 0.5:
+        if t >= 0.25:
             raise ValueError("the user's law failed")
         return super().compute(t, eta, nu, eta_ref, eta_ref_dot, eta_ref_ddot)
 
