@@ -22,14 +22,13 @@ from marine_pbc.actuation.thrusters import THRUSTER_MODELS, ThrusterModel
 from marine_pbc.control.closed_loop import ClosedLoop, Controller
 from marine_pbc.control.external import ExternalController
 from marine_pbc.control.ida_pbc import IdaPbcController
-from marine_pbc.control.registry import CONTROLLERS
+from marine_pbc.control.python_entry import check_allowed, user_errors
+from marine_pbc.control.registry import CONTROLLERS, controller_states
 from marine_pbc.errors import (
-    ControllerError,
     DeadBandError,
     GainError,
     ModelError,
     ScenarioError,
-    SimulationError,
     SingularityError,
     ThrusterError,
 )
@@ -162,24 +161,6 @@ def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
     return functools.partial(steps.wrench, eta=None)
 
 
-def check_code(scenario: Scenario, *, allow_code: bool) -> None:
-    """Refuse a scenario whose controller is the user's Python code
-    (``controller.type: python``) unless ``allow_code``; when allowed, import its
-    factory (without calling it), so a module that does not import is one line before any
-    run.  Raises :class:`ControllerError` naming the key; nothing for the other types."""
-    cfg = scenario.controller
-    if not CONTROLLERS.get(cfg.type).runs_code:
-        return
-    if not allow_code:
-        raise ControllerError(
-            f"controller.type: {cfg.type} runs the Python code of controller.entry "
-            f"{cfg.entry!r}; a scenario runs code only if the user allows it: --allow-code "
-            "on the command line (allow_code=True in Python)")
-    from marine_pbc.control.python_entry import load_factory
-
-    load_factory(cfg.entry, cfg.entry_dir)
-
-
 def build(scenario: Scenario, *, fast: bool | None = None,
           notify: Notify | None = None, controller=None,
           command: str = "tau", allow_code: bool = False) -> Setup:
@@ -192,16 +173,12 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     (:class:`marine_pbc.protocols.UserController`) instead of the scenario's
     ``controller.type`` (its mode and rate stay the scenario's); ``command`` what it
     returns, ``"tau"`` or ``"thrusters"`` (see :mod:`marine_pbc.control.external`).
-    ``allow_code``: build a ``controller.type: python`` scenario's controller from its
-    ``controller.entry`` (:mod:`marine_pbc.control.python_entry`); without it such a
-    scenario is refused (:func:`check_code`) unless ``controller`` is given.
+    ``allow_code``: else ``controller.type: python`` is refused (``check_allowed``).
     """
     n = scenario.n
     ctrl_cfg = scenario.controller
     continuous = ctrl_cfg.mode == "continuous"
     user = controller
-    if user is None:
-        check_code(scenario, allow_code=allow_code)
     try:
         vehicle = load_vehicle(
             scenario.model.path,
@@ -227,6 +204,7 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     try:
         plant = design_plant(scenario, vehicle)
         if user is None:
+            check_allowed(ctrl_cfg, allow_code=allow_code)
             controller = make_controller(ctrl_cfg, plant)
         else:
             controller = ExternalController(user, n, kind=command, m=vehicle.m, plant=plant)
@@ -279,12 +257,6 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     path = "fast" if reason is None else f"clean ({reason})"
     return Setup(vehicle, controller, hook, disturbance, simulator, path, reason, thrusters,
                  current, faults)
-
-
-def controller_states(cfg, n: int) -> int:
-    """Size of the controller's own state z (its registry entry: n, or 0 for backstepping
-    without integral action)."""
-    return CONTROLLERS.get(cfg.type).states(cfg, n)
 
 
 def make_controller(cfg, plant: Plant) -> Controller:
@@ -409,21 +381,18 @@ def run_scenario(
     when the clean path runs (for any reason).  ``started`` is called once when
     set-up is done, just before stepping (a progress display starts its clock
     there).  The record's meta holds :func:`run_meta` and :func:`simulator_meta`.
-    ``controller``: a user's controller instead of the scenario's (see :func:`build`);
-    ``allow_code``: run a ``controller.type: python`` scenario's own code (:func:`build`).
+    ``controller``: a user's controller instead of the scenario's, ``allow_code``: run a
+    ``controller.type: python`` entry (see :func:`build`); ControllerError if either fails.
 
     Raises
     ------
     ModelError
         The model cannot be loaded.
-    ControllerError
-        A user's controller cannot be built, is not allowed to run, or raised or returned
-        a bad command while running (on either simulator: a user error, not a failed run).
     SimulationError
         The run failed (callback error, divergence), with the simulation time.
     """
     t0 = time.perf_counter()
-    with mujoco_warnings_collected():  # no MuJoCo lines on stderr, no MUJOCO_LOG.TXT
+    with mujoco_warnings_collected(), user_errors():  # no MuJoCo lines, no MUJOCO_LOG.TXT
         setup = build(scenario, fast=fast, notify=notify, controller=controller,
                       allow_code=allow_code)
         if setup.reason is not None and notify is not None:
@@ -433,13 +402,7 @@ def run_scenario(
         if started is not None:
             started()
         t1 = time.perf_counter()
-        try:
-            record = setup.simulator.run(scenario.simulation.duration, progress=progress,
-                                         meta=meta)
-        except SimulationError as exc:  # the clean path wraps what its callback raised
-            if isinstance(exc.__cause__, ControllerError):
-                raise exc.__cause__ from None
-            raise
+        record = setup.simulator.run(scenario.simulation.duration, progress=progress, meta=meta)
     t2 = time.perf_counter()
     veh = setup.vehicle
     geometry = VehicleGeometry(

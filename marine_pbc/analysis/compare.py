@@ -170,10 +170,11 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None, adjust=N
     ``adjust(scenario) -> scenario`` is applied to every variant before any run (``--seed``,
     ``--duration``); ``overrides``, when given, is stored as the records' ``overrides`` meta
     (as ``run`` does); ``allow_code``: run ``controller.type: python`` (its code), else
-    refused before any run (:func:`marine_pbc.runner.check_code`)."""
+    refused before any run (:func:`marine_pbc.control.python_entry.check_allowed`)."""
     import dataclasses
 
-    from marine_pbc.runner import check_code, run_scenario
+    from marine_pbc.control.python_entry import check_allowed
+    from marine_pbc.runner import run_scenario
     from marine_pbc.scenario.loader import read_scenario_data, scenario_from_data
 
     data, text = read_scenario_data(scenario_path)
@@ -182,7 +183,7 @@ def compare(scenario_path: str, controllers: list[str], *, notify=None, adjust=N
     if adjust is not None:
         scenarios = [adjust(sc) for sc in scenarios]
     for sc in scenarios:
-        check_code(sc, allow_code=allow_code)
+        check_allowed(sc.controller, allow_code=allow_code)
     rows = []
     for kind, sc in zip(controllers, scenarios, strict=True):
         try:

@@ -168,21 +168,19 @@ def _check_run_files(d: Path, indices: list[int], out: Path, inputs: dict, *,
 
 def _check_code(study, runs, *, allow_code: bool) -> None:
     """Runs of ``controller.type: python`` only with ``--allow-code``, their factories
-    imported here once (:func:`marine_pbc.runner.check_code`), before any run or output:
-    a :class:`StudyError` naming the study file and the first run refused."""
-    from marine_pbc.control.registry import CONTROLLERS
+    imported here once (:func:`marine_pbc.control.python_entry.check_allowed`), before any
+    run or output: a :class:`StudyError` naming the study file and the first run refused."""
+    from marine_pbc.control.python_entry import check_allowed
     from marine_pbc.errors import ControllerError
 
     seen = set()
     for r in runs:
         cfg = r.scenario.controller
-        if not CONTROLLERS.get(cfg.type).runs_code or (cfg.entry, cfg.entry_dir) in seen:
+        if (cfg.type, cfg.entry, cfg.entry_dir) in seen:
             continue
-        seen.add((cfg.entry, cfg.entry_dir))
-        from marine_pbc.runner import check_code
-
+        seen.add((cfg.type, cfg.entry, cfg.entry_dir))
         try:
-            check_code(r.scenario, allow_code=allow_code)
+            check_allowed(cfg, allow_code=allow_code)
         except ControllerError as e:
             raise StudyError(f"{study.path}: run {r.index}: {e}") from None
 

@@ -22,8 +22,10 @@ the scenario file's directory (added to the end of ``sys.path`` for the import o
 
 Every failure is one :class:`~marine_pbc.errors.ControllerError` line naming
 ``controller.entry``: a module that does not import (with the error it raised), a missing
-or non-callable attribute, a factory that raises, an object without ``compute``.  The
-runner, not this module, decides whether the code may run (``allow_code``).
+or non-callable attribute, a factory that raises, an object without ``compute``.  Whoever
+builds the run decides whether the code may run: :func:`check_allowed` refuses it unless
+the user allowed it (``--allow-code``, ``allow_code=True``), and :func:`user_errors` keeps
+a user's controller failing while running a ControllerError on either simulator.
 """
 
 from __future__ import annotations
@@ -32,14 +34,16 @@ import copy
 import importlib
 import inspect
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from marine_pbc.errors import ControllerError, short_repr
+from marine_pbc.control.registry import CONTROLLERS
+from marine_pbc.errors import ControllerError, SimulationError, short_repr
 
-__all__ = ["CONTEXT_KEYWORDS", "ENTRY_FORM", "build_user_controller", "load_factory",
-           "make_user_controller", "split_entry"]
+__all__ = ["CONTEXT_KEYWORDS", "ENTRY_FORM", "build_user_controller", "check_allowed",
+           "load_factory", "make_user_controller", "split_entry", "user_errors"]
 
 ENTRY_KEY = "controller.entry"
 
@@ -116,6 +120,35 @@ def load_factory(entry: str, search_dir: Path | None = None) -> Callable[..., An
         raise _error(entry, f"a callable factory ({where} is {type(obj).__name__} "
                             f"{short_repr(obj)})")
     return obj
+
+
+def check_allowed(cfg, *, allow_code: bool) -> None:
+    """Refuse a controller config whose controller is the user's Python code
+    (``controller.type: python``, a ``ControllerConfig``) unless ``allow_code``; when
+    allowed, import its factory (not called yet), so that a module that does not import is
+    one line before anything runs.  Nothing for the other types."""
+    if not CONTROLLERS.get(cfg.type).runs_code:
+        return
+    if not allow_code:
+        raise ControllerError(
+            f"controller.type: {cfg.type} runs the Python code of {ENTRY_KEY} "
+            f"{short_repr(cfg.entry)}; a scenario runs code only if the user allows it: "
+            "--allow-code on the command line (allow_code=True in Python)")
+    load_factory(cfg.entry, cfg.entry_dir)
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """A :class:`ControllerError` that a simulator wrapped in a :class:`SimulationError`
+    (the clean path reports what its MuJoCo callback raised that way) comes out as itself:
+    a user's controller that raises or returns a bad command is the user's error, not a
+    failed run, on either simulator."""
+    try:
+        yield
+    except SimulationError as exc:
+        if isinstance(exc.__cause__, ControllerError):
+            raise exc.__cause__ from None
+        raise
 
 
 def _context_for(factory: Callable[..., Any], context: dict[str, Any]) -> dict[str, Any]:
