@@ -202,7 +202,7 @@ def test_the_readme_python_block_runs(tmp_path):
     text = (REPO / "README.md").read_text()
     start = text.index("\n## Python API\n")
     section = text[start:text.index("\n## ", start + 1)]
-    (block,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    block = re.findall(r"```python\n(.*?)```", section, flags=re.S)[0]  # the section's first
     r = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True,
                        text=True, timeout=SUBPROCESS_TIMEOUT_S)
     assert r.returncode == 0, r.stderr

@@ -202,7 +202,7 @@ def fake_runner(monkeypatch):
     mod.calls = []
     mod.behaviour = "ok"
 
-    def run_scenario(scenario, progress=None, notify=None, started=None):
+    def run_scenario(scenario, progress=None, notify=None, started=None, allow_code=False):
         mod.calls.append(scenario)
         if started is not None:
             started()

@@ -277,3 +277,25 @@ def test_a_study_task_runs_code_only_when_allowed():
     assert refused["status"] == "error" and "--allow-code" in refused["message"]
     ok = execute(Task(0, 1, {}, data, str(CLEAN), allow_code=True))
     assert ok["status"] == "ok" and ok["simulator"] == "fast", ok
+
+
+def test_the_readme_own_controller_block_runs(tmp_path, monkeypatch, capsys):
+    """README "Your own controller": the Python-object way, run as written."""
+    import re
+
+    from helpers.paths import REPO
+
+    text = (REPO / "README.md").read_text()
+    start = text.index("\n### Your own controller\n")
+    section = text[start:text.index("\n## ", start)]
+    block = re.findall(r"```python\n(.*?)```", section, flags=re.S)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "README.md", "exec"), {"__name__": "readme"})  # noqa: S102
+    simulator, rms = capsys.readouterr().out.split()
+    assert simulator == "fast" and 0 < float(rms) < 1.0  # tracks the 3.5 m circle
+    yaml_block = re.findall(r"```yaml\n(.*?)```", section, flags=re.S)[0]
+    import yaml
+
+    ctrl = yaml.safe_load(yaml_block)["controller"]
+    data = python_data(ctrl["entry"], params=ctrl["params"])
+    assert scenario_from_data(data, CLEAN).controller.entry == "my_controllers:make_pd"
