@@ -43,7 +43,8 @@ from marine_pbc.control.registry import CONTROLLERS
 from marine_pbc.errors import ControllerError, SimulationError, short_repr
 
 __all__ = ["CONTEXT_KEYWORDS", "ENTRY_FORM", "build_user_controller", "check_allowed",
-           "load_factory", "make_user_controller", "split_entry", "user_errors"]
+           "entry_files", "load_factory", "make_user_controller", "split_entry",
+           "user_errors"]
 
 ENTRY_KEY = "controller.entry"
 
@@ -69,6 +70,32 @@ def split_entry(entry: object) -> tuple[str, str] | None:
     if not all(p.isidentifier() for p in parts):
         return None
     return module, attr
+
+
+def entry_files(cfg) -> list[Path]:
+    """The source files of ``cfg.entry``'s module and of the packages above it, found as
+    the import would find them (``sys.path``, then ``cfg.entry_dir``) but without running
+    any of them: inputs of the run, which no output may replace.  ``[]`` for another
+    controller type, a module that is not a file, or one not found."""
+    from importlib.machinery import PathFinder
+
+    parts = split_entry(getattr(cfg, "entry", None))
+    if parts is None:
+        return []
+    search: list[str] | None = [*sys.path, *([str(cfg.entry_dir)] if cfg.entry_dir else [])]
+    found, name = [], ""
+    for part in parts[0].split("."):
+        name = f"{name}.{part}" if name else part
+        try:
+            spec = PathFinder.find_spec(name, search)
+        except (ImportError, ValueError, OSError):
+            return found
+        if spec is None:
+            return found
+        if spec.has_location and spec.origin:
+            found.append(Path(spec.origin))
+        search = list(spec.submodule_search_locations or [])
+    return found
 
 
 def _error(entry: str, expected: str) -> ControllerError:

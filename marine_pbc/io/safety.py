@@ -144,11 +144,18 @@ def run_inputs(scenario_path: Path | None, model_path: Path,
 
 
 def scenario_inputs(scenario, scenario_path: Path | None = None) -> dict[FileId, str]:
-    """:func:`run_inputs` of a loaded scenario (its file, model and design model)."""
+    """:func:`run_inputs` of a loaded scenario (its file, model and design model), and the
+    module files of a ``controller.type: python`` entry (found, not imported)."""
+    from marine_pbc.control.python_entry import entry_files
+
     design = scenario.controller.model
     dpath = design.path if design is not None and design.path is not None else None
     src = getattr(scenario, "source_path", None) or scenario_path
-    return run_inputs(Path(src) if src is not None else None, scenario.model.path, dpath)
+    inputs = run_inputs(Path(src) if src is not None else None, scenario.model.path, dpath)
+    for p in entry_files(scenario.controller):
+        if (fid := file_id(p)) is not None:
+            inputs.setdefault(fid, f"{p}, the code of controller.entry")
+    return inputs
 
 
 # ---------------------------------------------------------------------------

@@ -135,6 +135,18 @@ def test_a_controller_failing_mid_run_writes_nothing_and_keeps_the_old_files(cod
     assert code.files() == sorted([*(f"{m}.py" for m in code.modules()), "py.yaml", "x.rrd"])
 
 
+@pytest.mark.parametrize("flags", [[], ["--allow-code"]], ids=["refused", "allowed"])
+def test_the_controllers_module_is_an_input_never_an_output(code, capsys, flags):
+    sc = code.scenario()
+    module = code.root / f"{code.marker}.py"
+    before = module.read_bytes()
+    rc, out, err = main(capsys, "run", sc, *flags, "--out", module, "--force")
+    assert rc == cli.EXIT_BAD_INPUT
+    assert_one_error_line(err, "--out:", "is an input of the run", "the code of "
+                               "controller.entry")
+    assert module.read_bytes() == before and not code.imported  # found, not imported
+
+
 @pytest.mark.parametrize("factory,module,fragments", [
     ("make", "broken", ["controller.entry: got", "a module that imports", "SyntaxError"]),
     ("make_no_compute", "uc", ["the factory", "returned object", "expected an object with a "

@@ -41,6 +41,9 @@ possibly differing in the last bit of the pose extraction); τ is O(100 N)."""
 
 PD = "helpers.user_controllers:make_pd"
 
+BASE_CONFIG = scenario_from_data(BASE, CLEAN).controller
+"""An IDA-PBC controller config (no entry)."""
+
 
 def python_data(entry: str = PD, **controller) -> dict:
     """paper_circle_clean (short) with a sampled ``controller.type: python``."""
@@ -74,6 +77,23 @@ def test_reading_keeps_entry_and_params_and_imports_nothing():
     assert cfg.S11 is None and cfg.baseline is None
     continuous = scenario(mode="continuous", rate_hz=None)
     assert continuous.controller.period is None
+
+
+def test_the_entrys_files_are_found_without_importing_them():
+    """The run's inputs (no output may replace them): the module and its packages."""
+    from helpers.paths import REPO
+
+    from marine_pbc.control.python_entry import entry_files
+
+    name = "helpers.user_controllers_found_only"
+    cfg = scenario("helpers.user_controllers:make_pd").controller
+    before = set(sys.modules)
+    helpers = REPO / "tests" / "helpers"
+    assert entry_files(cfg) == [helpers / "__init__.py", helpers / "user_controllers.py"]
+    assert set(sys.modules) == before  # nothing imported (helpers already was, here)
+    assert entry_files(scenario(f"{name}:make").controller) == [helpers / "__init__.py"]
+    assert name not in sys.modules
+    assert entry_files(BASE_CONFIG) == []
 
 
 def _without(data: dict, key: str) -> dict:
