@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import copy
 import importlib
-import inspect
 import sys
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -181,6 +180,8 @@ def user_errors() -> Iterator[None]:
 def _context_for(factory: Callable[..., Any], context: dict[str, Any]) -> dict[str, Any]:
     """The context keywords ``factory`` takes: those its signature names, all with
     ``**kwargs`` (or when it has no signature to read)."""
+    import inspect
+
     try:
         sig = inspect.signature(factory)
     except (TypeError, ValueError):

@@ -3,9 +3,9 @@
 Three guarantees for the files ``marine-pbc run`` writes:
 
 - **Inputs are never outputs.** :func:`run_inputs` lists every file the run reads: the
-  scenario, the MJCF model, the controller's design model (``controller.model.file``)
-  and, recursively, what they pull in (``<include file=...>``,
-  meshes, textures, height fields, skins), found the way MuJoCo looks for them
+  scenario, the MJCF model, the controller's design model (``controller.model.file``), a
+  Python controller's module and, recursively, what the models pull in (``<include
+  file=...>``, meshes, textures, height fields, skins), found the way MuJoCo looks for them
   (``<compiler meshdir/texturedir/assetdir>``). Files are compared by identity
   (``st_dev``, ``st_ino``), so a symbolic or hard link to an input is an input too.
 - **Existing files are replaced only on request.** :func:`check_output_path` refuses an
@@ -32,6 +32,7 @@ import stat
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from marine_pbc.control.python_entry import entry_files
 from marine_pbc.errors import OutputError, short_repr
 from marine_pbc.io.signals import signals_blocked
 
@@ -121,41 +122,31 @@ def model_files(model: Path) -> list[Path]:
 
 
 def run_inputs(scenario_path: Path | None, model_path: Path,
-               design_model_path: Path | None = None) -> dict[FileId, str]:
+               design_model_path: Path | None = None, code=()) -> dict[FileId, str]:
     """Every file a run reads, by identity, with a description for messages: the scenario,
-    the model and its files, and the controller's design model (``controller.model.file``)
-    and its files when it has one."""
+    the model, the controller's design model (``controller.model.file``), each with its
+    files, and the ``code`` files (a Python controller's module, ``entry_files``)."""
     inputs: dict[FileId, str] = {}
     if scenario_path is not None and (fid := file_id(scenario_path)) is not None:
         inputs[fid] = f"the scenario file {scenario_path}"
-    for i, p in enumerate(model_files(model_path)):
-        fid = file_id(p)
-        if fid is not None:
-            inputs.setdefault(fid, f"the model file {p}" if i == 0
-                              else f"{p}, a file of the model {model_path.name}")
-    if design_model_path is not None:
-        for i, p in enumerate(model_files(Path(design_model_path))):
-            fid = file_id(p)
-            if fid is not None:
-                inputs.setdefault(fid, f"the design model file {p}" if i == 0
-                                  else f"{p}, a file of the design model "
-                                       f"{Path(design_model_path).name}")
+    for what, path in (("model", model_path), ("design model", design_model_path)):
+        for i, p in enumerate(model_files(Path(path)) if path is not None else []):
+            if (fid := file_id(p)) is not None:
+                inputs.setdefault(fid, f"the {what} file {p}" if i == 0
+                                  else f"{p}, a file of the {what} {Path(path).name}")
+    for p in code:
+        if (fid := file_id(p)) is not None:
+            inputs.setdefault(fid, f"{p}, the code of controller.entry")
     return inputs
 
 
 def scenario_inputs(scenario, scenario_path: Path | None = None) -> dict[FileId, str]:
-    """:func:`run_inputs` of a loaded scenario (its file, model and design model), and the
-    module files of a ``controller.type: python`` entry (found, not imported)."""
-    from marine_pbc.control.python_entry import entry_files
-
+    """:func:`run_inputs` of a loaded scenario (file, model, design model, Python entry)."""
     design = scenario.controller.model
     dpath = design.path if design is not None and design.path is not None else None
     src = getattr(scenario, "source_path", None) or scenario_path
-    inputs = run_inputs(Path(src) if src is not None else None, scenario.model.path, dpath)
-    for p in entry_files(scenario.controller):
-        if (fid := file_id(p)) is not None:
-            inputs.setdefault(fid, f"{p}, the code of controller.entry")
-    return inputs
+    return run_inputs(Path(src) if src is not None else None, scenario.model.path, dpath,
+                      entry_files(scenario.controller))
 
 
 # ---------------------------------------------------------------------------
