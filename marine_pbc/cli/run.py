@@ -244,7 +244,8 @@ def add_run_command(sub: argparse._SubParsersAction) -> None:
                     "files and renamed into place together at the end: nothing is written "
                     "if the scenario is invalid, the simulation fails or the run is "
                     "interrupted; an existing file is replaced only with --force, an input "
-                    "of the run (scenario, model and its files) never. Exit status: 0 ok, "
+                    "of the run (scenario, model and its files, a Python controller's "
+                    "module) never. Exit status: 0 ok, "
                     "1 simulation failed, 2 bad input, 130 interrupted (SIGINT), "
                     "143 terminated (SIGTERM).")
     run.add_argument("scenario", metavar="SCENARIO",
