@@ -150,6 +150,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     args.scenario = scenario_path(args.scenario)
     scenario = _load_with_controller(args.scenario, args.controller)
     scenario = with_flag_overrides(args, scenario)
+    if not args.allow_code:  # refused first; allowed, the entry is imported when the run builds
+        from marine_pbc.control.python_entry import check_allowed
+
+        check_allowed(scenario.controller, allow_code=False)
     to_stdout = args.csv == CSV_STDOUT
     if to_stdout:  # replaces the scenario's output.csv, as any --csv does
         import dataclasses

@@ -142,8 +142,11 @@ def test_the_controllers_module_is_an_input_never_an_output(code, capsys, flags)
     before = module.read_bytes()
     rc, out, err = main(capsys, "run", sc, *flags, "--out", module, "--force")
     assert rc == cli.EXIT_BAD_INPUT
-    assert_one_error_line(err, "--out:", "is an input of the run", "the code of "
-                               "controller.entry")
+    if flags:
+        assert_one_error_line(err, "--out:", "is an input of the run", "the code of "
+                                   "controller.entry")
+    else:  # refused first, before the outputs are looked at
+        assert_one_error_line(err, "controller.type: python runs", "--allow-code")
     assert module.read_bytes() == before and not code.imported  # found, not imported
 
 

@@ -319,3 +319,22 @@ def test_the_readme_own_controller_block_runs(tmp_path, monkeypatch, capsys):
     ctrl = yaml.safe_load(yaml_block)["controller"]
     data = python_data(ctrl["entry"], params=ctrl["params"])
     assert scenario_from_data(data, CLEAN).controller.entry == "my_controllers:make_pd"
+
+
+def test_python_is_a_registered_type_but_never_a_default_or_tuned():
+    from marine_pbc import runner
+    from marine_pbc.analysis.compare import DEFAULT_CONTROLLERS, variant_data
+    from marine_pbc.control.external import ExternalController
+    from marine_pbc.control.registry import CONTROLLERS
+
+    entry = CONTROLLERS.get("python")
+    assert CONTROLLERS.names[-1] == "python" and entry.runs_code and not entry.tuned
+    assert entry.load() is ExternalController
+    assert [e.name for e in CONTROLLERS if e.runs_code] == ["python"]
+    assert "python" not in DEFAULT_CONTROLLERS.split(",")
+    assert ExternalController not in runner._tuned_classes()
+    # compare's other controllers replace a python scenario's (its entry and params go)
+    ctrl = variant_data(python_data(params={"omega": 2.0}), "pid")["controller"]
+    assert ctrl["type"] == "pid" and "entry" not in ctrl and "params" not in ctrl
+    with pytest.raises(ScenarioError, match="^controller.type"):  # made up: no tuned entry
+        variant_data(copy.deepcopy(BASE), "python")
