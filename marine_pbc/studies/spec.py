@@ -151,8 +151,10 @@ class Study:
         """Every file the runs read, once each, in a fixed order: the study file and the
         base scenario (unless ``models_only``), then per distinct model of the runs the
         MJCF file and every file it includes
-        (:func:`marine_pbc.io.safety.model_files`), and the design model
-        (``controller.model.file``) with its files."""
+        (:func:`marine_pbc.io.safety.model_files`), the design model
+        (``controller.model.file``) with its files, and a Python controller's module files
+        (:func:`marine_pbc.control.python_entry.entry_files`)."""
+        from marine_pbc.control.python_entry import entry_files
         from marine_pbc.io.safety import file_id, model_files
 
         seen: dict[Any, Path] = {}
@@ -166,19 +168,24 @@ class Study:
             add(self.path)
             add(self.base_path)
         models: dict[Path, None] = {}
+        code: dict[Path, None] = {}
         for run in self.runs():
             models[run.scenario.model.path] = None
+            code.update(dict.fromkeys(entry_files(run.scenario.controller)))
             design = run.scenario.controller.model
             if design is not None and design.path is not None:
                 models[Path(design.path)] = None
         for m in models:
             for p in model_files(Path(m)):
                 add(p)
+        for p in code:
+            add(p)
         return list(seen.values())
 
     def input_ids(self) -> dict[Any, str]:
         """The runs' inputs by file identity, with a description (as
         :func:`marine_pbc.io.safety.run_inputs` gives for one run)."""
+        from marine_pbc.control.python_entry import entry_files
         from marine_pbc.io.safety import file_id, run_inputs
 
         inputs: dict[Any, str] = {}
@@ -187,16 +194,18 @@ class Study:
             if fid is not None:
                 inputs.setdefault(fid, f"the study file {p}" if p == self.path
                                   else f"the base scenario {p}")
-        seen: set[tuple[Path, Path | None]] = set()
+        seen: set[tuple[Path, Path | None, str | None]] = set()
         for run in self.runs():
             model = run.scenario.model.path
             design = run.scenario.controller.model
             dpath = Path(design.path) if design is not None and design.path is not None \
                 else None
-            if (model, dpath) in seen:
+            key = (model, dpath, run.scenario.controller.entry)
+            if key in seen:
                 continue
-            seen.add((model, dpath))
-            for fid, what in run_inputs(None, Path(model), dpath).items():
+            seen.add(key)
+            code = entry_files(run.scenario.controller)
+            for fid, what in run_inputs(None, Path(model), dpath, code).items():
                 inputs.setdefault(fid, what)
         return inputs
 

@@ -204,6 +204,16 @@ def test_sweep_needs_the_flag_and_passes_it_to_its_workers(code, capsys):
     rows, _, _ = read_results(code.root / "r.parquet")
     assert [(r["status"], r["simulator"]) for r in rows] == [("ok", "fast")] * 2, rows
     assert rows[0]["all/rms_position"] != rows[1]["all/rms_position"]  # omega reached them
+    # the module is an input of every run: never the results file, and part of the hash
+    module = code.root / f"{code.uc}.py"
+    rc, out, err = main(capsys, "sweep", study, "--out", module, "--force", "--allow-code")
+    assert rc == cli.EXIT_BAD_INPUT
+    assert_one_error_line(err, "is an input of the run", "the code of controller.entry")
+    module.write_text(module.read_text() + "\n# edited\n")
+    rc, out, err = main(capsys, "sweep", study, "--out", "r.parquet", "--resume",
+                        "--allow-code")
+    assert rc == cli.EXIT_BAD_INPUT, err
+    assert_one_error_line(err, "--resume: r.parquet holds the results of another study")
 
 
 def test_the_command_line_process_runs_a_controller_beside_the_scenario(code):
