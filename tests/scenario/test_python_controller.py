@@ -338,3 +338,21 @@ def test_python_is_a_registered_type_but_never_a_default_or_tuned():
     assert ctrl["type"] == "pid" and "entry" not in ctrl and "params" not in ctrl
     with pytest.raises(ScenarioError, match="^controller.type"):  # made up: no tuned entry
         variant_data(copy.deepcopy(BASE), "python")
+
+
+SAME_LAW_ATOL_M = 1e-9
+"""|η| agreement [m, rad] of the user's PD and the built-in ``pd`` (the same law with the
+same tuned gains K_p = mᵢω², K_d = 2ωmᵢ, no restoring term in the plane) over
+DURATION_S: only the order of the floating-point operations differs."""
+
+
+def test_the_users_pd_reproduces_the_built_in_pd(pd_run):
+    sc, res, _ = pd_run
+    data = python_data(params={"omega": 1.0})
+    ours = marine_pbc.run(scenario_from_data(data, CLEAN), allow_code=True)
+    data["controller"] = {"type": "pd", "mode": "sampled", "rate_hz": RATE_HZ}
+    builtin = marine_pbc.run(scenario_from_data(data, CLEAN))
+    assert builtin.simulator == ours.simulator == "fast"
+    np.testing.assert_allclose(ours.record.eta, builtin.record.eta, rtol=0,
+                               atol=SAME_LAW_ATOL_M)
+    assert np.abs(ours.record.eta - res.record.eta).max() > 1e-6  # omega 1.5 differs: can fail
