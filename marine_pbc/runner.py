@@ -22,7 +22,8 @@ from marine_pbc.actuation.thrusters import THRUSTER_MODELS, ThrusterModel
 from marine_pbc.control.closed_loop import ClosedLoop, Controller
 from marine_pbc.control.external import ExternalController
 from marine_pbc.control.ida_pbc import IdaPbcController
-from marine_pbc.control.registry import CONTROLLERS
+from marine_pbc.control.python_entry import check_allowed, user_errors
+from marine_pbc.control.registry import CONTROLLERS, controller_states
 from marine_pbc.errors import (
     DeadBandError,
     GainError,
@@ -162,7 +163,7 @@ def constant_part(disturbance: DisturbanceSum) -> Callable[[float], np.ndarray]:
 
 def build(scenario: Scenario, *, fast: bool | None = None,
           notify: Notify | None = None, controller=None,
-          command: str = "tau") -> Setup:
+          command: str = "tau", allow_code: bool = False) -> Setup:
     """Compile the model and build the closed loop of ``scenario`` (no stepping).
 
     ``fast`` selects the simulator: ``None`` uses the native fast path when it
@@ -172,6 +173,7 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     (:class:`marine_pbc.protocols.UserController`) instead of the scenario's
     ``controller.type`` (its mode and rate stay the scenario's); ``command`` what it
     returns, ``"tau"`` or ``"thrusters"`` (see :mod:`marine_pbc.control.external`).
+    ``allow_code``: else ``controller.type: python`` is refused (``check_allowed``).
     """
     n = scenario.n
     ctrl_cfg = scenario.controller
@@ -202,6 +204,7 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     try:
         plant = design_plant(scenario, vehicle)
         if user is None:
+            check_allowed(ctrl_cfg, allow_code=allow_code)
             controller = make_controller(ctrl_cfg, plant)
         else:
             controller = ExternalController(user, n, kind=command, m=vehicle.m, plant=plant)
@@ -254,12 +257,6 @@ def build(scenario: Scenario, *, fast: bool | None = None,
     path = "fast" if reason is None else f"clean ({reason})"
     return Setup(vehicle, controller, hook, disturbance, simulator, path, reason, thrusters,
                  current, faults)
-
-
-def controller_states(cfg, n: int) -> int:
-    """Size of the controller's own state z (its registry entry: n, or 0 for backstepping
-    without integral action)."""
-    return CONTROLLERS.get(cfg.type).states(cfg, n)
 
 
 def make_controller(cfg, plant: Plant) -> Controller:
@@ -374,6 +371,7 @@ def run_scenario(
     notify: Notify | None = None,
     started: Callable[[], None] | None = None,
     controller=None,
+    allow_code: bool = False,
 ) -> RunResult:
     """Run ``scenario`` headless and return its record and timings.
 
@@ -383,7 +381,8 @@ def run_scenario(
     when the clean path runs (for any reason).  ``started`` is called once when
     set-up is done, just before stepping (a progress display starts its clock
     there).  The record's meta holds :func:`run_meta` and :func:`simulator_meta`.
-    ``controller``: a user's controller instead of the scenario's (see :func:`build`).
+    ``controller``: a user's controller instead of the scenario's, ``allow_code``: run a
+    ``controller.type: python`` entry (see :func:`build`); ControllerError if either fails.
 
     Raises
     ------
@@ -393,8 +392,9 @@ def run_scenario(
         The run failed (callback error, divergence), with the simulation time.
     """
     t0 = time.perf_counter()
-    with mujoco_warnings_collected():  # no MuJoCo lines on stderr, no MUJOCO_LOG.TXT
-        setup = build(scenario, fast=fast, notify=notify, controller=controller)
+    with mujoco_warnings_collected(), user_errors():  # no MuJoCo lines, no MUJOCO_LOG.TXT
+        setup = build(scenario, fast=fast, notify=notify, controller=controller,
+                      allow_code=allow_code)
         if setup.reason is not None and notify is not None:
             notify(clean_path_warning(setup.reason))
         meta = {**run_meta(scenario), **gains_meta(setup.controller),

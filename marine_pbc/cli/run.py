@@ -8,7 +8,8 @@ lines on stderr, so that stdout holds the CSV alone. Before stepping, ``run`` ma
 one-line notes (``marine-pbc: compiling the fast path once, ~1 s``, ``marine-pbc:
 warning: ...`` when the clean numpy path runs or the cache falls back); ``-q`` drops them.
 An interrupted or failed run leaves every existing file as it was and no temporary file
-(:mod:`marine_pbc.io.safety`).
+(:mod:`marine_pbc.io.safety`). A scenario with ``controller.type: python`` runs its
+``controller.entry`` only with ``--allow-code`` (exit 2 without it).
 """
 
 from __future__ import annotations
@@ -149,6 +150,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     args.scenario = scenario_path(args.scenario)
     scenario = _load_with_controller(args.scenario, args.controller)
     scenario = with_flag_overrides(args, scenario)
+    if not args.allow_code:  # refused first; allowed, the entry is imported when the run builds
+        from marine_pbc.control.python_entry import check_allowed
+
+        check_allowed(scenario.controller, allow_code=False)
     to_stdout = args.csv == CSV_STDOUT
     if to_stdout:  # replaces the scenario's output.csv, as any --csv does
         import dataclasses
@@ -173,7 +178,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         with quiet_numerics():
             result = run_scenario(scenario, progress=progress or (lambda _t: None),
                                   notify=None if args.quiet else notice,
-                                  started=progress.start if progress is not None else None)
+                                  started=progress.start if progress is not None else None,
+                                  allow_code=args.allow_code)
     finally:
         if progress is not None:
             progress.close()
@@ -222,6 +228,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def add_allow_code_flag(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--allow-code`` (``run``, ``compare``, ``sweep``): a scenario file never runs code
+    unless the user says so."""
+    parser.add_argument("--allow-code", action="store_true",
+                        help="let a scenario with controller.type: python import its "
+                             "controller.entry (package.module:factory, looked up on "
+                             "sys.path, then in the scenario's directory) and run that "
+                             f"Python code in {what}; without it such a scenario is "
+                             "refused (exit 2)")
+
+
 def add_run_command(sub: argparse._SubParsersAction) -> None:
     """Register ``run`` on the subparsers of ``marine-pbc``."""
     run = sub.add_parser(
@@ -231,7 +248,8 @@ def add_run_command(sub: argparse._SubParsersAction) -> None:
                     "files and renamed into place together at the end: nothing is written "
                     "if the scenario is invalid, the simulation fails or the run is "
                     "interrupted; an existing file is replaced only with --force, an input "
-                    "of the run (scenario, model and its files) never. Exit status: 0 ok, "
+                    "of the run (scenario, model and its files, a Python controller's "
+                    "module) never. Exit status: 0 ok, "
                     "1 simulation failed, 2 bad input, 130 interrupted (SIGINT), "
                     "143 terminated (SIGTERM).")
     run.add_argument("scenario", metavar="SCENARIO",
@@ -259,6 +277,7 @@ def add_run_command(sub: argparse._SubParsersAction) -> None:
                      help="controller.type to run instead of the scenario's: "
                           f"{', '.join(CONTROLLER_TYPES)} (as in `compare`: a baseline the "
                           "scenario does not configure gets its tuned default gains)")
+    add_allow_code_flag(run, "the run")
     run.add_argument("--spawn", action="store_true",
                      help="open the rerun viewer on the written recording (if the `rerun` "
                           "executable is available)")
