@@ -1,7 +1,9 @@
 """``marine-pbc compare``: scenarios run under several controllers, side by side.
 
 Every run uses the scenario as written except ``controller.type`` (and, for a controller
-the scenario does not configure, its tuned default gains): the same vehicle, design
+the scenario does not configure, its tuned default gains; with ``--tuned FILE`` the
+controller block of a ``marine-pbc tune`` result; the ``gains`` column and JSON key say
+which: ``default``, ``scenario`` or ``tuned from FILE``): the same vehicle, design
 model, thrusters, allocation, seed (so the same noise draws), disturbances and current.
 The table holds RMS / max position and heading error overall and per disturbance window
 (:func:`marine_pbc.analysis.metrics.disturbance_windows`) with the settling time after each
@@ -62,16 +64,23 @@ def parse_controllers(text: str) -> list[str]:
     return names
 
 
-def variant_data(data: dict, kind: str) -> dict:
+def variant_data(data: dict, kind: str, tuned: dict | None = None) -> dict:
     """The scenario data with ``controller.type = kind``; the controller gets its tuned
     default gains (IDA-PBC: :func:`marine_pbc.control.ida_pbc_tuned.tuned_gains`) unless the
-    scenario already is of that type.  Raises :class:`ScenarioError` for a controller
-    without tuned defaults (none of the bundled ones) of another type than the scenario's."""
+    scenario already is of that type.  With ``tuned`` (the ``controller:`` block of a
+    ``marine-pbc tune`` result, :func:`read_tuned`) its keys (type, gains, settings such as
+    mode) replace the scenario's; the scenario's other controller keys (its design model,
+    ...) stay.  Raises :class:`ScenarioError` for a controller without tuned defaults (none
+    of the bundled ones) of another type than the scenario's."""
     out = copy.deepcopy(data)
     ctrl = out.get("controller")
     if not isinstance(ctrl, dict):
         return out  # the scenario's own validation names the problem
     own = ctrl.get("type", "ida_pbc")
+    if tuned is not None:
+        ctrl.pop("gains", None)
+        ctrl.update(copy.deepcopy(tuned))
+        return out
     if own == kind:
         return out
     if not CONTROLLERS.get(kind, "--controllers").tuned:  # its gains cannot be made up
@@ -81,6 +90,44 @@ def variant_data(data: dict, kind: str) -> dict:
     ctrl["type"] = kind
     ctrl["gains"] = {}
     return out
+
+
+def gains_source(data: dict, kind: str, tuned_file: str | None = None) -> str:
+    """Which gains a row's run used: ``tuned from FILE``, ``scenario`` (the scenario is of
+    that controller type: its ``controller.gains``, any left out tuned by default) or
+    ``default`` (the controller's tuned defaults on the design model)."""
+    if tuned_file is not None:
+        return f"tuned from {tuned_file}"
+    ctrl = data.get("controller") if isinstance(data, dict) else None
+    own = ctrl.get("type", "ida_pbc") if isinstance(ctrl, dict) else None
+    return "scenario" if own == kind and ctrl.get("gains") else "default"
+
+
+def read_tuned(path: str) -> tuple[str, dict]:
+    """``(controller type, controller block)`` of a ``--tuned`` file: YAML with a
+    ``controller:`` mapping naming its ``type`` (what ``marine-pbc tune`` writes as its
+    best gains) and its ``gains``; a bad file is a
+    :class:`~marine_pbc.errors.StudyError` naming ``--tuned`` and the file."""
+    from marine_pbc.errors import StudyError, short_repr
+    from marine_pbc.scenario.loader import read_scenario_data
+
+    try:
+        data, _ = read_scenario_data(path)
+    except ScenarioError as e:
+        raise StudyError(f"--tuned: {e}") from None
+    ctrl = data.get("controller") if isinstance(data, dict) else None
+    if not isinstance(ctrl, dict):
+        raise StudyError(f"--tuned: {path}: controller: got {short_repr(ctrl)}, expected a "
+                         "controller: mapping (the best gains marine-pbc tune writes)")
+    kind = ctrl.get("type")
+    if kind not in CONTROLLER_TYPES:
+        raise StudyError(f"--tuned: {path}: controller.type: got {short_repr(kind)}, expected "
+                         f"one of {', '.join(CONTROLLER_TYPES)}")
+    if not isinstance(ctrl.get("gains"), dict) or not ctrl["gains"]:
+        raise StudyError(f"--tuned: {path}: controller.gains: got "
+                         f"{short_repr(ctrl.get('gains'))}, expected the tuned gains (a "
+                         "mapping; the --best file of marine-pbc tune, not its tuning file)")
+    return kind, ctrl
 
 
 RUN_FAILURES = (SimulationError, SingularityError)
@@ -161,36 +208,50 @@ def run_metrics(record, scenario) -> dict[str, Any]:
 
 
 def compare(scenario_path: str, controllers: list[str], *, notify=None, adjust=None,
-            overrides: dict[str, Any] | None = None) -> list[dict]:
+            overrides: dict[str, Any] | None = None,
+            tuned: dict[str, tuple[str, dict]] | None = None) -> list[dict]:
     """Run the scenario once per controller; returns the rows (dicts) and keeps each run's
     record and geometry under the private keys ``_record``, ``_geometry``, ``_text``.
 
     ``adjust(scenario) -> scenario`` is applied to every variant before any run (``--seed``,
     ``--duration``); ``overrides``, when given, is stored as the records' ``overrides`` meta
-    (as ``run`` does)."""
+    (as ``run`` does); ``tuned`` maps a controller type to ``(file, controller block)``
+    (``--tuned``): that controller runs with those gains. Each row's ``gains`` says which
+    gains it used (:func:`gains_source`)."""
     import dataclasses
 
+    from marine_pbc.errors import StudyError
     from marine_pbc.runner import run_scenario
     from marine_pbc.scenario.loader import read_scenario_data, scenario_from_data
 
+    tuned = tuned or {}
     data, text = read_scenario_data(scenario_path)
-    scenarios = [scenario_from_data(variant_data(data, k), scenario_path, text)
-                 for k in controllers]  # all validated before any run
+    scenarios, sources = [], []
+    for k in controllers:  # all validated before any run
+        file, block = tuned.get(k, (None, None))
+        try:
+            scenarios.append(scenario_from_data(variant_data(data, k, block), scenario_path,
+                                                text))
+        except ScenarioError as e:
+            if file is None:
+                raise
+            raise StudyError(f"--tuned: {file} on {scenario_path}: {e}") from None
+        sources.append(gains_source(data, k, file))
     if adjust is not None:
         scenarios = [adjust(sc) for sc in scenarios]
     rows = []
-    for kind, sc in zip(controllers, scenarios, strict=True):
+    for kind, sc, source in zip(controllers, scenarios, sources, strict=True):
         try:
             res = run_scenario(sc, notify=notify)
         except RUN_FAILURES as e:
-            rows.append(failed_row(kind, sc, e))
+            rows.append({**failed_row(kind, sc, e), "gains": source})
             continue
         record = res.record
         if overrides:
             record = dataclasses.replace(record, meta={**record.meta, "overrides": overrides})
         rows.append({"controller": kind, "scenario": sc.name, "status": "ok", "error": None,
                      "simulator": "fast" if res.reason is None else "clean",
-                     **run_metrics(record, sc),
+                     **run_metrics(record, sc), "gains": source,
                      "_record": record, "_geometry": res.geometry, "_text": sc.text})
     return rows
 
@@ -247,17 +308,18 @@ def format_table(rows: list[dict]) -> str:
     failed), then position and heading error per window."""
     head = (f"{'controller':13s} {'RMS pos [m]':>11s} {'max pos [m]':>11s} "
             f"{'RMS psi [deg]':>13s} {'max psi [deg]':>13s} {'effort [N²s]':>13s} "
-            f"{'saturated [s]':>13s}  simulator")
+            f"{'saturated [s]':>13s}  simulator  gains")
     lines = [f"{rows[0]['scenario']}: controllers compared on the same vehicle, thrusters, "
              "noise draws and disturbances", head]
     for r in rows:
         if r["status"] == "failed":
-            lines.append(f"{r['controller']:13s} failed: {cut(r['error'], TABLE_REASON_CHARS)}")
+            lines.append(f"{r['controller']:13s} failed: {cut(r['error'], TABLE_REASON_CHARS)}"
+                         + (f"  (gains: {r['gains']})" if r.get("gains") else ""))
             continue
         lines.append(f"{r['controller']:13s} {_num(r['rms_position_m'], 4):>11s} "
                      f"{_num(r['max_position_m'], 4):>11s} {_num(r['rms_heading_deg'], 3):>13s} "
                      f"{_num(r['max_heading_deg'], 3):>13s} {r['effort_N2s']:>13.4g} "
-                     f"{r['saturated_s']:>13.2f}  {r['simulator']}")
+                     f"{r['saturated_s']:>13.2f}  {r['simulator']:9s}  {r.get('gains', '')}")
     if rows[0]["windows"] and len(failed(rows)) < len(rows):
         blocks = ((f"RMS / max position [m] / settling [s] after the switch (to ‖e‖ ≤ "
                    f"{SETTLE_BAND_M:g} m; nan: not settled)",

@@ -1,4 +1,5 @@
-"""``marine-pbc compare``: scenarios run under several controllers, side by side.
+"""``marine-pbc compare``: scenarios run under several controllers, side by side
+(``--tuned FILE...``: some of them with the gains of a ``marine-pbc tune`` result).
 
 The runs, metrics, table and output files are :mod:`marine_pbc.analysis.compare`; this
 module is the command: arguments, every input validated before any run, what is printed
@@ -16,6 +17,7 @@ from marine_pbc.analysis.compare import (
     TABLE_REASON_CHARS,
     compare,
     csv_paths,
+    read_tuned,
     cut,
     failed,
     format_table,
@@ -47,9 +49,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         paths_in.append(args.scenario)
         bases.append(with_flag_overrides(args, load_scenario(args.scenario)))
     args.scenario = None
+    tuned = _tuned_files(args)
     inputs = {}
     for p, b in zip(paths_in, bases, strict=True):
         inputs.update(scenario_inputs(b, Path(p)))
+    from marine_pbc.io.safety import file_id
+
+    for file, _ in tuned.values():
+        if (fid := file_id(file)) is not None:
+            inputs.setdefault(fid, f"the tuned gains {file}")
     csvs: list[list[Path]] | None = None
     if args.csv_dir is not None:
         csvs = [csv_paths(args.csv_dir, b.name, args.controllers, inputs=inputs, force=args.force)
@@ -68,7 +76,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         args.scenario = p  # a variant's ScenarioError names its file
         tables.append(compare(p, args.controllers,
                               adjust=lambda sc: with_flag_overrides(args, sc),
-                              overrides=overrides or None))
+                              overrides=overrides or None, tuned=tuned))
     args.scenario = None
     every = [r for rows in tables for r in rows]
     done = [r for r in every if r["status"] == "ok"]  # failed runs write nothing
@@ -97,6 +105,27 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return EXIT_SIMULATION
 
 
+def _tuned_files(args: argparse.Namespace) -> dict[str, tuple[str, dict]]:
+    """``--tuned FILE...``: controller type -> (file, controller block), one file per type;
+    a type not in ``--controllers`` is appended to it (``args.controllers``)."""
+    from marine_pbc.errors import StudyError
+    from marine_pbc.io.catalog import is_file
+
+    tuned: dict[str, tuple[str, dict]] = {}
+    for file in args.tuned or ():
+        if not is_file(file):
+            raise StudyError(f"--tuned: got {file!r}, expected an existing file of tuned gains "
+                             "(the --best file of marine-pbc tune)")
+        kind, block = read_tuned(file)
+        if kind in tuned:
+            raise StudyError(f"--tuned: {file} and {tuned[kind][0]} both hold {kind} gains; "
+                             "give one file per controller type")
+        tuned[kind] = (file, block)
+        if kind not in args.controllers:
+            args.controllers = [*args.controllers, kind]
+    return tuned
+
+
 def add_compare_command(sub: argparse._SubParsersAction) -> None:
     """Register ``compare`` on the subparsers of ``marine-pbc``."""
     cp = sub.add_parser(
@@ -113,13 +142,21 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
                     "singularity, ...) is a row 'failed: REASON' (in --json status "
                     "\"failed\", error, null metrics) and writes no output; the others are "
                     "shown and written. Exit status: 0 every run ok, 1 any run failed "
-                    "(one stderr line names them), 2 bad input (nothing written).")
+                    "(one stderr line names them), 2 bad input (nothing written). The table's "
+                    "gains column says which gains each run used: default (the controller's "
+                    "tuned defaults), scenario (the scenario's own controller.gains) or tuned "
+                    "from FILE (--tuned).")
     cp.add_argument("scenarios", nargs="+", metavar="SCENARIO",
                     help="scenario YAML files or names of bundled scenarios (one table each)")
     cp.add_argument("--controllers", type=parse_controllers, default=DEFAULT_CONTROLLERS,
                     metavar="LIST",
                     help="comma-separated distinct controller types, no empty item "
                          f"(default: {DEFAULT_CONTROLLERS})")
+    cp.add_argument("--tuned", nargs="+", action="extend", metavar="FILE",
+                    help="files of tuned gains (the --best output of marine-pbc tune: a "
+                         "controller: block), one per controller type: that controller runs "
+                         "with them (added to --controllers if missing); give them after the "
+                         "scenarios")
     shown = cp.add_mutually_exclusive_group()
     shown.add_argument("--json", action="store_true",
                        help="print a JSON list, one object per run (controller, scenario, "

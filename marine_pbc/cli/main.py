@@ -2,7 +2,7 @@
 
 Commands: ``run`` (:mod:`marine_pbc.cli.run`), ``validate`` and ``list``
 (:mod:`marine_pbc.cli.validate`), ``compare`` (:mod:`marine_pbc.cli.compare`), ``sweep`` and
-``report`` (:mod:`marine_pbc.cli.sweep`), ``plot`` (:mod:`marine_pbc.cli.plot`); exit codes
+``report`` (:mod:`marine_pbc.cli.sweep`), ``tune`` (:mod:`marine_pbc.cli.tune`), ``plot`` (:mod:`marine_pbc.cli.plot`); exit codes
 and the error format in :mod:`marine_pbc.cli.common`.
 
 This module imports only the standard library at import time: the signal handlers are
@@ -57,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     from marine_pbc.cli.plot import add_plot_command
     from marine_pbc.cli.run import add_run_command
     from marine_pbc.cli.sweep import add_study_commands  # sweep, report
+    from marine_pbc.cli.tune import add_tune_command
     from marine_pbc.cli.validate import add_validate_commands  # validate, list
 
     add_run_command(sub)
@@ -64,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_plot_command(sub)
 
     add_study_commands(sub)
+    add_tune_command(sub)
     add_compare_command(sub)
     return parser
 

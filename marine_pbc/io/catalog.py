@@ -16,6 +16,9 @@ from marine_pbc.scenario.config import MODELS_DIR, SCENARIOS_DIR
 STUDIES_DIR = SCENARIOS_DIR / "studies"
 """Bundled study files (``scenarios/studies/``, :func:`marine_pbc.resources.studies_dir`)."""
 
+TUNING_DIR = SCENARIOS_DIR / "tuning"
+"""Bundled tuning files of ``marine-pbc tune`` (``scenarios/tuning/``)."""
+
 LIST_WIDTH_FALLBACK = 100
 """Line width of ``list`` when stdout is not a terminal."""
 
@@ -67,6 +70,24 @@ def resolve_study(arg: str) -> str:
     and ``.yaml`` (``marine-pbc sweep kd_grid``); a file of that name in the current
     directory wins."""
     return _bundled(arg, STUDIES_DIR)
+
+
+def bundled_tunings() -> list[Path]:
+    """The bundled tuning files (``marine-pbc tune NAME``), sorted."""
+    return sorted(TUNING_DIR.glob("*.yaml")) if TUNING_DIR.is_dir() else []
+
+
+def resolve_tuning(arg: str) -> str:
+    """A tuning argument as a path: a bundled tuning file may be named without its
+    directory and ``.yaml`` (``marine-pbc tune paper_circle_pid``)."""
+    return _bundled(arg, TUNING_DIR)
+
+
+def tuning_suggestion(arg: str) -> str | None:
+    """The bundled tuning name closest to a missing ``arg``, or None."""
+    stem = Path(arg).name.removesuffix(".yaml").removesuffix(".yml")
+    hits = difflib.get_close_matches(stem, [p.stem for p in bundled_tunings()], n=1)
+    return hits[0] if hits else None
 
 
 def study_suggestion(arg: str) -> str | None:
