@@ -17,12 +17,12 @@ from marine_pbc.analysis.compare import (
     TABLE_REASON_CHARS,
     compare,
     csv_paths,
-    read_tuned,
     cut,
     failed,
     format_table,
     parse_controllers,
     public,
+    read_tuned,
     rrd_path,
     write_outputs,
 )

@@ -185,7 +185,8 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
                     "asking trials in batches of --workers and running each batch's runs on "
                     "the local pool or Dask like sweep. Writes the trials' rows (Parquet), "
                     "the Optuna journal beside them (--resume continues it), the best gains "
-                    "as a controller: block (--best; for compare --tuned, or to paste into a scenario) "
+                    "as a controller: block (--best; for compare --tuned, or to paste into a "
+                    "scenario) "
                     "and the held-out table. Same file, seed and --workers: the same trials. "
                     "Ctrl-C (130) or SIGTERM (143) keeps the finished runs. Needs optuna: pip "
                     "install 'marine-pbc[tune]'.")

@@ -636,9 +636,10 @@ def load_tuning(path: str | Path) -> TuneSpec:
 
                 close = get_close_matches(m, known, n=1)
                 hint = f" (did you mean {close[0]}?)" if close else ""
+                examples = [k for k in known if k.startswith("all/")][1:5] + known[:1]
                 raise study_error(path, f"objective.metrics.{m}", metrics[m],
                                   f"a metric of the run summary{hint}: e.g. "
-                                  f"{', '.join(known[:2] + [k for k in known if k.startswith('all/')][:4])}")
+                                  f"{', '.join(examples)}")
     return spec
 
 
@@ -739,7 +740,7 @@ def open_study(spec: TuneSpec, storage_path: Path, *, resume: bool, batch: int):
     if resume and storage_path.exists():
         _drop_cut_line(storage_path)
     try:
-        storage = JournalStorage(JournalFileBackend(str(storage_path)))
+        storage = JournalStorage(JournalFileBackend(str(storage_path), lock_obj=_held_lock()))
     except (OSError, ValueError) as e:
         raise StudyError(f"--out: cannot open the Optuna journal {storage_path} ({e})") from None
     names = [s.study_name for s in storage.get_all_studies()]
@@ -761,6 +762,23 @@ def open_study(spec: TuneSpec, storage_path: Path, *, resume: bool, batch: int):
     study.set_user_attr("tuning_hash", spec.hash)
     study.set_user_attr("batch", batch)
     return study, batch
+
+
+def _held_lock():
+    """A journal lock that is always free: the tuning holds the results file's lock
+    (:class:`~marine_pbc.studies.results.ResultsLock`) for its whole duration, so no other
+    process writes the journal; Optuna's default lock file, left behind by a killed
+    tuning, would stall the next one for its 30 s grace period."""
+    from optuna.storages.journal._file import BaseJournalFileLock
+
+    class HeldLock(BaseJournalFileLock):
+        def acquire(self) -> bool:
+            return True
+
+        def release(self) -> None:
+            return None
+
+    return HeldLock()
 
 
 def _drop_cut_line(path: Path) -> None:
@@ -827,6 +845,25 @@ def held_out_tasks(spec: TuneSpec, best: dict[str, float], number: int, done: se
     return sorted(out, key=lambda t: t.index)
 
 
+def _finish_ask(spec: TuneSpec, study, frozen, dists: dict[str, Any]) -> dict[str, float]:
+    """The parameters of a trial whose ask was cut short (killed between Optuna's writes of
+    its parameters): the missing ones sampled as the uninterrupted ask would have, by
+    replaying it with the same sampler seed: the relative sample, then for each parameter
+    in order either its stored value (an independent draw consumed and discarded, as the
+    first ask made it) or a new one."""
+    import optuna
+
+    study.sampler = make_sampler(spec, trial_seed(spec.seed, frozen.number))
+    trial = optuna.trial.Trial(study, frozen._trial_id)
+    for name, dist in dists.items():
+        if name in frozen.params:
+            if not trial._is_relative_param(name, dist):
+                study.sampler.sample_independent(study, frozen, name, dist)
+        else:
+            trial._suggest(name, dist)
+    return dict(trial.params)
+
+
 def tune(spec: TuneSpec, study, batch: int, run_batch: RunBatch,
          record: Callable[[dict[str, Any]], None], rows: dict[int, dict[str, Any]],
          *, on_trial: Callable[[int, float], None] | None = None) -> TuneOutcome:
@@ -855,8 +892,11 @@ def tune(spec: TuneSpec, study, batch: int, run_batch: RunBatch,
             break
         b0 = min(t.number for t in running) if running else len(trials)
         b_end = min(spec.budget, (b0 // batch + 1) * batch)
-        params: dict[int, dict[str, float]] = {t.number: dict(t.params) for t in running}
+        params: dict[int, dict[str, float]] = {}
         with signals_blocked():
+            for t in running:  # asked before an interruption (a kill mid-ask: params missing)
+                params[t.number] = dict(t.params) if set(t.params) == set(dists) else \
+                    _finish_ask(spec, study, t, dists)
             while len(study.get_trials(deepcopy=False)) < b_end:
                 number = len(study.get_trials(deepcopy=False))
                 study.sampler = make_sampler(spec, trial_seed(spec.seed, number))
