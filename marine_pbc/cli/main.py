@@ -2,8 +2,8 @@
 
 Commands: ``run`` (:mod:`marine_pbc.cli.run`), ``validate`` and ``list``
 (:mod:`marine_pbc.cli.validate`), ``compare`` (:mod:`marine_pbc.cli.compare`), ``sweep`` and
-``report`` (:mod:`marine_pbc.cli.sweep`), ``tune`` (:mod:`marine_pbc.cli.tune`), ``plot`` (:mod:`marine_pbc.cli.plot`); exit codes
-and the error format in :mod:`marine_pbc.cli.common`.
+``report`` (:mod:`marine_pbc.cli.sweep`), ``tune`` (:mod:`marine_pbc.cli.tune`), ``plot``
+(:mod:`marine_pbc.cli.plot`); exit codes and the error format in :mod:`marine_pbc.cli.common`.
 
 This module imports only the standard library at import time: the signal handlers are
 installed first thing in :func:`main`, before numpy, yaml or MuJoCo are imported, so that
