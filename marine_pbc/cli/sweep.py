@@ -270,6 +270,16 @@ def cmd_report(args: argparse.Namespace) -> int:
         out = _output_file(args.plot, "--plot", inputs, force=args.force)
         check_format(out, args.plot)
     rows, meta, _ = read_results(args.results)
+    if "tuning" in meta:  # a marine-pbc tune result: its trials, not a grid
+        from marine_pbc.studies.tuning import tuning_summary
+
+        print(tuning_summary(rows, meta))
+        if out is not None:
+            from marine_pbc.studies.plot import plot_results
+
+            plot_results(rows, meta, out, x=None, metric="objective", force=args.force)
+            print(f"wrote {out}")
+        return EXIT_OK
     columns = {c for r in rows for c in r}
     if rows and args.metric not in columns:
         raise StudyError(f"--metric: got {args.metric!r}, expected a column of {args.results} "
@@ -332,8 +342,11 @@ def add_study_commands(sub: argparse._SubParsersAction) -> None:
         description="Print the summary table of a study results file; with --plot also draw "
                     "a figure (needs matplotlib: pip install 'marine-pbc[plot]'): the metric "
                     "against a varied key, one line per combination of the other grid keys, "
-                    "for grid studies; histogram and CDF for random studies.")
-    rp.add_argument("results", metavar="RESULTS", help="results Parquet file of marine-pbc sweep")
+                    "for grid studies; histogram and CDF for random studies; for the results "
+                    "of marine-pbc tune the trials and best gains, and a figure of the "
+                    "optimisation history and the parameter importances.")
+    rp.add_argument("results", metavar="RESULTS",
+                    help="results Parquet file of marine-pbc sweep or marine-pbc tune")
     rp.add_argument("--plot", metavar="FIG",
                     help="write a figure to this file (format from its extension: .png, .pdf, "
                          ".svg, ...); never the results file, an existing file only with "

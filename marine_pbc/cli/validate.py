@@ -54,6 +54,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
     for arg in args.scenarios:
         path = arg
         try:
+            from marine_pbc.studies.tuning import describe_tuning, is_tuning_file, load_tuning
+
+            if is_tuning_file(arg):  # top-level `base:` and `gains:` (marine-pbc tune)
+                print(f"ok {arg} ({describe_tuning(load_tuning(arg))})")
+                continue
             if is_study_file(arg):  # a top-level `base:` key (a path or a bundled name)
                 print(f"ok {arg} ({_validate_study(arg)})")
                 continue
@@ -71,8 +76,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_list(args: argparse.Namespace) -> int:
     from marine_pbc.io.catalog import (
         STUDIES_DIR,
+        TUNING_DIR,
         bundled_scenarios,
         bundled_studies,
+        bundled_tunings,
         description_line,
         listing_lines,
         model_comment,
@@ -88,6 +95,10 @@ def cmd_list(args: argparse.Namespace) -> int:
     studies = [(p.stem, description_line(p)) for p in bundled_studies()]
     for line in listing_lines(studies) or ["  (none)"]:
         print(line)
+    print(f"tuning files ({TUNING_DIR}):")
+    tunings = [(p.stem, description_line(p)) for p in bundled_tunings()]
+    for line in listing_lines(tunings) or ["  (none)"]:
+        print(line)
     print(f"models ({MODELS_DIR}):")
     for line in listing_lines([(p.name, model_comment(p)) for p in model_files()]) or ["  (none)"]:
         print(line)
@@ -101,15 +112,18 @@ def add_validate_commands(sub: argparse._SubParsersAction) -> None:
         description="Load and validate each FILE (compiling the scenario's model) and print "
                     "`ok PATH (...)` or one error line per file. A YAML file with a "
                     "top-level `base:` key is a study: every one of its runs is resolved and "
-                    "validated, and the first run's model compiled. Exit status 2 if any "
+                    "validated, and the first run's model compiled; one that also has a "
+                    "top-level `gains:` is a tuning file (marine-pbc tune), every run of it "
+                    "validated. Exit status 2 if any "
                     "file is invalid.")
     val.add_argument("scenarios", nargs="+", metavar="FILE",
                      help="scenario or study YAML files, or names of bundled scenarios "
                           "(or studies)")
     val.set_defaults(func=cmd_validate)
 
-    lst = sub.add_parser("list", help="list the bundled scenarios, studies and models",
-                         description="List the bundled scenario and study files (with their "
-                                     "description; run or sweep them by name) and MJCF "
-                                     "models.")
+    lst = sub.add_parser("list", help="list the bundled scenarios, studies, tuning files "
+                                              "and models",
+                         description="List the bundled scenario, study and tuning files (with "
+                                     "their description; run, sweep or tune them by name) and "
+                                     "MJCF models.")
     lst.set_defaults(func=cmd_list)

@@ -1,6 +1,7 @@
 """``marine-pbc report --plot``: a figure of a study's results (needs matplotlib).
 
-Grid studies: the metric (mean over the ok runs of each point, error bars
+Tuning results (``marine-pbc tune``): the optimisation history and the parameter
+importances (:func:`_tuning_figure`). Grid studies: the metric (mean over the ok runs of each point, error bars
 ± std when a point has several runs) against the x key (the first grid key
 unless ``--x``), one line per combination of the other grid keys; a
 vector-valued x key is shown by its values as category labels. Random
@@ -60,11 +61,14 @@ def plot_results(rows: list[dict[str, Any]], meta: dict[str, Any], out: Path, *,
     ok = [r for r in rows if r.get("status") == "ok"]
     if not ok:
         raise StudyError(f"--plot: {metric}: no ok runs to plot")
-    if grid_keys and (x is None or x in grid_keys):
+    if "tuning" in meta:
+        fig = _tuning_figure(plt, rows, meta)
+    elif grid_keys and (x is None or x in grid_keys):
         fig = _grid_figure(plt, rows, grid_keys, x or grid_keys[0], metric)
     else:
         fig = _random_figure(plt, rows, x, metric)
-    fig.suptitle(f"study {meta.get('name', '')}: {len(ok)} ok of {len(rows)} runs")
+    what = "tuning" if "tuning" in meta else "study"
+    fig.suptitle(f"{what} {meta.get('name', '')}: {len(ok)} ok of {len(rows)} runs")
     fig.tight_layout()
     pending = PendingOutputs()
     try:
@@ -80,6 +84,42 @@ def plot_results(rows: list[dict[str, Any]], meta: dict[str, Any], out: Path, *,
     finally:
         pending.discard()
         plt.close(fig)
+
+
+def _tuning_figure(plt, rows, meta):
+    """A tuning's results: the optimisation history (each trial's value, the best so far)
+    and the parameters' importances (:func:`marine_pbc.studies.tuning.param_importances`)."""
+    import math
+
+    from marine_pbc.studies.tuning import history, param_importances
+
+    hist = history(rows, meta)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
+    done = [(t, v) for t, v, _ in hist if math.isfinite(v)]
+    if done:
+        ts, vs = zip(*done, strict=True)
+        ax.plot(ts, vs, "o", ms=4, alpha=0.6, label="trial value (mean J of its runs)")
+        ax.step(ts, np.minimum.accumulate(vs), where="post", color="C3", label="best so far")
+        if max(vs) > 0 and min(vs) > 0 and max(vs) / min(vs) > 30:
+            ax.set_yscale("log")
+    failed = [t for t, v, _ in hist if not math.isfinite(v)]
+    if failed:
+        ax.plot(failed, [ax.get_ylim()[1]] * len(failed), "x", color="k", label="failed")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective J")
+    ax.set_title("optimisation history")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    imp = param_importances(rows, meta)
+    if imp:
+        names = list(imp)[::-1]
+        bx.barh(names, [imp[n] for n in names], color="C0")
+        bx.set_xlabel("importance (PED-ANOVA)")
+    else:
+        bx.text(0.5, 0.5, "too few finished trials", ha="center", va="center",
+                transform=bx.transAxes)
+    bx.set_title("parameter importances")
+    return fig
 
 
 def _grid_figure(plt, rows, grid_keys, x, metric):

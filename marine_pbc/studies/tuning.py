@@ -346,6 +346,21 @@ def is_tuning_data(data: Any) -> bool:
     return isinstance(data, dict) and "base" in data and "gains" in data
 
 
+def is_tuning_file(arg: str | Path) -> bool:
+    """Whether ``arg`` (a path, or a bundled tuning name) is a tuning file (False for
+    anything unreadable); for ``marine-pbc validate``."""
+    from marine_pbc.io.catalog import is_file, resolve_tuning
+
+    path = resolve_tuning(str(arg))
+    if not is_file(path):
+        return False
+    try:
+        data, _ = read_scenario_data(path)
+    except ScenarioError:
+        return False
+    return is_tuning_data(data)
+
+
 def _finite(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
@@ -646,8 +661,10 @@ def load_tuning(path: str | Path) -> TuneSpec:
 def describe_tuning(spec: TuneSpec) -> str:
     """One line about a tuning file, for ``validate``."""
     held = f", held out on {len(spec.held_cases)} runs" if spec.held_cases else ""
+    names = [p.name for p in spec.params]
+    shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
     return (f"tuning {spec.name}: {spec.controller_type}, {len(spec.params)} parameters "
-            f"({', '.join(p.name for p in spec.params)}), {spec.budget} trials x "
+            f"({shown}), {spec.budget} trials x "
             f"{len(spec.cases)} runs, sampler {spec.sampler}{held}")
 
 
@@ -659,6 +676,7 @@ def tuning_description(spec: TuneSpec) -> dict[str, Any]:
             "random_keys": [], "random_n": 0, "n_runs": spec.size,
             "tuning": {"controller": spec.controller_type, "params": [p.name for p in
                                                                        spec.params],
+                       "ranges": {p.name: [p.low, p.high, p.log] for p in spec.params},
                        "budget": spec.budget, "sampler": spec.sampler,
                        "objective": spec.objective, "effort_weight": spec.effort_weight,
                        "effort_cap": spec.effort_cap, "cases": len(spec.cases),
@@ -986,6 +1004,80 @@ def held_out_table(spec: TuneSpec, rows: dict[int, dict[str, Any]]) -> str:
         lines.append(f"{label:14s} " + " ".join(f"{c:>26s}" for c in cells)
                      + f"  {len(rs) - len(ok)}")
     return "\n".join(lines)
+
+
+def history(rows: list[dict[str, Any]], meta: dict[str, Any]) -> list[tuple[int, float, dict]]:
+    """``(trial, value, params)`` per trial from a tuning's results rows (value: the mean
+    objective of its runs, NaN if any failed or is missing), in trial order."""
+    tuning = meta.get("tuning", {})
+    k = int(tuning.get("cases", 1)) or 1
+    by_trial: dict[int, list[dict[str, Any]]] = {}
+    for r in rows:
+        if r.get("phase") == "tune" and isinstance(r.get("trial"), int):
+            by_trial.setdefault(r["trial"], []).append(r)
+    out = []
+    for t in sorted(by_trial):
+        rs = by_trial[t]
+        js = [r.get("objective") for r in rs]
+        value = trial_value([math.nan if j is None else float(j) for j in js]) \
+            if len(rs) == k else math.nan
+        params = {name: rs[0].get(PARAM_PREFIX + name) for name in tuning.get("params", [])}
+        out.append((t, value, params))
+    return out
+
+
+def tuning_summary(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    """What ``marine-pbc report`` prints for a tuning's results: trials, the best one,
+    and the held-out means (tuned against base gains)."""
+    tuning = meta.get("tuning", {})
+    hist = history(rows, meta)
+    ok = [(t, v, p) for t, v, p in hist if math.isfinite(v)]
+    lines = [f"tuning {meta.get('name', '')}: {tuning.get('controller', '?')}, {len(hist)} of "
+             f"{tuning.get('budget', '?')} trials, {len(hist) - len(ok)} failed, sampler "
+             f"{tuning.get('sampler', '?')}, objective "
+             + " + ".join(f"{w:g}·{m}" for m, w in tuning.get("objective", {}).items())
+             + (f" + {tuning['effort_weight']:g}·effort" if tuning.get("effort_weight") else "")]
+    if ok:
+        t, v, p = min(ok, key=lambda x: (x[1], x[0]))
+        lines.append(f"best: trial {t}, objective {v:.6g} ("
+                     + ", ".join(f"{k} = {x:.4g}" for k, x in p.items() if x is not None) + ")")
+    for phase, label in (("held_out", "held out, tuned gains"),
+                         ("held_out_base", "held out, base gains")):
+        rs = [r for r in rows if r.get("phase") == phase]
+        good = [r for r in rs if r.get("status") == "ok"]
+        if rs:
+            parts = [f"{m} {np.mean([float(r[m]) for r in good]):.4g}"
+                     for m in tuning.get("objective", {}) if good]
+            lines.append(f"{label}: {len(good)} of {len(rs)} runs ok"
+                         + (f", mean {', '.join(parts)}" if parts else ""))
+    return "\n".join(lines)
+
+
+def param_importances(rows: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, float]:
+    """Optuna's PED-ANOVA importances of the parameters over the finished trials (how
+    differently each parameter is distributed in the best 10 % of trials than in all;
+    deterministic, and unlike fANOVA it needs no scikit-learn); empty with fewer than two
+    finished trials."""
+    optuna = optuna_module()
+    tuning = meta.get("tuning", {})
+    ranges = tuning.get("ranges", {})
+    dists = {n: optuna.distributions.FloatDistribution(lo, hi, log=bool(log))
+             for n, (lo, hi, log) in ranges.items()}
+    ok = [(t, v, p) for t, v, p in history(rows, meta) if math.isfinite(v)
+          and all(p.get(n) is not None for n in dists)]
+    if len(ok) < 2 or not dists:
+        return {}
+    study = optuna.create_study(direction="minimize")
+    for _, v, p in ok:
+        study.add_trial(optuna.trial.create_trial(params={n: float(p[n]) for n in dists},
+                                                  distributions=dists, value=v))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # ExperimentalWarning
+        evaluator = optuna.importance.PedAnovaImportanceEvaluator()
+    try:
+        return dict(optuna.importance.get_param_importances(study, evaluator=evaluator))
+    except (RuntimeError, ValueError, ZeroDivisionError):  # e.g. every trial the same value
+        return {}
 
 
 def trials_table(spec: TuneSpec, study) -> str:
