@@ -153,3 +153,32 @@ held_out:
     assert {r["variation"] for r in held} == {0, 1}
     table = (tmp_path / "t.held_out.txt").read_text()
     assert "tuned" in table and "base" in table and "±" in table
+
+
+def test_report_of_a_tuning_shows_the_best_trial_and_draws_history_and_importances(
+        one_gain, capsys):
+    pytest.importorskip("matplotlib")
+    spec, d, table = one_gain
+    best = min(table.to_pylist(), key=lambda r: r["objective"])
+    capsys.readouterr()
+    assert main(["report", str(d / "a.parquet"), "--plot", str(d / "a.png")]) == 0
+    out = capsys.readouterr().out
+    assert "16 of 16 trials, 0 failed" in out
+    assert f"best: trial {best['trial']}, objective {best['objective']:.6g}" in out
+    assert (d / "a.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_importances_rank_the_parameter_that_matters_first():
+    """PED-ANOVA on made-up trials where only K_p moves the objective: K_p ranks first."""
+    from marine_pbc.studies.tuning import param_importances
+
+    rng = np.random.default_rng(0)
+    meta = {"tuning": {"cases": 1, "params": ["K_p", "K_d"],
+                       "ranges": {"K_p": [1, 100, True], "K_d": [1, 100, True]}}}
+    rows = []
+    for t in range(60):
+        kp, kd = 10 ** rng.uniform(0, 2), 10 ** rng.uniform(0, 2)
+        rows.append({"phase": "tune", "trial": t, "objective": (math.log10(kp) - 1) ** 2,
+                     "gains.K_p": kp, "gains.K_d": kd, "status": "ok"})
+    imp = param_importances(rows, meta)
+    assert list(imp) == ["K_p", "K_d"] and imp["K_p"] > 2 * imp["K_d"]
