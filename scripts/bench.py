@@ -25,6 +25,8 @@ subprocess, with their ratio (target: with outputs ≤ 1.5× without).
 Study throughput (:func:`bench_study`): 64 paper-scenario runs on the local
 pool and on a Dask LocalCluster against the ideal (workers × the rate of one warm
 in-process run); ``--json`` keys ``study.local.efficiency``, ``study.dask.efficiency``.
+Tuning (:func:`bench_tune`, ``--only-tune``): the same ``tune`` with 1 and 2 local workers,
+``tune.efficiency`` = speed-up / 2 (target ≥ 0.8).
 
     python scripts/bench.py [--reps 7] [--json] [--skip-end-to-end] [--skip-memory]
 
@@ -366,6 +368,59 @@ def bench_study(runs: int = 64, workers: int | None = None) -> dict:
     return out
 
 
+TUNE_TARGET = 0.8
+"""Parallel efficiency of ``tune`` on the local pool, 2 workers against 1 (issue 20)."""
+
+
+def bench_tune(trials: int = 16) -> dict:
+    """Tuning throughput: the same tuning (PID on paper scenario 1, 150 s runs, two noise
+    seeds per trial, ``trials`` trials) with 1 and then 2 local workers (batches of 1 and 2
+    trials), in this process; efficiency = (wall with 1 / wall with 2) / 2. Both include
+    the ask/tell of every trial and a pool started per batch, as ``marine-pbc tune``."""
+    from marine_pbc.studies.engines import run_local
+    from marine_pbc.studies.tuning import load_tuning, open_study, tune
+    from marine_pbc.studies.worker import warm
+
+    out: dict = {"trials": trials, "load_average": os.getloadavg(), "target": TUNE_TARGET}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench_tune.yaml"
+        path.write_text(f"base: {SCENARIOS / CONFIGS['planar']}\ncontroller: {{type: pid}}\n"
+                        "gains:\n  K_p: {log_uniform: [100, 5000]}\n"
+                        "  K_d: {log_uniform: [100, 5000]}\n"
+                        "objective: {metrics: {all/rms_position: 1.0}}\n"
+                        f"budget: {trials}\nevaluate: {{seeds: 2}}\n")
+        spec = load_tuning(path)
+        warm()
+        for workers in (1, 2):
+            study, batch = open_study(spec, Path(tmp) / f"w{workers}.journal", resume=False,
+                                      batch=workers)
+            rows: dict = {}
+            t0 = time.perf_counter()
+            tune(spec, study, batch,
+                 lambda tasks, on_row, w=workers: run_local(tasks, on_row, w),
+                 lambda row, rs=rows: rs.__setitem__(row["run"], row), rows)
+            wall = time.perf_counter() - t0
+            out[f"workers_{workers}"] = {
+                "wall_s": wall, "runs": len(rows),
+                "cpu_per_run_s": statistics.mean(r["cpu_time_s"] for r in rows.values()),
+                # worker time spent in runs: the machinery's share (pools, ask/tell)
+                "utilisation": sum(r["wall_time_s"] for r in rows.values()) / (workers * wall)}
+    out["efficiency"] = out["workers_1"]["wall_s"] / out["workers_2"]["wall_s"] / 2
+    return out
+
+
+def report_tune(t: dict) -> list[str]:
+    one, two = t["workers_1"], t["workers_2"]
+    return [f"tune throughput: {t['trials']} trials x 2 runs (PID, paper scenario 1, 150 s), "
+            f"load average {t['load_average'][0]:.1f} at the start",
+            f"  1 worker {one['wall_s']:.1f} s, 2 workers {two['wall_s']:.1f} s: parallel "
+            f"efficiency {t['efficiency']:.2f} of ideal (target ≥ {t['target']:g})",
+            f"  utilisation (worker time in runs) {one['utilisation']:.2f} / "
+            f"{two['utilisation']:.2f}; CPU per run {one['cpu_per_run_s']:.3f} s / "
+            f"{two['cpu_per_run_s']:.3f} s; with a free core per worker the efficiency is "
+            f"about the 2-worker utilisation"]
+
+
 def report_study(s: dict) -> list[str]:
     lines = [f"study throughput: {s['runs']} paper-scenario runs (150 s), {s['workers']} workers"
              f" (load average {s['load_average'][0]:.1f} at the start)",
@@ -436,6 +491,8 @@ def report(results: dict) -> str:
                 f"(path: {s['path'] or 'fast'})")
     if results.get("study"):
         lines += report_study(results["study"])
+    if results.get("tune"):
+        lines += report_tune(results["tune"])
     return "\n".join(lines)
 
 
@@ -452,9 +509,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", choices=list(CONFIGS), action="append", help="default: all")
     ap.add_argument("--skip-study", action="store_true", help="skip the study throughput")
     ap.add_argument("--study-runs", type=int, default=64, help="runs of the study section")
+    ap.add_argument("--skip-tune", action="store_true",
+                    help="skip the tuning efficiency (needs optuna)")
+    ap.add_argument("--only-tune", action="store_true", help="only the tuning efficiency")
     args = ap.parse_args(argv)
     results: dict = {"python": sys.version.split()[0], "machine": os.uname().machine,
                      "cpus": os.cpu_count(), "load_average": os.getloadavg()}
+    if args.only_tune:
+        results["tune"] = bench_tune()
+        print(json.dumps(results, indent=2) if args.json
+              else "\n".join(report_tune(results["tune"])))
+        return 0
     results["configs"] = [] if args.only_memory else [
         bench_config(c, args.reps, args.steps, args.clean_steps)
         for c in (args.config or list(CONFIGS))]
@@ -465,6 +530,8 @@ def main(argv: list[str] | None = None) -> int:
         results["end_to_end"] = bench_end_to_end(max(3, args.reps // 2))
     if not args.skip_study:
         results["study"] = bench_study(args.study_runs)
+    if not args.skip_tune:
+        results["tune"] = bench_tune()
     print(json.dumps(results, indent=2) if args.json else report(results))
     return 0
 

@@ -35,8 +35,33 @@ def storage_path(out: Path) -> Path:
     return beside(out, STORAGE_SUFFIX)
 
 
+def _output_file(value: str, option: str, inputs: dict, *, force: bool) -> Path:
+    """``value`` checked as an output (never an input, a directory or a device; existing
+    only with ``force``), and the path to write: a symbolic link's target (the link itself
+    is never replaced), as ``sweep`` does."""
+    import os
+
+    from marine_pbc.io.safety import check_output_path
+
+    p = check_output_path(value, option, inputs=inputs, force=force)
+    if os.path.islink(p):
+        target = os.path.realpath(p)
+        p = check_output_path(target, f"{option} (the target of the link {value})",
+                              inputs=inputs, force=force)
+    return p
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
-    from marine_pbc.cli.sweep import _output_file
     from marine_pbc.io.outputs import default_output_name
     from marine_pbc.studies.engines import check_scheduler, default_workers
     from marine_pbc.studies.results import ResultsLock, ResultsWriter, journal_path, lock_path
@@ -175,8 +200,6 @@ def _write_texts(files: list[tuple[Path, str]], *, force: bool) -> None:
 
 def add_tune_command(sub: argparse._SubParsersAction) -> None:
     """Register ``tune`` on the subparsers of ``marine-pbc``."""
-    from marine_pbc.cli.sweep import _positive_int
-
     tp = sub.add_parser(
         "tune", help="tune a controller's gains (Optuna) on the study engines",
         description="Tune the gains named in TUNE (a tuning YAML file: base scenario(s), "

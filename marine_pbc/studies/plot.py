@@ -1,8 +1,8 @@
 """``marine-pbc report --plot``: a figure of a study's results (needs matplotlib).
 
 Tuning results (``marine-pbc tune``): the optimisation history and the parameter
-importances (:func:`_tuning_figure`). Grid studies: the metric (mean over the ok runs of each point, error bars
-± std when a point has several runs) against the x key (the first grid key
+importances (:func:`_tuning_figure`). Grid studies: the metric (mean over the ok runs of
+each point, error bars ± std when a point has several runs) against the x key (the first grid key
 unless ``--x``), one line per combination of the other grid keys; a
 vector-valued x key is shown by its values as category labels. Random
 studies: the histogram and the empirical CDF of the metric over the ok runs,
