@@ -32,7 +32,7 @@ SCENARIOS = {  # name -> effort cap [N² s]: 1.25 x the largest effort of the th
 }
 CONTROLLERS = ("ida_pbc", "pid", "backstepping")
 BUDGET = 200
-RANGE_FACTOR = 10.0
+RANGE_FACTOR = 30.0
 PERTURBED = 0.2  # held-out design-model error: added mass and damping +-20 %
 
 

@@ -182,3 +182,41 @@ def test_importances_rank_the_parameter_that_matters_first():
                      "gains.K_p": kp, "gains.K_d": kd, "status": "ok"})
     imp = param_importances(rows, meta)
     assert list(imp) == ["K_p", "K_d"] and imp["K_p"] > 2 * imp["K_d"]
+
+
+def test_bundled_tuning_files_give_every_controller_the_same_budget_and_objective(capsys):
+    """scenarios/tuning/: per scenario, IDA-PBC, PID and backstepping with the same budget,
+    objective, effort cap, training and held-out runs; every file valid; all listed."""
+    from marine_pbc.io.catalog import bundled_tunings
+
+    files = bundled_tunings()
+    specs = [load_tuning(p) for p in files]
+    by_base: dict[str, list] = {}
+    for s in specs:
+        by_base.setdefault(s.base_paths[0].stem, []).append(s)
+    assert set(by_base) == {"paper_circle", "paper_sinusoid", "bluerov2_helix",
+                            "bluerov2_survey_gauss_markov"}
+    for group in by_base.values():
+        assert sorted(s.controller_type for s in group) == ["backstepping", "ida_pbc", "pid"]
+        same = {repr((s.budget, s.objective, s.effort_weight, s.effort_cap, s.seeds,
+                      s.variations, s.held_seeds, s.held_variations)) for s in group}
+        assert len(same) == 1
+        assert all(s.held_cases and s.budget == 200 for s in group)
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert all(f"  {p.stem}  " in out for p in files)
+
+
+def test_cmaes_sampler_is_deterministic_too(tmp_path):
+    pytest.importorskip("cmaes")
+    text = ONE_GAIN.replace("budget: 16", "budget: 6").replace(
+        "startup_trials: 6", "startup_trials: 0\nsampler: cmaes").replace(
+        "K_p: {log_uniform: [10, 100000]}",
+        "K_p: {log_uniform: [10, 100000]}\n  K_d: {log_uniform: [10, 100000]}")
+    (tmp_path / "c.yaml").write_text(text)
+    tables = []
+    for name in ("a", "b"):
+        out = tmp_path / f"{name}.parquet"
+        assert main(["tune", str(tmp_path / "c.yaml"), "--out", str(out), "--workers", "2"]) == 0
+        tables.append(_trials(pq.read_table(out)))
+    assert tables[0] == tables[1] and len({r["gains.K_p"] for r in tables[0]}) == 6
