@@ -160,7 +160,8 @@ def add_compare_command(sub: argparse._SubParsersAction) -> None:
     shown = cp.add_mutually_exclusive_group()
     shown.add_argument("--json", action="store_true",
                        help="print a JSON list, one object per run (controller, scenario, "
-                            "status ok|failed, error, simulator, metrics with units in their "
+                            "status ok|failed, error, simulator, gains (default|scenario|tuned "
+                            "from FILE), metrics with units in their "
                             "names, windows with settling_s and settled: null for the first "
                             "window, else true|false)")
     shown.add_argument("--quiet", "-q", action="store_true",

@@ -218,8 +218,9 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
                          "list`)")
     tp.add_argument("--out", metavar="PATH",
                     help="results Parquet file (default: NAME.parquet in the current "
-                         "directory); the Optuna journal is PATH without .parquet plus "
-                         f"{STORAGE_SUFFIX}, the held-out table ...{HELD_OUT_SUFFIX}")
+                         "directory); beside it the Optuna journal (PATH without .parquet, "
+                         f"plus {STORAGE_SUFFIX}) and the held-out table (plus "
+                         f"{HELD_OUT_SUFFIX})")
     tp.add_argument("--best", metavar="FILE.yaml",
                     help=f"the best gains as a controller: block (default: PATH without "
                          f".parquet plus {BEST_SUFFIX})")
