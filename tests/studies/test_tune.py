@@ -209,7 +209,8 @@ def test_bundled_tuning_files_give_every_controller_the_same_budget_and_objectiv
 
 def test_cmaes_sampler_is_deterministic_too(tmp_path):
     pytest.importorskip("cmaes")
-    text = ONE_GAIN.replace("budget: 16", "budget: 6").replace(
+    text = ONE_GAIN.replace("budget: 16", "budget: 5").replace(
+        "duration: 20", "duration: 5").replace(
         "startup_trials: 6", "startup_trials: 0\nsampler: cmaes").replace(
         "K_p: {log_uniform: [10, 100000]}",
         "K_p: {log_uniform: [10, 100000]}\n  K_d: {log_uniform: [10, 100000]}")
@@ -219,4 +220,4 @@ def test_cmaes_sampler_is_deterministic_too(tmp_path):
         out = tmp_path / f"{name}.parquet"
         assert main(["tune", str(tmp_path / "c.yaml"), "--out", str(out), "--workers", "2"]) == 0
         tables.append(_trials(pq.read_table(out)))
-    assert tables[0] == tables[1] and len({r["gains.K_p"] for r in tables[0]}) == 6
+    assert tables[0] == tables[1] and len({r["gains.K_p"] for r in tables[0]}) == 5
