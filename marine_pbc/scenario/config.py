@@ -351,6 +351,9 @@ class Scenario:
     """``current:`` as a :class:`~marine_pbc.scenario.water.CurrentConfig`; None = still water."""
     faults: tuple = ()
     """``faults:`` as :class:`~marine_pbc.scenario.faults.FaultConfig` entries; () = healthy."""
+    navigation: Any = None
+    """``navigation:`` as a :class:`~marine_pbc.scenario.navigation.NavigationConfig`; None =
+    no sensor models (the controller sees the ``noise:`` model, as before)."""
 
     @property
     def n(self) -> int:

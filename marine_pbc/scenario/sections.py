@@ -38,6 +38,7 @@ from marine_pbc.scenario.config import (
 from marine_pbc.scenario.controller import model_file, parse_controller
 from marine_pbc.scenario.faults import parse_faults
 from marine_pbc.scenario.motion import _parse_disturbance, _parse_reference, _pose
+from marine_pbc.scenario.navigation import check_duration, parse_navigation
 from marine_pbc.scenario.water import parse_current
 
 # ---------------------------------------------------------------------------
@@ -46,7 +47,7 @@ from marine_pbc.scenario.water import parse_current
 
 TOP_KEYS = ("name", "description", "seed", "model", "simulation", "controller", "reference",
             "disturbances", "noise", "thrusters", "allocation", "initial", "output",
-            "current", "faults")
+            "current", "faults", "navigation")
 
 
 def _parse_model(v: Any, base_dir: Path) -> ModelConfig:
@@ -286,13 +287,14 @@ def parse_scenario(data: Any, *, base_dir: str | Path, text: str = "",
     allocation = _parse_allocation(d.get("allocation"), thrusters)
     initial = _parse_initial(d.get("initial"), n)
     output = _parse_output(d.get("output"))
+    navigation = parse_navigation(d.get("navigation"), simulation.dt, simulation.duration)
 
     return Scenario(name=name, description=description.strip(), seed=seed, model=model,
                     simulation=simulation, controller=controller, reference=reference,
                     disturbances=disturbances, noise=noise, thrusters=thrusters,
                     allocation=allocation, initial=initial, output=output,
                     source_path=source_path, text=text, current=current,
-                    faults=faults)
+                    faults=faults, navigation=navigation)
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None,
@@ -312,5 +314,6 @@ def with_overrides(scenario: Scenario, seed: int | None = None,
                                 f"a duration no shorter than simulation.dt = "
                                 f"{scenario.simulation.dt:g} s")
         _check_step_count(T, scenario.simulation.dt, duration)
+        check_duration(scenario.navigation, T)
         changes["simulation"] = dataclasses.replace(scenario.simulation, duration=T)
     return dataclasses.replace(scenario, **changes) if changes else scenario
