@@ -62,7 +62,7 @@ DVL_PARAMETERS: tuple[Parameter, ...] = (
     Parameter("mode", "mode", "bottom", "", kind="choice", choices=DVL_MODES,
               doc="bottom track or water track"),
     Parameter("beam_angle_deg", "beam_angle", 22.5, "deg", _DEG, kind="positive",
-              doc="angle β of each beam from the DVL axis"),
+              doc="angle β of each beam from the DVL axis", below=90.0),
     Parameter("beam_azimuth_deg", "beam_azimuth", 45.0, "deg", _DEG, kind="number",
               doc="azimuth α_0 of beam 1 about the DVL axis from its x axis"),
     Parameter("min_altitude", "min_altitude", 0.05, "m", doc="lowest valid altitude"),

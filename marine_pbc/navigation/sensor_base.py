@@ -33,6 +33,10 @@ __all__ = [
     "LatencyBuffer",
     "sensor_rng",
     "mounting_rotation",
+    "check_rng",
+    "check_number",
+    "check_vector",
+    "SampledSensor",
 ]
 
 STANDARD_GRAVITY = 9.80665
@@ -79,6 +83,8 @@ class Parameter:
     length: int = 3
     choices: tuple = ()
     doc: str = ""
+    below: float | None = None
+    """Exclusive upper bound of a number, in YAML units (None: none)."""
     """One line: what it is."""
 
     def to_si(self, value: Any) -> Any:

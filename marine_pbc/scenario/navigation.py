@@ -93,6 +93,8 @@ def _expected(p: Parameter) -> str:
     what = {"number": "a finite number", "nonnegative": "a non-negative number",
             "positive": "a positive number",
             "probability": "a probability in [0, 1]"}.get(p.kind, "a value")
+    if p.below is not None:
+        what += f" below {p.below:g}"
     return f"{what}{unit} ({p.doc})" if p.doc else what + unit
 
 
@@ -112,6 +114,8 @@ def _parameter(p: Parameter, v: Any, path: str) -> Any:
     x = checks._number(v, key, positive=p.kind == "positive",
                 nonnegative=p.kind in ("nonnegative", "probability"), what=_expected(p))
     if p.kind == "probability" and x > 1.0:
+        raise ScenarioError(key, v, _expected(p))
+    if p.below is not None and not x < p.below:
         raise ScenarioError(key, v, _expected(p))
     return p.to_si(x)
 

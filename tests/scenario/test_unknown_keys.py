@@ -3,7 +3,8 @@
 A mutation campaign removed the unknown-key check from ``initial:`` and the whole suite
 still passed (``initial: {positon: [3.5, 0]}`` validated "ok" and the vehicle started at
 the default pose; issue D). Here every section, and each variant of a section whose keys
-depend on a type (reference, disturbance, current, controller gains, noise), gets an
+depend on a type (reference, disturbance, current, controller gains, noise, navigation
+sensors), gets an
 unknown key, and the parser must refuse it naming that key's path.
 
 So that a new section cannot be forgotten: the list is checked against the parser
@@ -11,7 +12,7 @@ itself. Every call of the parser's key check (``_check_keys``, in every module o
 ``marine_pbc.scenario``) made while parsing the cases' scenarios must be a case here, every
 mapping key of ``TOP_KEYS`` must have a case, and every value of the parser's type
 tuples (``REFERENCE_TYPES``, ``DISTURBANCE_TYPES``, ``CURRENT_TYPES``,
-``CONTROLLER_TYPES``) must appear in some case. For studies, every mapping key of
+``CONTROLLER_TYPES``, ``SENSOR_TYPES``) must appear in some case. For studies, every mapping key of
 ``STUDY_KEYS`` and every distribution of ``DISTRIBUTIONS`` has a case.
 """
 
@@ -28,6 +29,7 @@ from helpers.paths import REPO
 import marine_pbc.scenario as scenario_pkg
 from marine_pbc.control.registry import CONTROLLER_TYPES
 from marine_pbc.errors import MarinePbcError, ScenarioError
+from marine_pbc.navigation.sensors import SENSOR_TYPES
 from marine_pbc.scenario import TOP_KEYS, read_scenario_data, scenario_from_data
 from marine_pbc.scenario import checks as checks_mod
 from marine_pbc.scenario.config import DISTURBANCE_TYPES, REFERENCE_TYPES
@@ -50,6 +52,9 @@ SCALAR_TOP_KEYS = ("name", "description", "seed")
 GAUSS_MARKOV = {"type": "gauss_markov",
                 "speed": {"mean": 0.2, "time_constant": 60, "sigma": 0.05},
                 "direction_deg": {"mean": 30, "time_constant": 120, "sigma": 10}}
+
+NAVIGATION = {"sensors": {kind: {} for kind in SENSOR_TYPES}}
+"""One sensor of every type, named by its type (the mapping form)."""
 
 # (case id, base data, changes {key path: value}, path of the mapping given the unknown key)
 CASES: list[tuple[str, dict, dict, str]] = [
@@ -95,6 +100,11 @@ CASES: list[tuple[str, dict, dict, str]] = [
      "faults[0]"),
     ("initial", PLANAR, {}, "initial"),
     ("output", PLANAR, {"output": {"rrd": "x.rrd"}}, "output"),
+    ("navigation", PLANAR, {"navigation": NAVIGATION}, "navigation"),
+    *((f"navigation.sensors[{kind}]", PLANAR, {"navigation": NAVIGATION},
+       f"navigation.sensors.{kind}") for kind in SENSOR_TYPES),
+    ("navigation.sensors[] (list)", FREE, {"navigation": {"sensors": [{"type": "usbl"}]}},
+     "navigation.sensors[0]"),
 ]
 
 
@@ -160,7 +170,7 @@ def test_every_section_and_type_has_a_case():
     assert set(TOP_KEYS) - set(SCALAR_TOP_KEYS) <= first
     assert "" in first  # the top level itself
     used: dict[str, set] = {"reference": set(), "disturbances": set(), "current": set(),
-                            "controller": set()}
+                            "controller": set(), "sensors": set()}
     for _, base, changes, _ in CASES:
         data = case_data(base, changes)
         used["reference"].add(data["reference"]["type"])
@@ -168,8 +178,12 @@ def test_every_section_and_type_has_a_case():
         if data.get("current"):
             used["current"].add(data["current"]["type"])
         used["controller"].add(data["controller"].get("type", "ida_pbc"))
+        sensors = (data.get("navigation") or {}).get("sensors") or {}
+        used["sensors"] |= ({x["type"] for x in sensors} if isinstance(sensors, list) else
+                            {x.get("type", name) for name, x in sensors.items()})
     assert used == {"reference": set(REFERENCE_TYPES), "disturbances": set(DISTURBANCE_TYPES),
-                    "current": set(CURRENT_TYPES), "controller": set(CONTROLLER_TYPES)}
+                    "current": set(CURRENT_TYPES), "controller": set(CONTROLLER_TYPES),
+                    "sensors": set(SENSOR_TYPES)}
 
 
 def test_the_section_list_catches_a_removed_check(monkeypatch):
