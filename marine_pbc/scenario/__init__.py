@@ -75,6 +75,12 @@ Schema (n = 3 for ``model.joints: planar``, 6 for ``free``; "pos" vectors are
                  on steps
     initial:     position (pos), attitude_deg (att), velocity (n), zeta (n) [zeros]
     output:      rrd, csv: default CLI output paths (relative to the cwd, no NUL) [null]
+    navigation:  (omit/null: none) sensors: a mapping name -> {type [the name], rate_hz,
+                 parameters} or a list of {type, name [type], rate_hz, parameters}; type
+                 imu | dvl | depth | heading | usbl (navigation/sensors.py: SENSORS), rate_hz
+                 > 0 with 1/rate_hz a multiple of dt [the type's], parameters in datasheet
+                 units (docs/navigation.md), a usbl latency <= duration; validated and
+                 built (NavigationConfig.build), not yet used by a run
 
 ``name`` must not contain NUL; the CLI's default recording ``NAME.rrd`` replaces path
 separators by ``_`` and drops leading dots, so it stays in the working directory.

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.paths import REPO
 
 from marine_pbc.navigation.aiding import DepthSensor, HeadingSensor, Usbl, wrap_angle
 from marine_pbc.navigation.dvl import Dvl
@@ -347,6 +348,22 @@ def test_every_type_builds_from_its_yaml_defaults_as_from_its_own_defaults():
                 assert np.allclose(own[name], value, rtol=ROUND_OFF, atol=0), (entry.name, name)
         assert set(own) == set(entry.defaults()), entry.name
         entry.build(entry.rate_hz, rng(1), entry.defaults())
+
+
+def _shown(value) -> str:
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{x:g}" for x in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def test_docs_tables_give_every_parameter_with_its_unit_and_default():
+    text = (REPO / "docs" / "navigation.md").read_text(encoding="utf-8")
+    for entry in SENSORS:
+        start = text.index(f"`type: {entry.name}` (default `rate_hz: {entry.rate_hz:g}`)")
+        table = text[start:].split("\n\n", 2)[1]
+        for p in entry.parameters:
+            row = f"| `{p.key}` | {p.unit or '–'} | {_shown(p.default)} | {p.doc}"
+            assert row in table, row
 
 
 def test_sensor_streams_are_independent_and_reproducible():
