@@ -204,9 +204,11 @@ def parse_navigation(v: Any, dt: float, duration: float) -> NavigationConfig | N
 
 
 def check_duration(nav: NavigationConfig | None, duration: float) -> None:
-    """ScenarioError if a sensor's latency is longer than ``duration`` (a run shortened by
-    ``--duration``: the key path is the sensor's, the value its latency [s])."""
+    """For a run shortened to ``duration`` (``--duration``): ScenarioError at
+    ``simulation.duration`` naming the sensor whose latency is longer."""
     for s in () if nav is None else nav.sensors:
-        if "latency" in s.params:
-            _check_latency(s.params["latency"], s.params["latency"],
-                           f"{s.key_path}.latency", duration)
+        latency = s.params.get("latency")
+        if latency is not None and latency > duration:
+            raise ScenarioError("simulation.duration", duration,
+                                f"a duration no shorter than {s.key_path}.latency = "
+                                f"{latency:g} s (no fix would arrive)")

@@ -121,8 +121,11 @@ def test_bad_input_is_one_line_naming_the_key(navigation, key):
 def test_a_shorter_run_than_the_usbl_latency_is_refused():
     sc = parse({"sensors": {"usbl": {"latency": 3.0}}})
     assert with_overrides(sc, duration=3.0).simulation.duration == 3.0
-    with pytest.raises(ScenarioError, match=r"^navigation\.sensors\.usbl\.latency: got 3\.0"):
+    with pytest.raises(ScenarioError) as info:
         with_overrides(sc, duration=2.0)
+    assert str(info.value) == ("simulation.duration: got 2.0, expected a duration no shorter "
+                               "than navigation.sensors.usbl.latency = 3 s (no fix would "
+                               "arrive)")
 
 
 def test_without_the_section_nothing_changes_and_with_it_the_run_is_the_same():
