@@ -256,6 +256,25 @@ def test_dvl_noise_is_speed_proportional_plus_a_floor_and_its_covariance_says_so
     assert abs(err[:, 2].std() / math.sqrt(cov[2, 2]) - 1) < DVL_TOL
 
 
+def test_draws_per_sample_do_not_depend_on_validity_or_dropouts():
+    """An invalid DVL ping and a dropped USBL fix consume their draws: what the next sample
+    draws depends only on the seed and its index (the streams stay aligned)."""
+    nu = np.array([0.5, 0.1, 0.0, 0.0, 0.0, 0.1])
+    a, b = Dvl(5, rng(9)), Dvl(5, rng(9))
+    assert not a.measure(0.0, nu, ranges=[np.inf] * 4).valid
+    assert b.measure(0.0, nu, ranges=[10.0] * 4).valid
+    ya, yb = a.measure(0.2, nu, ranges=[10.0] * 4), b.measure(0.2, nu, ranges=[10.0] * 4)
+    assert np.array_equal(ya.velocity, yb.velocity)
+    lossy, clean = Usbl(1, rng(9), dropout_probability=0.5), Usbl(1, rng(9),
+                                                                   dropout_probability=0.0)
+    pos = [5.0, 5.0, 2.0]
+    pairs = [(lossy.measure(float(k), pos, np.eye(3)), clean.measure(float(k), pos, np.eye(3)))
+             for k in range(50)]
+    kept = [(x, y) for x, y in pairs if x is not None]
+    assert 0 < len(kept) < 50
+    assert all(np.array_equal(x.position, y.position) for x, y in kept)
+
+
 def test_water_track_is_relative_to_the_current():
     dvl = Dvl(5, rng(), mode="water", noise_floor=0, noise_fraction=0)
     R = rotation(0, 0, math.pi / 2)  # heading east
