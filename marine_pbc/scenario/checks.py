@@ -68,7 +68,10 @@ def _number(v: Any, path: str, *, positive: bool = False, nonnegative: bool = Fa
                 "a non-negative number" if nonnegative else "a finite number")
     if not _is_number(v):
         raise ScenarioError(path, v, what)
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:  # an integer beyond the doubles (a 400-digit YAML literal)
+        raise ScenarioError(path, v, what if "finite" in what else what + " (finite)") from None
     if not math.isfinite(x):
         raise ScenarioError(path, v, what if "finite" in what else what + " (finite)")
     if (positive and x <= 0) or (nonnegative and x < 0):

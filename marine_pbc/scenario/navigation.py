@@ -10,9 +10,10 @@
 
 Each sensor: ``type`` (one of :data:`~marine_pbc.navigation.sensors.SENSOR_TYPES`; in the
 mapping form it defaults to the sensor's name), ``name`` (list form only; default the type;
-names are unique), ``rate_hz`` (> 0, 1/rate_hz an integer multiple of ``simulation.dt``;
-default the type's) and the type's parameters (``SENSORS.get(type).parameters``: key, unit,
-default; docs/navigation.md), converted once to SI.  Every problem is one ScenarioError
+names are unique), ``rate_hz`` (> 0, 1/rate_hz an integer multiple of ``simulation.dt``
+and no longer than the run; default the type's) and the type's parameters
+(``SENSORS.get(type).parameters``: key, unit, default; docs/navigation.md), converted once
+to SI.  Every problem is one ScenarioError
 naming the key path (``navigation.sensors.dvl.max_altitude``), the value and what was
 expected.
 """
@@ -120,12 +121,16 @@ def _parameter(p: Parameter, v: Any, path: str) -> Any:
     return p.to_si(x)
 
 
-def _rate(d: dict, path: str, entry: SensorType, dt: float) -> tuple[float, int]:
+def _rate(d: dict, path: str, entry: SensorType, dt: float,
+          duration: float) -> tuple[float, int]:
     rate_v = d.get("rate_hz", entry.rate_hz)
     key = checks._key(path, "rate_hz")
     default = "" if "rate_hz" in d else f" (the default of type {entry.name}; set rate_hz)"
     rate = checks._number(rate_v, key, positive=True, what="a positive sample rate [Hz]")
     ratio = 1.0 / rate / dt
+    if not 1.0 / rate <= duration * (1.0 + RATE_MULTIPLE_TOL):  # also inf (1e-310 Hz)
+        raise ScenarioError(key, rate_v, f"a rate whose period 1/rate_hz is no longer than "
+                                         f"simulation.duration = {duration:g} s{default}")
     k = round(ratio)
     if k < 1 or abs(ratio - k) > RATE_MULTIPLE_TOL * max(1.0, ratio):
         raise ScenarioError(key, rate_v,
@@ -157,7 +162,7 @@ def _sensor(v: Any, path: str, name: str | None, listed: bool, dt: float,
     if not name.strip() or "\0" in name:
         raise ScenarioError(checks._key(path, "name") if listed else path, name,
                             "a non-empty sensor name without NUL characters")
-    rate, steps = _rate(d, path, entry, dt)
+    rate, steps = _rate(d, path, entry, dt, duration)
     params = {p.field: _parameter(p, d[p.key], path) if p.key in d else p.to_si(p.default)
               for p in entry.parameters}
     if "latency" in params:
@@ -205,10 +210,14 @@ def parse_navigation(v: Any, dt: float, duration: float) -> NavigationConfig | N
 
 def check_duration(nav: NavigationConfig | None, duration: float) -> None:
     """For a run shortened to ``duration`` (``--duration``): ScenarioError at
-    ``simulation.duration`` naming the sensor whose latency is longer."""
+    ``simulation.duration`` naming the sensor whose latency or sample period is longer."""
     for s in () if nav is None else nav.sensors:
         latency = s.params.get("latency")
         if latency is not None and latency > duration:
             raise ScenarioError("simulation.duration", duration,
                                 f"a duration no shorter than {s.key_path}.latency = "
                                 f"{latency:g} s (no fix would arrive)")
+        if not 1.0 / s.rate_hz <= duration * (1.0 + RATE_MULTIPLE_TOL):
+            raise ScenarioError("simulation.duration", duration,
+                                f"a duration no shorter than the sample period of "
+                                f"{s.key_path} (1/rate_hz = {1.0 / s.rate_hz:g} s)")

@@ -90,6 +90,8 @@ BAD = [
     ({"sensors": {"x": {"type": "lidar"}}}, "navigation.sensors.x.type"),
     ({"sensors": {"imu": {"rate_hz": 0}}}, "navigation.sensors.imu.rate_hz"),
     ({"sensors": {"imu": {"rate_hz": 30}}}, "navigation.sensors.imu.rate_hz"),
+    ({"sensors": {"imu": {"rate_hz": 1e-310}}}, "navigation.sensors.imu.rate_hz"),
+    ({"sensors": {"usbl": {"rate_hz": 0.005}}}, "navigation.sensors.usbl.rate_hz"),
     ({"sensors": {"imu": {"accel_noise_density_ug": -1}}},
      "navigation.sensors.imu.accel_noise_density_ug"),
     ({"sensors": {"depth": {"noise_mbar": float("nan")}}}, "navigation.sensors.depth.noise_mbar"),
@@ -116,6 +118,14 @@ def test_bad_input_is_one_line_naming_the_key(navigation, key):
         parse(navigation)
     assert info.value.key_path == key, str(info.value)
     assert "\n" not in str(info.value) and str(info.value).startswith(key + ": got ")
+
+
+def test_a_shorter_run_than_a_sample_period_is_refused():
+    sc = parse({"sensors": {"usbl": {"rate_hz": 0.5, "latency": 0.1}}})
+    with pytest.raises(ScenarioError, match=r"^simulation\.duration: got 1\.5, expected a "
+                                            r"duration no shorter than the sample period of "
+                                            r"navigation\.sensors\.usbl \(1/rate_hz = 2 s\)"):
+        with_overrides(sc, duration=1.5)
 
 
 def test_a_shorter_run_than_the_usbl_latency_is_refused():
