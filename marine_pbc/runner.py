@@ -398,7 +398,8 @@ def run_scenario(
         if setup.reason is not None and notify is not None:
             notify(clean_path_warning(setup.reason))
         meta = {**run_meta(scenario), **gains_meta(setup.controller),
-                **simulator_meta(setup.reason)}
+                **simulator_meta(setup.reason), **({} if controller is None else {
+                    "controller_type": f"python ({setup.controller.name})"})}  # a user's object
         if started is not None:
             started()
         t1 = time.perf_counter()

@@ -232,3 +232,9 @@ def test_fast_simulations_in_two_threads_give_each_ones_bits():
         t.join()
     for i in range(2):
         assert np.array_equal(got[i].eta, alone[i].eta)
+
+
+def test_the_record_names_a_users_controller(scenario):
+    res = run_scenario(load("paper_circle", OVERRIDES, duration=0.5),
+                       controller=ReimplementedIdaPbc(build(scenario).controller, 0.05))
+    assert res.record.meta["controller_type"] == "python (ReimplementedIdaPbc)"
