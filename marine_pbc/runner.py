@@ -166,13 +166,12 @@ def build(scenario: Scenario, *, fast: bool | None = None,
           command: str = "tau", allow_code: bool = False) -> Setup:
     """Compile the model and build the closed loop of ``scenario`` (no stepping).
 
-    ``fast`` selects the simulator: ``None`` uses the native fast path when it
-    supports the configuration, ``False`` forces the clean numpy path, ``True``
-    requires the fast path.  ``notify`` receives one-line notes while the fast
-    path is obtained (see :func:`run_scenario`).  ``controller``: a user's controller
-    (:class:`marine_pbc.protocols.UserController`) instead of the scenario's
-    ``controller.type`` (its mode and rate stay the scenario's); ``command`` what it
-    returns, ``"tau"`` or ``"thrusters"`` (see :mod:`marine_pbc.control.external`).
+    ``fast`` selects the simulator: ``None`` uses the native fast path when it supports
+    the configuration, ``False`` forces the clean numpy path, ``True`` requires the fast
+    path.  ``notify`` receives one-line notes (:func:`run_scenario`).  ``controller``: a
+    user's controller (:class:`marine_pbc.protocols.UserController`) instead of the
+    scenario's ``controller.type`` (its mode and rate stay); ``command`` what it returns,
+    ``"tau"`` or ``"thrusters"`` (:mod:`marine_pbc.control.external`).
     ``allow_code``: else ``controller.type: python`` is refused (``check_allowed``).
     """
     n = scenario.n
