@@ -93,17 +93,29 @@ def _tuned_names() -> str:
     return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
 
 
-def _load_with_controller(path: str, controller: str | None) -> Scenario:
+def _load_with_controller(path: str, controller: str | None,
+                          tuned: str | None = None) -> Scenario:
     """The scenario file, with ``controller.type`` set by ``--controller`` (a baseline the
-    scenario does not configure gets its tuned default gains, as in ``compare``)."""
+    scenario does not configure gets its tuned default gains, as in ``compare``), or the
+    ``controller:`` block of a ``marine-pbc tune`` result (``--tuned FILE``)."""
     from marine_pbc.scenario import load_scenario
 
-    if controller is None:
+    if controller is None and tuned is None:
         return load_scenario(path)
-    from marine_pbc.analysis.compare import variant_data
+    from marine_pbc.analysis.compare import read_tuned, variant_data
     from marine_pbc.scenario.loader import read_scenario_data, scenario_from_data
 
     data, text = read_scenario_data(path)
+    if tuned is not None:
+        if controller is not None:
+            raise UsageError("--tuned and --controller: give one (the tuned file names its "
+                             "controller.type)")
+        kind, block = read_tuned(tuned)
+        try:
+            return scenario_from_data(variant_data(data, kind, block), path, text)
+        except ScenarioError as e:
+            raise UsageError(f"--tuned: {shown_path(tuned)} on {shown_path(path)}: {e}") \
+                from None
     try:
         data = variant_data(data, controller)
     except ScenarioError as e:
@@ -148,7 +160,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from marine_pbc.io.outputs import output_paths
 
     args.scenario = scenario_path(args.scenario)
-    scenario = _load_with_controller(args.scenario, args.controller)
+    scenario = _load_with_controller(args.scenario, args.controller, args.tuned)
     scenario = with_flag_overrides(args, scenario)
     if not args.allow_code:  # refused first; allowed, the entry is imported when the run builds
         from marine_pbc.control.python_entry import check_allowed
@@ -163,7 +175,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                                        output=dataclasses.replace(scenario.output, csv=None))
     rrd, csv = output_paths(scenario, scenario_path=Path(args.scenario), out=args.out,
                             no_rrd=args.no_rrd, csv=None if to_stdout else args.csv,
-                            force=args.force)
+                            force=args.force,
+                            extra_inputs=({args.tuned: f"the tuned gains file {args.tuned}"}
+                                          if args.tuned else None))
     if args.spawn and rrd is None:
         raise UsageError("--spawn needs a recording (drop --no-rrd)")
     report = sys.stderr if to_stdout else sys.stdout  # the CSV alone on stdout
@@ -193,6 +207,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["duration"] = scenario.simulation.duration
     if args.controller is not None:
         overrides["controller"] = args.controller
+    if args.tuned is not None:
+        overrides["tuned"] = args.tuned
     record = dataclasses.replace(result.record, meta={**result.record.meta,
                                                       "overrides": overrides})
     written = write_outputs(record, scenario_text=scenario.text, geometry=result.geometry,
@@ -277,6 +293,9 @@ def add_run_command(sub: argparse._SubParsersAction) -> None:
                      help="controller.type to run instead of the scenario's: "
                           f"{', '.join(CONTROLLER_TYPES)} (as in `compare`: a baseline the "
                           "scenario does not configure gets its tuned default gains)")
+    run.add_argument("--tuned", metavar="FILE",
+                     help="run with the controller: block of a `marine-pbc tune` result "
+                          "(R.best.yaml: its controller.type and gains replace the scenario's)")
     add_allow_code_flag(run, "the run")
     run.add_argument("--spawn", action="store_true",
                      help="open the rerun viewer on the written recording (if the `rerun` "

@@ -9,7 +9,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from marine_pbc.errors import OutputError, RecordingError, short_repr
-from marine_pbc.io.safety import PendingOutputs, check_output_path, same_file, scenario_inputs
+from marine_pbc.io.safety import (
+    PendingOutputs,
+    check_output_path,
+    file_id,
+    same_file,
+    scenario_inputs,
+)
 
 if TYPE_CHECKING:
     from marine_pbc.scenario import Scenario
@@ -43,15 +49,20 @@ def default_output_name(name: str, suffix: str) -> str:
 
 
 def output_paths(scenario: Scenario, *, scenario_path: Path, out: str | None, no_rrd: bool,
-                 csv: str | None, force: bool) -> tuple[Path | None, Path | None]:
+                 csv: str | None, force: bool,
+                 extra_inputs: dict | None = None) -> tuple[Path | None, Path | None]:
     """The checked recording and CSV paths (None: not written), or :class:`OutputError`
     naming the flag or key they came from.
 
     The recording: ``out`` (``--out``), else ``output.rrd``, else
     :func:`default_output_name`; none with ``no_rrd``. The CSV: ``csv`` (``--csv``), else
-    ``output.csv``, else none.
+    ``output.csv``, else none.  ``extra_inputs``: more files the run reads (path ->
+    description, e.g. ``--tuned``), never outputs either.
     """
     inputs = scenario_inputs(scenario, scenario_path)
+    for path, what in (extra_inputs or {}).items():
+        if (fid := file_id(path)) is not None:
+            inputs.setdefault(fid, what)
     rrd_path = csv_path = None
     if not no_rrd:
         if out is not None:

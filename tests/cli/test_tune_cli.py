@@ -12,8 +12,10 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import yaml
 from helpers.cli import SUBPROCESS_TIMEOUT_S
 from helpers.paths import REPO
 
@@ -216,3 +218,26 @@ def test_resume_after_a_kill_between_the_writes_of_one_ask(tmp_path, startup):
                 for r in pq.read_table(p).to_pylist()]
 
     assert trials(tmp_path / "cut.parquet") == trials(tmp_path / "whole.parquet")
+
+
+def test_run_tuned_runs_the_best_gains_and_never_writes_over_the_file(tuned_pid, tmp_path,
+                                                                      capsys):
+    """``run --tuned R.best.yaml``: the block's controller.type and gains replace the
+    scenario's (the run's meta says so); the file is an input (never --out), and
+    --controller with it is a usage error."""
+    from marine_pbc.io.csvfile import read_csv_with_meta
+
+    block = yaml.safe_load(tuned_pid.read_text())["controller"]
+    out = tmp_path / "run.csv"
+    assert main(["run", "paper_circle", "--duration", "1", "--tuned", str(tuned_pid),
+                 "--no-rrd", "--csv", str(out), "-q"]) == 0
+    _, meta = read_csv_with_meta(out)
+    assert meta["controller_type"] == "pid"
+    np.testing.assert_allclose(meta["controller_gains"]["K_p"], block["gains"]["K_p"])
+    before = tuned_pid.read_bytes()
+    assert main(["run", "paper_circle", "--duration", "1", "--tuned", str(tuned_pid),
+                 "--out", str(tuned_pid), "--force", "-q"]) == 2
+    assert "tuned gains file" in capsys.readouterr().err
+    assert tuned_pid.read_bytes() == before
+    assert main(["run", "paper_circle", "--tuned", str(tuned_pid), "--controller", "pd"]) == 2
+    assert "--tuned and --controller" in capsys.readouterr().err
