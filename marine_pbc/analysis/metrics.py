@@ -305,6 +305,27 @@ def golden_metrics(record: RunRecord, scenario) -> dict[str, float]:
     return out
 
 
+ATTITUDE_METRICS = tuple(f"{stat}_{name}" for name, _, _ in SPATIAL_ERRORS
+                         for stat in ("rms", "max"))
+"""6-DOF row metrics per window (:func:`attitude_metrics`): ``rms_depth``, ``max_depth`` [m],
+``rms_roll``, ``max_roll``, ``rms_pitch``, ``max_pitch`` [rad]."""
+
+
+def attitude_metrics(record: RunRecord, scenario) -> dict[str, float]:
+    """A 6-DOF run's depth, roll and pitch error statistics per window, as flat metrics
+    ``<tag>/rms_roll`` ... (tags as :func:`golden_metrics`); ``{}`` for a planar run."""
+    s = summarize(record, disturbance_windows(scenario))
+    out: dict[str, float] = {}
+    for w in s.windows:
+        if w.attitude is None:
+            continue
+        tag = _window_tag(w.label, w.start, w.end)
+        for (name, _, _), (rms, mx) in zip(SPATIAL_ERRORS, w.attitude, strict=True):
+            out[f"{tag}/rms_{name}"] = rms
+            out[f"{tag}/max_{name}"] = mx
+    return out
+
+
 def golden_tolerance(name: str, dt: float) -> tuple[float, float]:
     """``(rtol, atol)`` of the golden metric ``name`` (``dt``: the run's time step [s]).
 

@@ -48,8 +48,9 @@ tuned at all from there, else the controller's tuned defaults.
 
 Objective of one run: ``J = Σ w_m · m + effort_weight · effort``, ``m`` the metrics of
 the run summary (the columns of a sweep's results: ``all/rms_position`` [m],
-``all/rms_heading`` [rad], ``<window>/max_position``, ``final/position_error``,
-``effort``, ``saturated_time/any``, ...); with ``effort_cap`` C a run whose effort E
+``all/rms_heading`` [rad], 6 DOF also ``all/rms_roll``, ``all/rms_pitch`` [rad] and
+``all/rms_depth`` [m], ``<window>/max_position``, ``final/position_error``, ``effort``,
+``saturated_time/any``, ...); with ``effort_cap`` C a run whose effort E
 exceeds C has J multiplied by ``1 + EFFORT_CAP_SLOPE · (E/C − 1)``. A trial's value is
 the mean J over its runs (bases × variations × seeds); a trial with any run that
 diverged or failed is told to the sampler as failed (never the best).

@@ -223,12 +223,14 @@ def _objective(v: Any, path: Path) -> tuple[dict[str, float], float, float | Non
 
 def metric_names(scenario: Scenario) -> list[str]:
     """The row metrics an objective may name for runs of ``scenario``."""
-    from marine_pbc.analysis.metrics import FORCE_NAMES, disturbance_windows
+    from marine_pbc.analysis.metrics import ATTITUDE_METRICS, FORCE_NAMES, disturbance_windows
 
     out = list(FIXED_METRICS)
     for label, a, b in disturbance_windows(scenario):
         tag = "all" if label == "all" else f"{a:g}-{b:g}s"  # the row's window tags
         out += [f"{tag}/{m}" for m in METRIC_NAMES]
+        if scenario.n == 6:  # depth, roll and pitch (attitude_metrics)
+            out += [f"{tag}/{m}" for m in ATTITUDE_METRICS]
     out += [f"max_abs_tau_c/{f}" for f in FORCE_NAMES[scenario.n]]
     return out
 

@@ -89,12 +89,14 @@ per-thruster times, which overlap, so they do not add up to it."""
 
 def run_metrics(record, scenario: Scenario) -> dict[str, float]:
     """The summary metrics of a run as row columns: those of
-    :func:`marine_pbc.analysis.metrics.golden_metrics` plus ``effort`` and
+    :func:`marine_pbc.analysis.metrics.golden_metrics`, a 6-DOF run's depth, roll and pitch
+    statistics (:func:`~marine_pbc.analysis.metrics.attitude_metrics`), ``effort`` and
     :data:`SATURATED_ANY` (the time any thruster is saturated)."""
-    from marine_pbc.analysis.metrics import golden_metrics
+    from marine_pbc.analysis.metrics import attitude_metrics, golden_metrics
 
     out = {k: float(v) if not isinstance(v, int) else v
            for k, v in golden_metrics(record, scenario).items()}
+    out.update(attitude_metrics(record, scenario))
     out["effort"] = effort(record)
     out[SATURATED_ANY] = saturated_any_time(record)
     return out

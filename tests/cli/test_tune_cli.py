@@ -65,6 +65,8 @@ BAD = [
     ("K_p.2:", "K_d.2:", ("gains.K_p.2", "every diagonal entry of K_p")),
     ("K_p.0:", "K_p:", ("gains.K_p.1", "not overlapping gains.K_p")),
     ("controller: {type: pid}", "controller: {type: pidd}", ("controller.type: got 'pidd'",)),
+    # roll exists for 6-DOF runs only (the paper scenario is planar)
+    ("all/rms_heading", "all/rms_roll", ("objective.metrics.all/rms_roll",)),
 ]
 
 
@@ -241,3 +243,22 @@ def test_run_tuned_runs_the_best_gains_and_never_writes_over_the_file(tuned_pid,
     assert tuned_pid.read_bytes() == before
     assert main(["run", "paper_circle", "--tuned", str(tuned_pid), "--controller", "pd"]) == 2
     assert "--tuned and --controller" in capsys.readouterr().err
+
+
+def test_six_dof_rows_carry_depth_roll_and_pitch_for_an_objective():
+    """A 6-DOF run's study row has ``all/rms_roll`` ... (the summary's attitude statistics),
+    so a tuning objective can keep the vehicle level; a planar row has none."""
+    from marine_pbc.analysis.metrics import disturbance_windows, summarize
+    from marine_pbc.api import load
+    from marine_pbc.runner import run_scenario
+    from marine_pbc.studies.worker import run_metrics
+
+    sc = load("bluerov2_helix", duration=5.0)
+    record = run_scenario(sc).record
+    row = run_metrics(record, sc)
+    overall = summarize(record, disturbance_windows(sc)).overall
+    (rms_z, max_z), (rms_roll, max_roll), (rms_pitch, _) = overall.attitude
+    assert row["all/rms_roll"] == rms_roll and row["all/max_roll"] == max_roll
+    assert row["all/rms_depth"] == rms_z and row["all/rms_pitch"] == rms_pitch
+    planar = load("paper_circle", duration=1.0)
+    assert "all/rms_roll" not in run_metrics(run_scenario(planar).record, planar)
