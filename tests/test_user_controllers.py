@@ -71,7 +71,7 @@ def test_python_ida_pbc_on_the_fast_path_equals_the_builtin(scenario, builtin):
     user = ReimplementedIdaPbc(setup.controller, setup.hook.period)
     res = run_scenario(scenario, controller=user)
     assert res.path == "fast"
-    assert user.resets >= 1  # reset() called when the run started
+    assert user.resets == 1  # reset() called once, when the run started
     assert _pose_gap(res.record, builtin) <= SAME_TRAJECTORY_M
     assert np.isnan(res.record.Hd).all()  # no energy(): NaN logged
 

@@ -85,7 +85,8 @@ def variant_data(data: dict, kind: str, tuned: dict | None = None) -> dict:
         return out
     if not CONTROLLERS.get(kind, "--controllers").tuned:  # its gains cannot be made up
         raise ScenarioError("controller.type", own,
-                            f"a {kind} scenario (with its controller.gains) to compare {kind} "
+                            f"a {kind} scenario (with its controller."
+                            f"{'entry' if kind == 'python' else 'gains'}) to compare {kind} "
                             "against it")
     ctrl["type"] = kind
     ctrl["gains"] = {}

@@ -101,7 +101,7 @@ class ClosedLoop:
         self.external = controller if isinstance(controller, ExternalController) else None
         self._zero = np.zeros(self.n)
         self._last: tuple | None = None
-        self.reset()
+        self._clear(None)
 
     @property
     def steps_per_sample(self) -> int:
@@ -126,10 +126,16 @@ class ClosedLoop:
 
     # -- hook protocol -------------------------------------------------------------------
     def reset(self, zeta0: np.ndarray | None = None) -> None:
-        """Start again: ζ (sampled mode) from ``zeta0`` (zeros if None), nothing held.
+        """Start again: ζ (sampled mode) from ``zeta0`` (zeros if None), nothing held; a
+        user's controller's ``reset()`` is called (once per run: the simulator resets).
 
         In continuous mode ζ lives in the simulator, which sets it on reset.
         """
+        self._clear(zeta0)
+        if self.external is not None:
+            self.external.reset()
+
+    def _clear(self, zeta0: np.ndarray | None) -> None:
         self._zeta = (np.zeros(self.nz) if zeta0 is None
                       else np.array(zeta0, dtype=float)[: self.nz])
         self._held_zeta = self._zeta.copy()
@@ -142,8 +148,6 @@ class ClosedLoop:
         self._zeta_dot = np.zeros(self.nz)
         self._last = None
         self._observed: tuple | None = None
-        if self.external is not None:
-            self.external.reset()
 
     def observe(self, t: float, eta: np.ndarray, nu: np.ndarray):
         """Sampled mode: measure the sample of the next step now (before its step).

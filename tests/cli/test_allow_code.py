@@ -224,3 +224,14 @@ def test_the_command_line_process_runs_a_controller_beside_the_scenario(code):
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines()[-1] == "simulator: fast"
     assert code.imported
+
+
+def test_compare_python_on_a_scenario_without_an_entry_names_the_entry(capsys):
+    """``compare --controllers python`` on an IDA-PBC scenario: exit 2, and the line says a
+    python scenario needs its controller.entry (not gains, which python has none of)."""
+    from marine_pbc.cli.main import main as cli_main
+
+    assert cli_main(["compare", "paper_circle", "--controllers", "python",
+                     "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "a python scenario (with its controller.entry)" in err and "gains" not in err
