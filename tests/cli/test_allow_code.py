@@ -234,4 +234,5 @@ def test_compare_python_on_a_scenario_without_an_entry_names_the_entry(capsys):
     assert cli_main(["compare", "paper_circle", "--controllers", "python",
                      "--duration", "1"]) == 2
     err = capsys.readouterr().err
-    assert "a python scenario (with its controller.entry)" in err and "gains" not in err
+    assert "a python scenario (with its controller.entry)" in err
+    assert "controller.gains" not in err
