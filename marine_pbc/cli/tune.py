@@ -118,7 +118,7 @@ def _tune(args, spec, engine: str, out: Path, writer, study, batch: int, best: P
           held: Path | None) -> int:
     from marine_pbc.cli.sweep import StudyProgress
     from marine_pbc.io.signals import Terminated
-    from marine_pbc.studies.engines import dask_client, default_workers, run_dask, run_local
+    from marine_pbc.studies.engines import LocalPool, dask_client, default_workers, run_dask
     from marine_pbc.studies.tuning import best_yaml, held_out_table, trials_table, tune
 
     workers = args.workers or default_workers()
@@ -132,6 +132,7 @@ def _tune(args, spec, engine: str, out: Path, writer, study, batch: int, best: P
         progress(row)
 
     client_cm = dask_client(args.scheduler, workers) if engine == "dask" else None
+    pool = LocalPool(workers) if client_cm is None else None  # kept over the batches
     try:
         if client_cm is not None:
             client = client_cm.__enter__()
@@ -139,13 +140,14 @@ def _tune(args, spec, engine: str, out: Path, writer, study, batch: int, best: P
             def run_batch(tasks, on_row):
                 run_dask(tasks, on_row, workers, client=client)
         else:
-            def run_batch(tasks, on_row):
-                run_local(tasks, on_row, workers)
+            run_batch = pool.run
         try:
             outcome = tune(spec, study, batch, run_batch, record, writer.rows)
         finally:
             if client_cm is not None:
                 client_cm.__exit__(None, None, None)
+            if pool is not None:
+                pool.close()
     except KeyboardInterrupt as e:
         progress.close()
         writer.close()

@@ -145,57 +145,85 @@ class _Worker:
         self.conn.close()
 
 
+class LocalPool:
+    """``workers`` local worker processes kept between calls of :meth:`run` (a tuning's
+    batches reuse them: no start-up per batch); a context manager that stops them."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = max(1, int(workers))
+        self.pool: list[_Worker] = []
+        self.ctx = None
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close(terminate=exc[0] is not None)
+
+    def close(self, terminate: bool = False) -> None:
+        for w in self.pool:
+            w.stop(terminate=terminate)
+        self.pool = []
+
+    def _grow(self, n: int) -> None:
+        if self.ctx is None:
+            warm()  # compile the fast path once, here, before the workers load it
+            self.ctx = multiprocessing.get_context(start_method())
+        while len(self.pool) < n:
+            self.pool.append(_Worker(self.ctx, self.pool))
+
+    def run(self, tasks: list[Task], on_row: OnRow) -> None:
+        """Run ``tasks`` on the pool (see the module docstring), calling ``on_row`` per
+        finished run; a worker that dies is replaced."""
+        self._grow(min(self.workers, max(1, len(tasks))))
+        pool, ctx = self.pool, self.ctx
+        pending = collections.deque(tasks)
+        attempts: collections.Counter[int] = collections.Counter()
+        try:
+            while pending or any(w.inflight for w in pool):
+                for w in pool:
+                    while pending and len(w.inflight) < PREFETCH:
+                        task = pending.popleft()
+                        w.inflight.append(task)
+                        try:
+                            w.conn.send(task)
+                        except OSError:
+                            break  # dead: found below through its sentinel
+                waitables = {}
+                for w in pool:
+                    waitables[w.conn] = w
+                    waitables[w.process.sentinel] = w
+                ready = multiprocessing.connection.wait(list(waitables))
+                dead = set()
+                for obj in ready:
+                    w = waitables[obj]
+                    if obj is w.conn:
+                        _receive(w, on_row)
+                    elif not w.process.is_alive():
+                        dead.add(w)
+                for w in dead:
+                    _receive(w, on_row)  # results it sent before dying
+                    for k, task in enumerate(w.inflight):
+                        if k == 0:
+                            attempts[task.index] += 1
+                        if attempts[task.index] >= MAX_ATTEMPTS:
+                            on_row(failed_row(task, "error", f"the worker process died "
+                                              f"{MAX_ATTEMPTS} times running this run "
+                                              f"(exit code {w.process.exitcode})"))
+                        else:
+                            pending.appendleft(task)
+                    w.inflight.clear()
+                    w.stop(terminate=True)
+                    pool[pool.index(w)] = _Worker(ctx, [x for x in pool if x is not w])
+        except BaseException:
+            self.close(terminate=True)
+            raise
+
+
 def run_local(tasks: list[Task], on_row: OnRow, workers: int) -> None:
     """Run ``tasks`` on ``workers`` local processes (see the module docstring)."""
-    warm()  # compile the fast path once, here, before the workers load it from the cache
-    ctx = multiprocessing.get_context(start_method())
-    pending = collections.deque(tasks)
-    attempts: collections.Counter[int] = collections.Counter()
-    pool: list[_Worker] = []
-    for _ in range(max(1, min(workers, len(tasks)))):
-        pool.append(_Worker(ctx, pool))
-    try:
-        while pending or any(w.inflight for w in pool):
-            for w in pool:
-                while pending and len(w.inflight) < PREFETCH:
-                    task = pending.popleft()
-                    w.inflight.append(task)
-                    try:
-                        w.conn.send(task)
-                    except OSError:
-                        break  # dead: found below through its sentinel
-            waitables = {}
-            for w in pool:
-                waitables[w.conn] = w
-                waitables[w.process.sentinel] = w
-            ready = multiprocessing.connection.wait(list(waitables))
-            dead = set()
-            for obj in ready:
-                w = waitables[obj]
-                if obj is w.conn:
-                    _receive(w, on_row)
-                elif not w.process.is_alive():
-                    dead.add(w)
-            for w in dead:
-                _receive(w, on_row)  # results it sent before dying
-                for k, task in enumerate(w.inflight):
-                    if k == 0:
-                        attempts[task.index] += 1
-                    if attempts[task.index] >= MAX_ATTEMPTS:
-                        on_row(failed_row(task, "error", f"the worker process died "
-                                          f"{MAX_ATTEMPTS} times running this run "
-                                          f"(exit code {w.process.exitcode})"))
-                    else:
-                        pending.appendleft(task)
-                w.inflight.clear()
-                w.stop(terminate=True)
-                pool[pool.index(w)] = _Worker(ctx, [x for x in pool if x is not w])
-    except BaseException:
-        for w in pool:
-            w.stop(terminate=True)
-        raise
-    for w in pool:
-        w.stop()
+    with LocalPool(workers) as pool:
+        pool.run(tasks, on_row)
 
 
 def _receive(w: _Worker, on_row: OnRow) -> None:
