@@ -12,9 +12,10 @@ oracle: tests check both give the same trajectories.
 
 Supported: :class:`~marine_pbc.control.closed_loop.ClosedLoop` (continuous or sampled)
 with :class:`~marine_pbc.control.ida_pbc.IdaPbcController` (39)–(40),
-:class:`~marine_pbc.control.pid.PidController` or
-:class:`~marine_pbc.control.backstepping.BacksteppingController` (C in ``_controllers.c``) on a
-:class:`~marine_pbc.physics.vehicle.Plant`, ``pseudo_inverse`` allocation (ideal or
+:class:`~marine_pbc.control.pid.PidController`, :class:`~marine_pbc.control.pd.PdController`
+or :class:`~marine_pbc.control.backstepping.BacksteppingController` (C in ``_controllers.c``)
+on a :class:`~marine_pbc.physics.vehicle.Plant`, or a user's controller in Python (sampled
+:class:`~marine_pbc.control.external.ExternalController`: Python computes each sample), ``pseudo_inverse`` allocation (ideal or
 limited thrusters, first-order thruster dynamics) and ``saturate`` allocation
 (box-constrained least squares, up to :data:`SATURATE_MAXM` thrusters), thruster
 models (:mod:`marine_pbc.actuation.thrusters`: ideal, T200, tables, dead band, rate limit;
@@ -22,8 +23,7 @@ C in ``_thrusters.c`` and ``_allocation.c``), planar and free joints,
 RK4 and Euler, :class:`~marine_pbc.navigation.noise.MeasurementNoise`, any reference,
 the disturbance types of :mod:`marine_pbc.physics.disturbances` and the currents of
 :mod:`marine_pbc.physics.currents` (tabulated on the stage times like the disturbances).
-Anything else runs
-on the clean path: :func:`make_simulator` picks and says why.
+Anything else runs on the clean path: :func:`make_simulator` picks and says why.
 """
 
 from __future__ import annotations
